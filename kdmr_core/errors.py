@@ -1,0 +1,30 @@
+"""Domain errors of the numerical core.
+
+Every error a user can cause derives from :class:`KdmrError`; the ones caused by a bad
+parameter are :class:`ParameterError`, which names the offending field and the rule it broke
+so that the REST layer can answer 422 with a message a person can act on.
+"""
+
+from __future__ import annotations
+
+
+class KdmrError(Exception):
+    """Base class of every error raised on purpose by ``kdmr_core``."""
+
+
+class ParameterError(KdmrError, ValueError):
+    """A parameter broke a rule.
+
+    Attributes:
+        field: dotted path of the parameter, e.g. ``"pitch.Q"`` or ``"plant.m_c_kg"``.
+        rule: the rule it broke, in words, e.g. ``"must be symmetric positive semidefinite"``.
+    """
+
+    def __init__(self, field: str, rule: str) -> None:
+        self.field = field
+        self.rule = rule
+        super().__init__(f"{field}: {rule}")
+
+    def under(self, prefix: str) -> ParameterError:
+        """Return the same error with ``prefix`` put in front of its field path."""
+        return ParameterError(f"{prefix}.{self.field}" if self.field else prefix, self.rule)

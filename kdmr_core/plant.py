@@ -1,0 +1,129 @@
+"""Cart + inverted pendulum models of the pitch (XZ) and roll (YZ) planes, eq. (1)-(3).
+
+State ``x = [v, phi, phi_dot]`` (cart velocity [m/s], pendulum angle [rad], its rate [rad/s]),
+input ``u = [f, tau]`` (force on the cart [N], torque on the pendulum at the pivot [N m]).
+
+Derivation (docs/model.md): cart mass m_c at the pivot, point mass m_p at distance l,
+Lagrangian ``T - V`` with ``T = m_c v^2/2 + m_p |d/dt (x + l sin phi, l cos phi)|^2 / 2`` and
+``V = m_p g l cos phi``, generalized forces f on x and tau on phi. Linearized about phi = 0 this
+gives eq. (1) with (m_p + m_c) where the paper prints (m_p + m_t).
+
+Sign conventions, both right-handed with z up:
+
+* pitch: phi = phi_y (rotation about +y, positive tilts the pendulum toward +x), tau = tau_y,
+  f = f_x; ZMP ``p_x = -tau_y / ((m_p + m_c) g)``.
+* roll: phi = phi_x (rotation about +x, positive tilts the pendulum toward -y), tau = tau_x,
+  f = f_y; ZMP ``p_y = +tau_x / ((m_p + m_c) g)``. The roll model is the pitch model seen
+  through ``phi_x = -phi_y'``, ``tau_x = -tau_y'``, which flips the signs of the phi columns and
+  the tau row: ``A_roll = T A_pitch T``, ``B_roll = T B_pitch P`` with T = diag(1, -1, -1),
+  P = diag(1, -1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from kdmr_core.errors import ParameterError
+
+Axis = Literal["pitch", "roll"]
+AXES: tuple[Axis, Axis] = ("pitch", "roll")
+STATE_NAMES = ("v_mps", "phi_rad", "phi_dot_radps")
+INPUT_NAMES = ("f_n", "tau_nm")
+
+_T_STATE = np.diag([1.0, -1.0, -1.0])
+_P_INPUT = np.diag([1.0, -1.0])
+_ZMP_SIGN = {"pitch": -1.0, "roll": 1.0}
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Physical parameters of one cart + pendulum model and its support polygon.
+
+    Attributes:
+        m_c_kg: lumped mass of the platform (cart) [kg].
+        m_p_kg: mass of the pendulum (arm above the pivot with its payload) [kg].
+        l_m: pendulum length, pivot to centre of mass [m].
+        g_mps2: gravitational acceleration [m/s^2].
+        half_span_pitch_m: front-rear half span of the support polygon [m].
+        half_span_roll_m: left-right half span of the support polygon [m].
+    """
+
+    m_c_kg: float
+    m_p_kg: float
+    l_m: float
+    g_mps2: float = 9.81
+    half_span_pitch_m: float = 0.15
+    half_span_roll_m: float = 0.25
+
+    def __post_init__(self) -> None:
+        for name in ("m_c_kg", "m_p_kg", "l_m", "g_mps2", "half_span_pitch_m",
+                     "half_span_roll_m"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ParameterError(name, f"must be a finite number > 0, got {value!r}")
+
+    @property
+    def total_mass_kg(self) -> float:
+        """m_p + m_c [kg]."""
+        return self.m_p_kg + self.m_c_kg
+
+    def half_span_m(self, axis: Axis) -> float:
+        """Half span of the support polygon along the axis' direction of motion [m]."""
+        return self.half_span_pitch_m if axis == "pitch" else self.half_span_roll_m
+
+
+def linear_model(plant: PlantParams, axis: Axis) -> tuple[np.ndarray, np.ndarray]:
+    """A, B of eq. (1)-(2) for ``axis``, linearized about the upright pendulum."""
+    mc, mp, ln, g = plant.m_c_kg, plant.m_p_kg, plant.l_m, plant.g_mps2
+    m = mc + mp
+    A = np.array([
+        [0.0, -mp * g / mc, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, m * g / (mc * ln), 0.0],
+    ])
+    B = np.array([
+        [1.0 / mc, -1.0 / (mc * ln)],
+        [0.0, 0.0],
+        [-1.0 / (mc * ln), m / (mp * mc * ln**2)],
+    ])
+    if axis == "roll":
+        return _T_STATE @ A @ _T_STATE, _T_STATE @ B @ _P_INPUT
+    if axis != "pitch":
+        raise ParameterError("axis", f"must be 'pitch' or 'roll', got {axis!r}")
+    return A, B
+
+
+def nonlinear_derivative(plant: PlantParams, axis: Axis, x: np.ndarray,
+                         u: np.ndarray) -> np.ndarray:
+    """dx/dt of the full nonlinear cart + pendulum (same Lagrangian, no small-angle step).
+
+    Solves ``M(phi) [v_dot, phi_ddot] = rhs`` with
+    ``M = [[m_c + m_p, m_p l cos phi], [m_p l cos phi, m_p l^2]]`` and
+    ``rhs = [f + m_p l sin(phi) phi_dot^2, tau + m_p g l sin(phi)]`` (pitch convention; the roll
+    axis is mapped through the sign flips of the module docstring).
+    """
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float)
+    if axis == "roll":
+        return _T_STATE @ nonlinear_derivative(plant, "pitch", _T_STATE @ x, _P_INPUT @ u)
+    mc, mp, ln, g = plant.m_c_kg, plant.m_p_kg, plant.l_m, plant.g_mps2
+    _, phi, phi_dot = x
+    f, tau = u
+    c, s = np.cos(phi), np.sin(phi)
+    mass = np.array([[mc + mp, mp * ln * c], [mp * ln * c, mp * ln**2]])
+    rhs = np.array([f + mp * ln * s * phi_dot**2, tau + mp * g * ln * s])
+    v_dot, phi_ddot = np.linalg.solve(mass, rhs)
+    return np.array([v_dot, phi_dot, phi_ddot])
+
+
+def zmp_m(plant: PlantParams, axis: Axis, tau_nm: np.ndarray | float) -> np.ndarray:
+    """ZMP of the linear model relative to the pivot, eq. (3) [m]."""
+    return _ZMP_SIGN[axis] * np.asarray(tau_nm) / (plant.total_mass_kg * plant.g_mps2)
+
+
+def zmp_normalized(plant: PlantParams, axis: Axis, tau_nm: np.ndarray | float) -> np.ndarray:
+    """ZMP divided by the support polygon's half span: 0 centre, +-1 on the edge [-]."""
+    return zmp_m(plant, axis, tau_nm) / plant.half_span_m(axis)

@@ -1,0 +1,209 @@
+"""Scenarios: what a run is made of, with defaults, presets and validation.
+
+A request (:class:`ScenarioIn`) may leave out any field; :func:`resolve` fills it from the
+named preset, then from :func:`default_scenario`, and returns a complete :class:`Scenario`.
+The same models serve the REST API, the dashboard and scenario files.
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import json
+from functools import lru_cache
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from kdmr_core import limits
+from kdmr_core.errors import ParameterError
+
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+Weight = Annotated[float, Field(allow_inf_nan=False, ge=-limits.WEIGHT_ABS_MAX,
+                                le=limits.WEIGHT_ABS_MAX)]
+Matrix = list[list[Weight]]
+Breakpoint = tuple[
+    Annotated[float, Field(allow_inf_nan=False, ge=0, le=limits.BREAKPOINT_TIME_MAX_S,
+                           description="time the value takes effect [s]")],
+    Annotated[float, Field(allow_inf_nan=False, ge=-limits.SPEED_MAX_MPS,
+                           le=limits.SPEED_MAX_MPS, description="commanded velocity [m/s]")],
+]
+Command = Annotated[
+    list[Breakpoint],
+    Field(max_length=limits.BREAKPOINTS_MAX,
+          description="velocity command as breakpoints [[t_s, v_mps], ...], zero before the "
+                      "first, each value held until the next; times strictly increasing"),
+]
+
+_STRICT = ConfigDict(extra="forbid")
+
+
+def _positive(maximum: float, description: str) -> Any:
+    return Field(default=None, gt=0, le=maximum, allow_inf_nan=False, description=description)
+
+
+class PlantIn(BaseModel):
+    """Plant parameters; any left out take the defaults (docs/model.md)."""
+
+    model_config = _STRICT
+    m_c_kg: float | None = _positive(limits.MASS_MAX_KG, "cart (platform) mass [kg]")
+    m_p_kg: float | None = _positive(limits.MASS_MAX_KG, "pendulum (arm + payload) mass [kg]")
+    l_m: float | None = _positive(limits.LENGTH_MAX_M, "pendulum length, pivot to CoM [m]")
+    g_mps2: float | None = _positive(limits.G_MAX_MPS2, "gravitational acceleration [m/s^2]")
+    half_span_pitch_m: float | None = _positive(
+        limits.HALF_SPAN_MAX_M, "front-rear half span of the support polygon [m]")
+    half_span_roll_m: float | None = _positive(
+        limits.HALF_SPAN_MAX_M, "left-right half span of the support polygon [m]")
+
+
+class AxisIn(BaseModel):
+    """One axis' LQR weights and velocity command; any left out take the defaults."""
+
+    model_config = _STRICT
+    Q: Matrix | None = Field(default=None, description="3x3 state weight, symmetric PSD")
+    R: Matrix | None = Field(default=None, description="2x2 input weight, symmetric PD")
+    v_des: Command | None = None
+
+
+class ScenarioIn(BaseModel):
+    """A run request: every field optional; missing ones come from ``preset``, then defaults."""
+
+    model_config = _STRICT
+    preset: str | None = Field(default=None, description="name from GET /api/v1/presets")
+    plant: PlantIn | None = None
+    pitch: AxisIn | None = None
+    roll: AxisIn | None = None
+    duration_s: float | None = _positive(limits.DURATION_MAX_S, "simulated time [s]")
+    dt_s: float | None = Field(default=None, ge=limits.DT_MIN_S, le=limits.DT_MAX_S,
+                               allow_inf_nan=False, description="sample time [s]")
+
+
+class Plant(BaseModel):
+    """Complete plant parameters (see :class:`kdmr_core.plant.PlantParams`)."""
+
+    model_config = _STRICT
+    m_c_kg: float
+    m_p_kg: float
+    l_m: float
+    g_mps2: float
+    half_span_pitch_m: float
+    half_span_roll_m: float
+
+
+class AxisScenario(BaseModel):
+    """Complete weights and command of one axis."""
+
+    model_config = _STRICT
+    Q: list[list[float]]
+    R: list[list[float]]
+    v_des: list[tuple[float, float]]
+
+
+class Scenario(BaseModel):
+    """A complete scenario: everything a run depends on."""
+
+    model_config = _STRICT
+    preset: str | None = None
+    plant: Plant
+    pitch: AxisScenario
+    roll: AxisScenario
+    duration_s: float
+    dt_s: float
+
+
+MODEL1_Q = [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+MODEL1_R = [[3e-5, 0.0], [0.0, 1e2]]  # eq. (22)
+MODEL2_Q = MODEL1_Q
+MODEL2_R = [[1e-5, 0.0], [0.0, 1e-5]]  # eq. (23)
+
+#: name -> (what it is, the fields it sets). Applied over the defaults, under the request.
+PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
+    "fixed-zmp": (
+        "Model 1 weights (eq. 22) on both axes: force cheap, torque dear; ZMP held at the "
+        "pivot, velocity reverses first.",
+        {"pitch": {"Q": MODEL1_Q, "R": MODEL1_R}, "roll": {"Q": MODEL1_Q, "R": MODEL1_R}},
+    ),
+    "relaxed-zmp": (
+        "Model 2 weights (eq. 23) on both axes: force and torque equally cheap; no reverse "
+        "action, the ZMP moves inside the polygon.",
+        {"pitch": {"Q": MODEL2_Q, "R": MODEL2_R}, "roll": {"Q": MODEL2_Q, "R": MODEL2_R}},
+    ),
+    "paper-fig5-left": (
+        "Fig. 5 left: Model 1 on the pitch axis, 3.5 m/s step at 1 s; roll at rest.",
+        {"pitch": {"Q": MODEL1_Q, "R": MODEL1_R, "v_des": [[1.0, 3.5]]},
+         "roll": {"v_des": []}, "duration_s": 6.0},
+    ),
+    "paper-fig5-right": (
+        "Fig. 5 right: Model 2 on the roll axis, 1 m/s step at 1 s; pitch at rest.",
+        {"roll": {"Q": MODEL2_Q, "R": MODEL2_R, "v_des": [[1.0, 1.0]]},
+         "pitch": {"v_des": []}, "duration_s": 6.0},
+    ),
+    "paper-fig6": (
+        "Fig. 6 experiment: fixed ZMP forward to 3.6 m/s, relaxed ZMP rotation at 0.8 m/s "
+        "(at the arm); both commanded at 1 s and back to rest at 4 s (the paper gives no "
+        "timing; these are our choice).",
+        {"pitch": {"Q": MODEL1_Q, "R": MODEL1_R, "v_des": [[1.0, 3.6], [4.0, 0.0]]},
+         "roll": {"Q": MODEL2_Q, "R": MODEL2_R, "v_des": [[1.0, 0.8], [4.0, 0.0]]},
+         "duration_s": 8.0},
+    ),
+}
+
+
+@lru_cache(maxsize=1)
+def default_scenario() -> Scenario:
+    """The default run: both panels of Fig. 5 at once, with the default plant.
+
+    Pitch uses Model 1 (fixed ZMP) with a 3.5 m/s step at 1 s, roll uses Model 2 (relaxed
+    ZMP) with a 1 m/s step at 1 s, 6 s at 1 ms.
+    """
+    from kdmr_core.defaults import default_plant  # defaults need the solver, which needs us
+
+    return Scenario(
+        plant=Plant(**default_plant().__dict__),
+        pitch=AxisScenario(Q=MODEL1_Q, R=MODEL1_R, v_des=[(1.0, 3.5)]),
+        roll=AxisScenario(Q=MODEL2_Q, R=MODEL2_R, v_des=[(1.0, 1.0)]),
+        duration_s=6.0,
+        dt_s=1e-3,
+    )
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def resolve(request: ScenarioIn) -> Scenario:
+    """Fill every missing field of ``request``: request over preset over defaults.
+
+    Raises:
+        ParameterError: unknown preset name.
+    """
+    full = default_scenario().model_dump()
+    if request.preset is not None:
+        if request.preset not in PRESETS:
+            raise ParameterError(
+                "preset", f"unknown preset {request.preset!r}; one of {sorted(PRESETS)}")
+        full = _merge(full, PRESETS[request.preset][1])
+    full = _merge(full, request.model_dump(exclude_none=True))
+    return Scenario.model_validate(full)
+
+
+def canonical_json(scenario: Scenario) -> str:
+    """The physics of a scenario as canonical JSON (sorted keys, no spaces, no preset label).
+
+    Equal scenarios give equal text; the preset name is left out because it is only a label of
+    where the values came from.
+    """
+    return json.dumps(scenario.model_dump(mode="json", exclude={"preset"}), sort_keys=True,
+                      separators=(",", ":"))
+
+
+def run_id(scenario: Scenario, model_version: str) -> str:
+    """Short URL-safe id from the full scenario and the model version (same in, same id)."""
+    digest = hashlib.sha256(f"{model_version}\n{canonical_json(scenario)}".encode()).digest()
+    return base64.b32encode(digest[:10]).decode().lower()

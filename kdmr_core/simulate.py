@@ -1,0 +1,128 @@
+"""Linear closed-loop simulation of u = K (x_d - x), eq. (18), for a velocity command.
+
+The command is piecewise constant, so the closed loop ``x' = (A - B K) x + B K e1 v_des`` is
+discretized exactly (zero-order hold, matrix exponential) over each sample; a breakpoint that
+falls between two samples splits that sample into two exact sub-steps. The series are the
+exact continuous-time solution at the sample instants.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from kdmr_core.command import VelocityCommand
+from kdmr_core.errors import ParameterError
+from kdmr_core.lqr import LqrDesign
+from kdmr_core.plant import Axis, PlantParams, linear_model, zmp_m
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class AxisResponse:
+    """Time series of one axis' closed loop, all sampled at ``t_s``.
+
+    Attributes:
+        axis: "pitch" or "roll".
+        t_s: sample times [s].
+        v_mps, v_des_mps: cart velocity and its command [m/s].
+        accel_mps2: cart acceleration dv/dt [m/s^2].
+        phi_rad, phi_dot_radps: pendulum angle [rad] and rate [rad/s].
+        f_n, tau_nm: cart force [N] and pivot torque [N m].
+        zmp_m: ZMP relative to the pivot, eq. (3) [m].
+        zmp_norm: ZMP over the support polygon's half span [-].
+    """
+
+    axis: Axis
+    t_s: np.ndarray
+    v_mps: np.ndarray
+    v_des_mps: np.ndarray
+    accel_mps2: np.ndarray
+    phi_rad: np.ndarray
+    phi_dot_radps: np.ndarray
+    f_n: np.ndarray
+    tau_nm: np.ndarray
+    zmp_m: np.ndarray
+    zmp_norm: np.ndarray
+
+
+def time_grid(duration_s: float, dt_s: float) -> np.ndarray:
+    """Sample times 0, dt, ..., duration; duration must be a whole number of steps."""
+    if not (np.isfinite(dt_s) and dt_s > 0):
+        raise ParameterError("dt_s", f"must be a finite number > 0, got {dt_s!r}")
+    if not (np.isfinite(duration_s) and duration_s > 0):
+        raise ParameterError("duration_s", f"must be a finite number > 0, got {duration_s!r}")
+    n = round(duration_s / dt_s)
+    if n < 1 or abs(n * dt_s - duration_s) > 1e-9 * max(1.0, duration_s):
+        raise ParameterError("duration_s", f"must be a whole number of dt_s = {dt_s} s steps")
+    return np.arange(n + 1) * dt_s
+
+
+def _zoh(Acl: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Phi = e^(Acl h), Gamma = int_0^h e^(Acl s) ds b, from one augmented exponential."""
+    n = Acl.shape[0]
+    aug = np.zeros((n + 1, n + 1))
+    aug[:n, :n] = Acl
+    aug[:n, n] = b
+    e = expm(aug * h)
+    return e[:n, :n], e[:n, n]
+
+
+def simulate_axis(plant: PlantParams, axis: Axis, design: LqrDesign,
+                  command: VelocityCommand, t_s: np.ndarray) -> AxisResponse:
+    """Simulate one axis from rest (x = 0) on the uniform grid ``t_s``."""
+    A, B = linear_model(plant, axis)
+    K = np.asarray(design.K)
+    Acl = A - B @ K
+    b = B @ K[:, 0]  # x_d = [v_des, 0, 0], so only K's first column drives the loop
+    dt = float(t_s[1] - t_s[0])
+    Phi, Gamma = _zoh(Acl, b, dt)
+    breaks = np.asarray(command.times_s, dtype=float)
+    v_des = command.sample(t_s)
+
+    x = np.zeros((len(t_s), 3))
+    xk = np.zeros(3)
+    j = 0  # next breakpoint to pass
+    for k in range(len(t_s) - 1):
+        t0, t1 = t_s[k], t_s[k + 1]
+        while j < len(breaks) and breaks[j] <= t0:
+            j += 1
+        r = v_des[k]
+        if j < len(breaks) and breaks[j] < t1:  # the command changes inside this sample
+            tau = t0
+            while j < len(breaks) and breaks[j] < t1:
+                P, G = _zoh(Acl, b, float(breaks[j] - tau))
+                xk = P @ xk + G * r
+                tau, r = float(breaks[j]), command.values_mps[j]
+                j += 1
+            P, G = _zoh(Acl, b, float(t1 - tau))
+            xk = P @ xk + G * r
+        else:
+            xk = Phi @ xk + Gamma * r
+        x[k + 1] = xk
+
+    err = -x
+    err[:, 0] += v_des
+    u = err @ K.T
+    accel = x @ A[0] + u @ B[0]
+    zmp = zmp_m(plant, axis, u[:, 1])
+    return AxisResponse(
+        axis=axis,
+        t_s=_frozen(t_s),
+        v_mps=_frozen(x[:, 0]),
+        v_des_mps=_frozen(v_des),
+        accel_mps2=_frozen(accel),
+        phi_rad=_frozen(x[:, 1]),
+        phi_dot_radps=_frozen(x[:, 2]),
+        f_n=_frozen(u[:, 0]),
+        tau_nm=_frozen(u[:, 1]),
+        zmp_m=_frozen(zmp),
+        zmp_norm=_frozen(zmp / plant.half_span_m(axis)),
+    )

@@ -1,0 +1,1 @@
+"""One module per resource; each handler is a thin call into the service."""

@@ -1,0 +1,18 @@
+"""LQR design of one axis."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter
+
+from server.api.deps import ServiceDep
+from server.schemas import LqrRequest, LqrResponse
+
+router = APIRouter(prefix="/api/v1", tags=["lqr"])
+
+
+@router.post("/lqr", response_model=LqrResponse)
+def design(request: LqrRequest, service: ServiceDep) -> dict[str, Any]:
+    """Solve the Riccati equation for ``axis`` and return K, S, the poles and the zeros."""
+    return service.design(request)

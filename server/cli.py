@@ -1,0 +1,41 @@
+"""The ``kdmr`` command line."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+
+
+def _serve(args: argparse.Namespace) -> None:
+    import uvicorn
+
+    from server.config import Settings
+    from server.main import create_app
+
+    settings = Settings(host=args.host, port=args.port, data_dir=args.data_dir)
+    app = create_app(settings)
+    # warm the defaults (m_c calibration) before the first request pays for it
+    app.state.service.defaults()
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Argument parser of ``kdmr``."""
+    parser = argparse.ArgumentParser(prog="kdmr", description="KDMR Tuner")
+    sub = parser.add_subparsers(dest="command", required=True)
+    serve = sub.add_parser("serve", help="start the REST API (and, later, the dashboard)")
+    serve.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1)")
+    serve.add_argument("--port", type=int, default=8000, help="port (default 8000)")
+    serve.add_argument("--data-dir", type=Path, default=Path("data"),
+                       help="folder of the run store (default ./data)")
+    serve.add_argument("--log-level", default="info",
+                       choices=["critical", "error", "warning", "info", "debug"])
+    serve.set_defaults(func=_serve)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Entry point of the ``kdmr`` console script."""
+    args = build_parser().parse_args(argv)
+    args.func(args)

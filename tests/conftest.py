@@ -1,0 +1,87 @@
+"""Shared fixtures: one BLAS thread (tiny matrices), the default plant, a live server."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from threadpoolctl import threadpool_limits
+
+from kdmr_core.defaults import default_plant
+from kdmr_core.plant import PlantParams
+
+threadpool_limits(limits=1)
+
+
+@pytest.fixture(scope="session")
+def plant() -> PlantParams:
+    """The default plant (arm-derived m_p, l; calibrated m_c)."""
+    return default_plant()
+
+
+def free_port() -> int:
+    """A TCP port nothing listens on right now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class LiveServer:
+    """A real ``kdmr serve`` subprocess."""
+
+    def __init__(self, data_dir: Path, *extra: str) -> None:
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.data_dir = data_dir
+        exe = Path(sys.executable).with_name("kdmr")
+        self.proc = subprocess.Popen(
+            [str(exe), "serve", "--port", str(self.port), "--data-dir", str(data_dir),
+             "--log-level", "warning", *extra],
+            env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},
+        )
+        self.wait_ready()
+
+    def wait_ready(self, timeout_s: float = 60.0) -> None:
+        """Poll /healthz until it answers."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"kdmr serve exited with {self.proc.returncode}")
+            try:
+                if httpx.get(f"{self.url}/healthz", timeout=1.0).status_code == 200:
+                    return
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.1)
+        raise TimeoutError("kdmr serve did not answer /healthz")
+
+    def stop(self) -> None:
+        """Terminate the process and wait for it."""
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+
+
+@pytest.fixture(scope="session")
+def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
+    """One ``kdmr serve`` for the whole session."""
+    server = LiveServer(tmp_path_factory.mktemp("data"))
+    yield server
+    server.stop()
+
+
+@pytest.fixture()
+def api(live_server: LiveServer) -> Iterator[httpx.Client]:
+    """An HTTP client of the live server."""
+    with httpx.Client(base_url=live_server.url, timeout=60.0) as client:
+        yield client

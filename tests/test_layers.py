@@ -1,0 +1,31 @@
+"""The core has no web or I/O dependencies; the code is ruff clean."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_core_imports_no_web_stack() -> None:
+    code = (
+        "import json, sys\n"
+        "import kdmr_core.run, kdmr_core.defaults, kdmr_core.scenario\n"
+        "print(json.dumps(sorted(sys.modules)))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=ROOT)
+    modules = set(json.loads(out.stdout))
+    for banned in ("fastapi", "starlette", "uvicorn", "viser", "server", "web", "httpx",
+                   "sqlite3"):
+        assert banned not in modules, banned
+
+
+def test_ruff_is_clean() -> None:
+    ruff = shutil.which("ruff") or str(Path(sys.executable).with_name("ruff"))
+    result = subprocess.run([ruff, "check", "."], capture_output=True, text=True, cwd=ROOT)
+    assert result.returncode == 0, result.stdout + result.stderr

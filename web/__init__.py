@@ -1,0 +1,1 @@
+"""KDMR Tuner dashboard (viser); built on the shared service, never on server/."""
