@@ -1,0 +1,413 @@
+"""Compiled twin of :mod:`kdmr_core.arm`, :mod:`kdmr_core.cct` and :mod:`kdmr_core.zmp`.
+
+The same algorithms in scalar loops for numba (``@njit(cache=True)``: a fresh process loads the
+machine code from the cache instead of compiling it). 3-vectors are tuples and every array is
+allocated once per run, so the inner loop allocates nothing. The readable reference path is the
+numpy one; ``tests/test_compiled.py`` holds the two together to 1e-9.
+
+Model arrays (from :func:`model_arrays`): ``axes`` (5,) int, ``off`` (5,3), ``mass`` (5,),
+``com`` (5,3), ``inert`` (5,3,3) (bodies as the dynamics see them, payload in body 5), ``tool``
+(3,), ``jm``, ``bm``, ``gear`` (5,). Controller array: :meth:`CctParams.as_array`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from kdmr_core.arm import ArmModel
+
+#: Blow-up bound: any |theta_dot| above this, or a non-finite number, ends the run [rad/s].
+QD_MAX = 1e3
+#: |det| of eq. (11)'s 3x3 system below which the arm counts as singular [m^3].
+SINGULAR_DET = 1e-9
+#: Why a run stopped early (kernel status codes).
+STATUS_OK, STATUS_BLOWUP, STATUS_SINGULAR = 0, 1, 2
+
+
+def model_arrays(model: ArmModel) -> tuple[np.ndarray, ...]:
+    """The model as contiguous arrays in the kernel's order."""
+    return (np.array(model.axes, dtype=np.int64), np.ascontiguousarray(model.offsets_m),
+            np.ascontiguousarray(model.body_masses_kg), np.ascontiguousarray(model.body_coms_m),
+            np.ascontiguousarray(model.body_inertias_kgm2), np.ascontiguousarray(model.tool_m),
+            np.ascontiguousarray(model.drive_inertia_kgm2),
+            np.ascontiguousarray(model.drive_damping_nms), np.ascontiguousarray(model.gear_ratio))
+
+
+@njit(cache=True)
+def _cross(a, b):  # noqa: ANN001, ANN202
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True)
+def _row(A, i):  # noqa: ANN001, ANN202
+    return (A[i, 0], A[i, 1], A[i, 2])
+
+
+@njit(cache=True)
+def _rot(R, i, v):  # noqa: ANN001, ANN202
+    """R[i] @ v."""
+    return (R[i, 0, 0] * v[0] + R[i, 0, 1] * v[1] + R[i, 0, 2] * v[2],
+            R[i, 1, 0] * v[0] + R[i, 1, 1] * v[1] + R[i, 1, 2] * v[2],
+            R[i, 2, 0] * v[0] + R[i, 2, 1] * v[1] + R[i, 2, 2] * v[2])
+
+
+@njit(cache=True)
+def frames(axes, off, inert, theta, R, o, z, Iw):  # noqa: ANN001, ANN201
+    """Joint frames in B: rotations R, origins o, axes z, and world inertias Iw = R I R^T."""
+    for i in range(5):
+        c, s = math.cos(theta[i]), math.sin(theta[i])
+        for r in range(3):
+            if i == 0:
+                o[i, r] = off[i, r]
+                p0 = 1.0 if r == 0 else 0.0
+                p1 = 1.0 if r == 1 else 0.0
+                p2 = 1.0 if r == 2 else 0.0
+            else:
+                p0, p1, p2 = R[i - 1, r, 0], R[i - 1, r, 1], R[i - 1, r, 2]
+                o[i, r] = o[i - 1, r] + p0 * off[i, 0] + p1 * off[i, 1] + p2 * off[i, 2]
+            if axes[i] == 0:
+                R[i, r, 0], R[i, r, 1], R[i, r, 2] = p0, c * p1 + s * p2, -s * p1 + c * p2
+            else:
+                R[i, r, 0], R[i, r, 1], R[i, r, 2] = c * p0 - s * p2, p1, s * p0 + c * p2
+            z[i, r] = R[i, r, axes[i]]
+        for a in range(3):
+            for b in range(3):
+                acc = 0.0
+                for k in range(3):
+                    for m in range(3):
+                        acc += R[i, a, k] * inert[i, k, m] * R[i, b, m]
+                Iw[i, a, b] = acc
+
+
+@njit(cache=True)
+def forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd):  # noqa: ANN001, ANN201
+    """Angular velocity/acceleration, origin and CoM accelerations of every body in B."""
+    wp = (0.0, 0.0, 0.0)
+    wdp = (0.0, 0.0, 0.0)
+    ap = (a0[0], a0[1], a0[2])
+    op = (0.0, 0.0, 0.0)
+    for i in range(5):
+        oi = _row(o, i)
+        r = (oi[0] - op[0], oi[1] - op[1], oi[2] - op[2])
+        t1 = _cross(wdp, r)
+        t2 = _cross(wp, _cross(wp, r))
+        a_o = (ap[0] + t1[0] + t2[0], ap[1] + t1[1] + t2[1], ap[2] + t1[2] + t2[2])
+        zq = (z[i, 0] * qd[i], z[i, 1] * qd[i], z[i, 2] * qd[i])
+        t3 = _cross(wp, zq)
+        wi = (wp[0] + zq[0], wp[1] + zq[1], wp[2] + zq[2])
+        wdi = (wdp[0] + z[i, 0] * qdd[i] + t3[0], wdp[1] + z[i, 1] * qdd[i] + t3[1],
+               wdp[2] + z[i, 2] * qdd[i] + t3[2])
+        rc = _rot(R, i, _row(com, i))
+        t4 = _cross(wdi, rc)
+        t5 = _cross(wi, _cross(wi, rc))
+        for k in range(3):
+            w[i, k], wd[i, k], ao[i, k] = wi[k], wdi[k], a_o[k]
+            c[i, k] = oi[k] + rc[k]
+            cdd[i, k] = a_o[k] + t4[k] + t5[k]
+        wp, wdp, ap, op = wi, wdi, a_o, oi
+
+
+@njit(cache=True)
+def rnea(mass, com, R, o, z, Iw, qd, qdd, a0, tau, w, wd, ao, c, cdd):  # noqa: ANN001, ANN201
+    """Recursive Newton-Euler: tau = M qdd + V + G for base-origin acceleration a0."""
+    forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd)
+    F = (0.0, 0.0, 0.0)
+    N = (0.0, 0.0, 0.0)
+    for i in range(4, -1, -1):
+        m = mass[i]
+        f = (m * cdd[i, 0], m * cdd[i, 1], m * cdd[i, 2])
+        wi = _row(w, i)
+        wdi = _row(wd, i)
+        Iw_w = (Iw[i, 0, 0] * wi[0] + Iw[i, 0, 1] * wi[1] + Iw[i, 0, 2] * wi[2],
+                Iw[i, 1, 0] * wi[0] + Iw[i, 1, 1] * wi[1] + Iw[i, 1, 2] * wi[2],
+                Iw[i, 2, 0] * wi[0] + Iw[i, 2, 1] * wi[1] + Iw[i, 2, 2] * wi[2])
+        gyro = _cross(wi, Iw_w)
+        rc = (c[i, 0] - o[i, 0], c[i, 1] - o[i, 1], c[i, 2] - o[i, 2])
+        t1 = _cross(rc, f)
+        if i < 4:
+            t2 = _cross((o[i + 1, 0] - o[i, 0], o[i + 1, 1] - o[i, 1], o[i + 1, 2] - o[i, 2]), F)
+        else:
+            t2 = (0.0, 0.0, 0.0)
+        N = (Iw[i, 0, 0] * wdi[0] + Iw[i, 0, 1] * wdi[1] + Iw[i, 0, 2] * wdi[2]
+             + gyro[0] + t1[0] + N[0] + t2[0],
+             Iw[i, 1, 0] * wdi[0] + Iw[i, 1, 1] * wdi[1] + Iw[i, 1, 2] * wdi[2]
+             + gyro[1] + t1[1] + N[1] + t2[1],
+             Iw[i, 2, 0] * wdi[0] + Iw[i, 2, 1] * wdi[1] + Iw[i, 2, 2] * wdi[2]
+             + gyro[2] + t1[2] + N[2] + t2[2])
+        F = (f[0] + F[0], f[1] + F[1], f[2] + F[2])
+        tau[i] = z[i, 0] * N[0] + z[i, 1] * N[1] + z[i, 2] * N[2]
+
+
+@njit(cache=True)
+def mass_matrix(mass, com, R, o, z, Iw, M, Jv):  # noqa: ANN001, ANN201
+    """M of eq. (4) from the body Jacobians: sum m Jv^T Jv + Jw^T I Jw (frames computed)."""
+    for j in range(5):
+        for k in range(5):
+            M[j, k] = 0.0
+    for i in range(5):
+        rc = _rot(R, i, _row(com, i))
+        ci = (o[i, 0] + rc[0], o[i, 1] + rc[1], o[i, 2] + rc[2])
+        for j in range(i + 1):
+            jv = _cross(_row(z, j), (ci[0] - o[j, 0], ci[1] - o[j, 1], ci[2] - o[j, 2]))
+            Jv[j, 0], Jv[j, 1], Jv[j, 2] = jv
+        for k in range(i + 1):
+            Iz = (Iw[i, 0, 0] * z[k, 0] + Iw[i, 0, 1] * z[k, 1] + Iw[i, 0, 2] * z[k, 2],
+                  Iw[i, 1, 0] * z[k, 0] + Iw[i, 1, 1] * z[k, 1] + Iw[i, 1, 2] * z[k, 2],
+                  Iw[i, 2, 0] * z[k, 0] + Iw[i, 2, 1] * z[k, 1] + Iw[i, 2, 2] * z[k, 2])
+            for j in range(k + 1):
+                M[j, k] += (mass[i] * (Jv[j, 0] * Jv[k, 0] + Jv[j, 1] * Jv[k, 1]
+                                       + Jv[j, 2] * Jv[k, 2])
+                            + z[j, 0] * Iz[0] + z[j, 1] * Iz[1] + z[j, 2] * Iz[2])
+    for j in range(5):
+        for k in range(j):
+            M[j, k] = M[k, j]
+
+
+@njit(cache=True)
+def solve_spd(A, b, x, L):  # noqa: ANN001, ANN201
+    """x = A^-1 b for symmetric positive definite A by Cholesky (L: n x n scratch)."""
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = math.sqrt(s) if i == j else s / L[j, j]
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@njit(cache=True)
+def solve3(A, b, x):  # noqa: ANN001, ANN201
+    """x = A^-1 b for 3x3 A by the adjugate; returns det(A) (x untouched if singular)."""
+    c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
+    c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
+    c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
+    det = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
+    if abs(det) < SINGULAR_DET:
+        return det
+    c10 = A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]
+    c11 = A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]
+    c12 = A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]
+    c20 = A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]
+    c21 = A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2]
+    c22 = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    x[0] = (c00 * b[0] + c10 * b[1] + c20 * b[2]) / det
+    x[1] = (c01 * b[0] + c11 * b[1] + c21 * b[2]) / det
+    x[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det
+    return det
+
+
+@njit(cache=True)
+def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
+    """Whole-system ZMP (p_x, p_y) into out[k] from a forward pass with a0 = a_base."""
+    num_x = 0.0
+    num_y = 0.0
+    den = m_c * g
+    for i in range(5):
+        wi = _row(w, i)
+        Iw_w = (Iw[i, 0, 0] * wi[0] + Iw[i, 0, 1] * wi[1] + Iw[i, 0, 2] * wi[2],
+                Iw[i, 1, 0] * wi[0] + Iw[i, 1, 1] * wi[1] + Iw[i, 1, 2] * wi[2],
+                Iw[i, 2, 0] * wi[0] + Iw[i, 2, 1] * wi[1] + Iw[i, 2, 2] * wi[2])
+        gyro = _cross(wi, Iw_w)
+        hx = Iw[i, 0, 0] * wd[i, 0] + Iw[i, 0, 1] * wd[i, 1] + Iw[i, 0, 2] * wd[i, 2] + gyro[0]
+        hy = Iw[i, 1, 0] * wd[i, 0] + Iw[i, 1, 1] * wd[i, 1] + Iw[i, 1, 2] * wd[i, 2] + gyro[1]
+        num_x -= hy
+        num_y += hx
+        if i == 0:  # link 1's mass is part of the cart
+            continue
+        m = mass[i]
+        gz = g + cdd[i, 2]
+        num_x += m * (c[i, 0] * gz - c[i, 2] * cdd[i, 0])
+        num_y += m * (c[i, 1] * gz - c[i, 2] * cdd[i, 1])
+        den += m * gz
+    out[k, 0] = num_x / den
+    out[k, 1] = num_y / den
+
+
+@njit(cache=True)
+def cct_control(tool, jm, bm, gear, ctl, theta, qd, M, V, G, R, o, z, w, wd, ao, a_cp_out,
+                xd, xd_dot, xd_ddot, D, J, Jc, rhs, qa, qdd_des, tau, volt):  # noqa: ANN001, ANN201
+    """CCT (joints 1..3) + tool-level PD (4, 5), as :func:`kdmr_core.cct.control`.
+
+    Needs the frames and, in w/wd/ao, the forward pass with qdd = 0 and a0 = 0 (V's RNEA),
+    which gives J' theta'. Writes the motor torques and voltages; returns
+    (det J_c, peak |demanded voltage|).
+    """
+    rt = _rot(R, 4, (tool[0], tool[1], tool[2]))
+    X = (o[4, 0] + rt[0], o[4, 1] + rt[1], o[4, 2] + rt[2])
+    for j in range(5):
+        col = _cross(_row(z, j), (X[0] - o[j, 0], X[1] - o[j, 1], X[2] - o[j, 2]))
+        J[0, j], J[1, j], J[2, j] = col
+    w4, wd4 = _row(w, 4), _row(wd, 4)
+    t1 = _cross(wd4, rt)
+    t2 = _cross(w4, _cross(w4, rt))
+    jdqd = (ao[4, 0] + t1[0] + t2[0], ao[4, 1] + t1[1] + t2[1], ao[4, 2] + t1[2] + t2[2])
+    e4 = -(theta[1] + theta[2]) - theta[3]
+    e4d = -(qd[1] + qd[2]) - qd[3]
+    e5 = -theta[0] - theta[4]
+    e5d = -qd[0] - qd[4]
+    aw4 = ctl[6] * e4 + ctl[8] * e4d
+    aw5 = ctl[7] * e5 + ctl[9] * e5d
+    for r in range(3):
+        xdot = 0.0
+        for j in range(5):
+            xdot += J[r, j] * qd[j]
+        a_cp_out[r] = (xd_ddot[r] + ctl[3 + r] * (xd_dot[r] - xdot)
+                       + ctl[r] * (xd[r] - X[r]))  # eq. (10)
+        Jc[r, 0] = J[r, 0] - J[r, 4]
+        Jc[r, 1] = J[r, 1] - J[r, 3]
+        Jc[r, 2] = J[r, 2] - J[r, 3]
+        rhs[r] = a_cp_out[r] - jdqd[r] - J[r, 3] * aw4 - J[r, 4] * aw5
+    det = solve3(Jc, rhs, qa)  # eq. (11)
+    if abs(det) < SINGULAR_DET:
+        return det, 0.0
+    qdd_des[0], qdd_des[1], qdd_des[2] = qa[0], qa[1], qa[2]
+    qdd_des[3] = -(qa[1] + qa[2]) + aw4
+    qdd_des[4] = -qa[0] + aw5
+    s_m, s_v, s_g, s_d = ctl[10], ctl[11], ctl[12], ctl[13]
+    peak = 0.0
+    for a in range(5):  # eq. (12) with the drive terms of eq. (17)
+        acc = s_v * V[a] + s_g * G[a] + s_d * (bm[a] * qd[a] + jm[a] * qdd_des[a])
+        for b in range(5):
+            acc += s_m * M[a, b] * qdd_des[b]
+        tau[a] = acc
+        k_v = ctl[14] / (gear[a] * ctl[15])
+        volt[a] = k_v * acc  # eq. (17)
+        peak = max(peak, abs(volt[a]))
+        if ctl[17] > 0.5 and abs(volt[a]) > ctl[16]:
+            volt[a] = math.copysign(ctl[16], volt[a])
+            tau[a] = volt[a] / k_v
+    return det, peak
+
+
+@njit(cache=True)
+def _plant_accel(mass, com, inert, axes, off, jm, bm, theta, qd, a0, tau_m, R, o, z, Iw, M,
+                 Jv, h, zero, w, wd, ao, c, cdd, D, rhs, L, qdd):  # noqa: ANN001, ANN201
+    """(M + Jm) qdd = tau_m - Bm qd - (V + G), with the frames recomputed at theta."""
+    frames(axes, off, inert, theta, R, o, z, Iw)
+    mass_matrix(mass, com, R, o, z, Iw, M, Jv)
+    rnea(mass, com, R, o, z, Iw, qd, zero, a0, h, w, wd, ao, c, cdd)
+    for a in range(5):
+        for b in range(5):
+            D[a, b] = M[a, b]
+        D[a, a] += jm[a]
+        rhs[a] = tau_m[a] - bm[a] * qd[a] - h[a]
+    solve_spd(D, rhs, qdd, L)
+
+
+@njit(cache=True)
+def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, stride,
+             a_base, xd, xd_dot, xd_ddot, theta0, qd0, out_theta, out_qd, out_tau, out_volt,
+             out_x, out_zmp, stats):  # noqa: ANN001, ANN201
+    """The arm under CCT on the moving base, RK4 with the torque held over each period.
+
+    Args are the model arrays, the controller array, g [m/s^2], m_c [kg], the control period
+    [s], the output stride, per-control-step base acceleration and desired end-effector
+    trajectory (n+1, 3), the initial state, and the outputs (every ``stride``-th step).
+    ``stats`` receives [peak |demanded V|, first step over the supply (or -1)].
+
+    Returns:
+        (status, step): STATUS_OK and n+1, or the failure code and the step it happened at.
+    """
+    n = a_base.shape[0] - 1
+    R, Iw = np.empty((5, 3, 3)), np.empty((5, 3, 3))
+    o, z = np.empty((5, 3)), np.empty((5, 3))
+    w, wd, ao, c, cdd = (np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3)),
+                         np.empty((5, 3)), np.empty((5, 3)))
+    M, D, L, Jv, J = (np.empty((5, 5)), np.empty((5, 5)), np.zeros((5, 5)), np.empty((5, 3)),
+                      np.empty((3, 5)))
+    V, G, h, zero, tau, volt, rhs = (np.empty(5), np.empty(5), np.empty(5), np.zeros(5),
+                                     np.empty(5), np.empty(5), np.empty(5))
+    theta, qd, qdd = theta0.copy(), qd0.copy(), np.empty(5)
+    ts, qs = np.empty(5), np.empty(5)
+    k1q, k2q, k3q, k4q = np.empty(5), np.empty(5), np.empty(5), np.empty(5)
+    k2d, k3d, k4d = np.empty(5), np.empty(5), np.empty(5)
+    a0, a_cp = np.empty(3), np.empty(3)
+    Jc, rhs3, qa, qdd_des = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(5)
+    stats[0], stats[1] = 0.0, -1.0
+    limit = ctl[16]
+    for k in range(n + 1):
+        frames(axes, off, inert, theta, R, o, z, Iw)
+        mass_matrix(mass, com, R, o, z, Iw, M, Jv)
+        a0[0], a0[1], a0[2] = a_base[k, 0], a_base[k, 1], a_base[k, 2] + g
+        rnea(mass, com, R, o, z, Iw, zero, zero, a0, G, w, wd, ao, c, cdd)
+        # V's forward pass (qdd = 0, a0 = 0) is needed by the controller for J' theta'
+        a0[:] = 0.0
+        rnea(mass, com, R, o, z, Iw, qd, zero, a0, V, w, wd, ao, c, cdd)
+        det, peak = cct_control(tool, jm, bm, gear, ctl, theta, qd, M, V, G, R, o, z, w, wd,
+                                ao, a_cp, xd[k], xd_dot[k], xd_ddot[k], D, J, Jc, rhs3, qa,
+                                qdd_des, tau, volt)
+        if abs(det) < SINGULAR_DET:
+            return STATUS_SINGULAR, k
+        if peak > stats[0]:
+            stats[0] = peak
+        if peak > limit and stats[1] < 0:
+            stats[1] = k
+        for a in range(5):
+            for b in range(5):
+                D[a, b] = M[a, b]
+            D[a, a] += jm[a]
+            rhs[a] = tau[a] - bm[a] * qd[a] - V[a] - G[a]
+        solve_spd(D, rhs, qdd, L)
+        ok = True
+        for a in range(5):
+            if not (math.isfinite(qdd[a]) and math.isfinite(theta[a])
+                    and abs(qd[a]) <= QD_MAX):
+                ok = False
+        if not ok:
+            return STATUS_BLOWUP, k
+        if k % stride == 0:
+            row = k // stride
+            for a in range(5):
+                out_theta[row, a] = theta[a]
+                out_qd[row, a] = qd[a]
+                out_tau[row, a] = tau[a] - jm[a] * qdd[a] - bm[a] * qd[a]
+                out_volt[row, a] = volt[a]
+            rt = _rot(R, 4, (tool[0], tool[1], tool[2]))
+            for r in range(3):
+                out_x[row, r] = o[4, r] + rt[r]
+            a0[0], a0[1], a0[2] = a_base[k, 0], a_base[k, 1], a_base[k, 2]
+            forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd)
+            zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out_zmp, row)
+        if k == n:
+            break
+        # RK4 over [t_k, t_k+1] with tau held (zero-order hold of the digital controller)
+        for a in range(5):
+            k1q[a] = qd[a]
+            ts[a] = theta[a] + 0.5 * dt * qd[a]
+            qs[a] = qd[a] + 0.5 * dt * qdd[a]
+            k2q[a] = qs[a]
+        a0[0] = 0.5 * (a_base[k, 0] + a_base[k + 1, 0])
+        a0[1] = 0.5 * (a_base[k, 1] + a_base[k + 1, 1])
+        a0[2] = 0.5 * (a_base[k, 2] + a_base[k + 1, 2]) + g
+        _plant_accel(mass, com, inert, axes, off, jm, bm, ts, qs, a0, tau, R, o, z, Iw, M,
+                     Jv, h, zero, w, wd, ao, c, cdd, D, rhs, L, k2d)
+        for a in range(5):
+            ts[a] = theta[a] + 0.5 * dt * k2q[a]
+            qs[a] = qd[a] + 0.5 * dt * k2d[a]
+            k3q[a] = qs[a]
+        _plant_accel(mass, com, inert, axes, off, jm, bm, ts, qs, a0, tau, R, o, z, Iw, M,
+                     Jv, h, zero, w, wd, ao, c, cdd, D, rhs, L, k3d)
+        for a in range(5):
+            ts[a] = theta[a] + dt * k3q[a]
+            qs[a] = qd[a] + dt * k3d[a]
+            k4q[a] = qs[a]
+        a0[0], a0[1], a0[2] = a_base[k + 1, 0], a_base[k + 1, 1], a_base[k + 1, 2] + g
+        _plant_accel(mass, com, inert, axes, off, jm, bm, ts, qs, a0, tau, R, o, z, Iw, M,
+                     Jv, h, zero, w, wd, ao, c, cdd, D, rhs, L, k4d)
+        for a in range(5):
+            theta[a] += dt / 6.0 * (k1q[a] + 2.0 * k2q[a] + 2.0 * k3q[a] + k4q[a])
+            qd[a] += dt / 6.0 * (qdd[a] + 2.0 * k2d[a] + 2.0 * k3d[a] + k4d[a])
+    return STATUS_OK, n + 1

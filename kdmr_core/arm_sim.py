@@ -1,0 +1,208 @@
+"""The arm in the loop: pendulum motion -> end-effector trajectory -> CCT on the moving base.
+
+The pitch and roll closed loops give the platform's acceleration (a_x, a_y) and the pendulum
+angles (phi_y, phi_x). The arm's centre of mass is made to follow the pendulum mass
+(docs/model.md, section 9): ``dc = h (phi_y, -phi_x, 0)`` with h the nominal CoM height
+(roll: positive phi_x tilts toward -y). That CoM displacement is mapped to the end-effector
+through the Jacobians at the nominal posture with the wrist holding the tool level,
+``dX = T dc``, ``T = J_X C (J_c C)^-1`` where C maps theta1..3 to all five joints
+(theta4 = -(theta2 + theta3), theta5 = -theta1). Velocities and accelerations follow from
+phi_dot and phi_ddot = (A x + B u)_3 of the linear model.
+
+The arm starts at rest at the level-tool posture of X_d(0) (with a matched model that is an
+equilibrium: the computed torque carries the gravity load) and is integrated by RK4 at the control period with
+the controller's torque held over each period; the base acceleration is interpolated linearly
+inside a period. Both paths, :func:`simulate_reference` (numpy) and the compiled kernel, do this.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kdmr_core import arm_kernel
+from kdmr_core.arm import ArmModel
+from kdmr_core.cct import LEVEL_TOOL, CctParams, control, joint_acceleration
+from kdmr_core.zmp import zmp_m
+
+
+
+@dataclass(frozen=True)
+class ArmInputs:
+    """What the arm loop is driven by, on the control grid (n + 1 samples).
+
+    Attributes:
+        dt_s: control period [s].
+        a_base_mps2: (n+1, 3) platform acceleration (a_x, a_y, 0).
+        x_d_m, x_d_dot_mps, x_d_ddot_mps2: (n+1, 3) desired end-effector trajectory in B.
+        theta0_rad: (5,) initial joint angles (at rest).
+    """
+
+    dt_s: float
+    a_base_mps2: np.ndarray
+    x_d_m: np.ndarray
+    x_d_dot_mps: np.ndarray
+    x_d_ddot_mps2: np.ndarray
+    theta0_rad: np.ndarray
+
+
+@dataclass(frozen=True)
+class ArmTrace:
+    """Raw loop output at the output samples; rows past ``valid`` hold the last valid one.
+
+    Attributes:
+        theta_rad, theta_dot_radps, tau_nm, voltage_v: (m, 5) joint angles, rates, link-side
+            joint torques (eq. (4)'s tau) and motor voltages (eq. (17), as applied).
+        x_m: (m, 3) end-effector position in B; zmp_m: (m, 2) whole-system ZMP.
+        status: 0 ok, 1 blow-up, 2 singular Jacobian; fail_step: control step it happened.
+        peak_demand_v: largest |voltage| the controller asked for (before any clipping).
+        over_limit_step: first control step whose demand exceeded the supply, or -1.
+        valid: number of valid output rows.
+    """
+
+    theta_rad: np.ndarray
+    theta_dot_radps: np.ndarray
+    tau_nm: np.ndarray
+    voltage_v: np.ndarray
+    x_m: np.ndarray
+    zmp_m: np.ndarray
+    status: int
+    fail_step: int
+    peak_demand_v: float
+    over_limit_step: int
+    valid: int
+
+
+def com_jacobian(model: ArmModel, theta: np.ndarray) -> np.ndarray:
+    """3x5 Jacobian of the CoM of links 2..5 + payload (the pendulum's mass)."""
+    masses = model.body_masses_kg[1:]
+    J = sum(m * model.point_jacobian(theta, i, model.body_coms_m[i])
+            for m, i in zip(masses, range(1, 5), strict=True))
+    return J / masses.sum()
+
+
+def com_to_tool_map(model: ArmModel) -> np.ndarray:
+    """T = J_X C (J_c C)^-1 at the nominal posture: end-effector shift per CoM shift."""
+    q = np.asarray(model.theta_nominal_rad)
+    return model.jacobian(q) @ LEVEL_TOOL @ np.linalg.inv(com_jacobian(model, q) @ LEVEL_TOOL)
+
+
+def desired_trajectory(model: ArmModel, phi_y: np.ndarray, phi_x: np.ndarray,
+                       derivs_y: tuple[np.ndarray, np.ndarray],
+                       derivs_x: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, ...]:
+    """X_d, X_d', X_d'' (n, 3) from the pendulum angles and their first two derivatives."""
+    q = np.asarray(model.theta_nominal_rad)
+    h = model.com(q)[2]
+    T = com_to_tool_map(model)
+    x0 = model.forward_kinematics(q)
+
+    def dc(py: np.ndarray, px: np.ndarray) -> np.ndarray:
+        return h * np.stack([py, -px, np.zeros_like(py)], axis=1)
+
+    return (x0 + dc(phi_y, phi_x) @ T.T, dc(derivs_y[0], derivs_x[0]) @ T.T,
+            dc(derivs_y[1], derivs_x[1]) @ T.T)
+
+
+def level_tool_ik(model: ArmModel, x_m: np.ndarray) -> np.ndarray:
+    """Joint angles (n, 5) that put the end-effector at ``x_m`` (n, 3) with the tool level.
+
+    With theta2 + theta3 + theta4 = 0 and theta5 = -theta1 the tool axis is B's x axis whatever
+    theta1 is, so the wrist is W = X - (l4 + l5) e_x; theta1 turns the arm's plane to W and
+    theta2, theta3 are the elbow-forward solution of the planar two-link arm. Out-of-reach
+    points are clipped to the stretched arm (the CCT then reports what happens).
+    """
+    x = np.atleast_2d(np.asarray(x_m, dtype=float))
+    l2, l3 = model.offsets_m[2][2], model.offsets_m[3][2]
+    w = x - np.array([model.offsets_m[4][0] + model.tool_m[0], 0.0, 0.0])
+    t1 = np.arctan2(-w[:, 1], w[:, 2])
+    up = np.hypot(w[:, 1], w[:, 2])
+    c3 = np.clip((w[:, 0] ** 2 + up**2 - l2**2 - l3**2) / (2 * l2 * l3), -1.0, 1.0)
+    t3 = -np.arccos(c3)
+    t2 = np.arctan2(w[:, 0], up) - np.arctan2(l3 * np.sin(t3), l2 + l3 * np.cos(t3))
+    return np.stack([t1, t2, t3, -(t2 + t3), -t1], axis=1)
+
+
+def _hold_tail(trace: dict[str, np.ndarray], valid: int) -> None:
+    for a in trace.values():
+        if 0 < valid < len(a):
+            a[valid:] = a[valid - 1]
+        elif valid == 0:
+            a[:] = 0.0
+
+
+def simulate_reference(model: ArmModel, params: CctParams, g_mps2: float,
+                       cart_mass_kg: float, inputs: ArmInputs, stride: int = 1) -> ArmTrace:
+    """The arm loop in plain numpy, step by step (slow; the readable reference)."""
+    n = len(inputs.a_base_mps2) - 1
+    m = n // stride + 1
+    out = {k: np.zeros((m, s)) for k, s in (("theta", 5), ("qd", 5), ("tau", 5), ("volt", 5),
+                                            ("x", 3), ("zmp", 2))}
+    theta, qd = np.array(inputs.theta0_rad, float), np.zeros(5)
+    dt, a = inputs.dt_s, inputs.a_base_mps2
+    status, fail, peak, over, valid = 0, n + 1, 0.0, -1, m
+    for k in range(n + 1):
+        ctl = control(model, params, g_mps2, theta, qd, a[k], inputs.x_d_m[k],
+                      inputs.x_d_dot_mps[k], inputs.x_d_ddot_mps2[k])
+        if ctl.singular:
+            status, fail = arm_kernel.STATUS_SINGULAR, k
+            break
+        demand = ctl.peak_demand_v
+        peak = max(peak, demand)
+        if demand > params.supply_v and over < 0:
+            over = k
+        tau = ctl.tau_motor_nm
+        qdd = joint_acceleration(model, g_mps2, theta, qd, tau, a[k])
+        if not (np.all(np.isfinite(qdd)) and np.all(np.isfinite(theta))
+                and np.all(np.abs(qd) <= arm_kernel.QD_MAX)):
+            status, fail = arm_kernel.STATUS_BLOWUP, k
+            break
+        if k % stride == 0:
+            row = k // stride
+            out["theta"][row], out["qd"][row] = theta, qd
+            out["tau"][row] = tau - model.drive_inertia_kgm2 * qdd - model.drive_damping_nms * qd
+            out["volt"][row] = ctl.voltage_v
+            out["x"][row] = model.forward_kinematics(theta)
+            out["zmp"][row] = zmp_m(model, g_mps2, cart_mass_kg, theta, qd, qdd, a[k])
+        if k == n:
+            break
+        a_mid = 0.5 * (a[k] + a[k + 1])
+
+        def f(q: np.ndarray, v: np.ndarray, acc: np.ndarray,
+              tau: np.ndarray = tau) -> np.ndarray:
+            return joint_acceleration(model, g_mps2, q, v, tau, acc)
+
+        k2q = qd + 0.5 * dt * qdd
+        k2d = f(theta + 0.5 * dt * qd, k2q, a_mid)
+        k3q = qd + 0.5 * dt * k2d
+        k3d = f(theta + 0.5 * dt * k2q, k3q, a_mid)
+        k4q = qd + dt * k3d
+        k4d = f(theta + dt * k3q, k4q, a[k + 1])
+        theta = theta + dt / 6 * (qd + 2 * k2q + 2 * k3q + k4q)
+        qd = qd + dt / 6 * (qdd + 2 * k2d + 2 * k3d + k4d)
+    if status:
+        valid = (fail - 1) // stride + 1 if fail > 0 else 0
+    _hold_tail(out, valid)
+    return ArmTrace(out["theta"], out["qd"], out["tau"], out["volt"], out["x"], out["zmp"],
+                    status, fail, peak, over, valid)
+
+
+def simulate_compiled(model: ArmModel, params: CctParams, g_mps2: float,
+                      cart_mass_kg: float, inputs: ArmInputs, stride: int = 1) -> ArmTrace:
+    """The same loop through the numba kernel."""
+    n = len(inputs.a_base_mps2) - 1
+    m = n // stride + 1
+    out = {k: np.zeros((m, s)) for k, s in (("theta", 5), ("qd", 5), ("tau", 5), ("volt", 5),
+                                            ("x", 3), ("zmp", 2))}
+    stats = np.zeros(2)
+    c = np.ascontiguousarray
+    status, fail = arm_kernel.simulate(
+        *arm_kernel.model_arrays(model), params.as_array(), float(g_mps2), float(cart_mass_kg),
+        float(inputs.dt_s), int(stride), c(inputs.a_base_mps2), c(inputs.x_d_m),
+        c(inputs.x_d_dot_mps), c(inputs.x_d_ddot_mps2), c(inputs.theta0_rad, dtype=float),
+        np.zeros(5), out["theta"], out["qd"], out["tau"], out["volt"], out["x"], out["zmp"],
+        stats)
+    valid = m if status == 0 else ((fail - 1) // stride + 1 if fail > 0 else 0)
+    _hold_tail(out, valid)
+    return ArmTrace(out["theta"], out["qd"], out["tau"], out["volt"], out["x"], out["zmp"],
+                    int(status), int(fail), float(stats[0]), int(stats[1]), valid)
