@@ -6,7 +6,8 @@ allocated once per run, so the inner loop allocates nothing. The readable refere
 numpy one; ``tests/test_compiled.py`` holds the two together to 1e-9.
 
 Model arrays (from :func:`model_arrays`): ``axes`` (5,) int, ``off`` (5,3), ``mass`` (5,),
-``com`` (5,3), ``inert`` (5,3,3) (bodies as the dynamics see them, payload in body 5), ``tool``
+``com`` (5,3), ``inert`` (5,3) principal inertias (bodies as the dynamics see them, payload
+in body 5), ``tool``
 (3,), ``jm``, ``bm``, ``gear`` (5,). Controller array: :meth:`CctParams.as_array`.
 """
 
@@ -28,25 +29,33 @@ STATUS_OK, STATUS_BLOWUP, STATUS_SINGULAR = 0, 1, 2
 
 
 def model_arrays(model: ArmModel) -> tuple[np.ndarray, ...]:
-    """The model as contiguous arrays in the kernel's order."""
+    """The model as contiguous arrays in the kernel's order.
+
+    Raises:
+        ValueError: a body inertia is not diagonal in its joint frame.
+    """
+    inertia = np.asarray(model.body_inertias_kgm2)
+    diag = np.array([np.diag(i) for i in inertia])
+    if np.abs(inertia - np.array([np.diag(d) for d in diag])).max() > 1e-15:
+        raise ValueError("the compiled kernel needs inertias diagonal in the joint frames")
     return (np.array(model.axes, dtype=np.int64), np.ascontiguousarray(model.offsets_m),
             np.ascontiguousarray(model.body_masses_kg), np.ascontiguousarray(model.body_coms_m),
-            np.ascontiguousarray(model.body_inertias_kgm2), np.ascontiguousarray(model.tool_m),
+            np.ascontiguousarray(diag), np.ascontiguousarray(model.tool_m),
             np.ascontiguousarray(model.drive_inertia_kgm2),
             np.ascontiguousarray(model.drive_damping_nms), np.ascontiguousarray(model.gear_ratio))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cross(a, b):  # noqa: ANN001, ANN202
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _row(A, i):  # noqa: ANN001, ANN202
     return (A[i, 0], A[i, 1], A[i, 2])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rot(R, i, v):  # noqa: ANN001, ANN202
     """R[i] @ v."""
     return (R[i, 0, 0] * v[0] + R[i, 0, 1] * v[1] + R[i, 0, 2] * v[2],
@@ -56,7 +65,11 @@ def _rot(R, i, v):  # noqa: ANN001, ANN202
 
 @njit(cache=True)
 def frames(axes, off, inert, theta, R, o, z, Iw):  # noqa: ANN001, ANN201
-    """Joint frames in B: rotations R, origins o, axes z, and world inertias Iw = R I R^T."""
+    """Joint frames in B: rotations R, origins o, axes z, and world inertias Iw = R I R^T.
+
+    ``inert`` holds each body's principal inertias (5, 3): the tensors are diagonal in the
+    joint frames (checked by :func:`model_arrays`).
+    """
     for i in range(5):
         c, s = math.cos(theta[i]), math.sin(theta[i])
         for r in range(3):
@@ -74,12 +87,11 @@ def frames(axes, off, inert, theta, R, o, z, Iw):  # noqa: ANN001, ANN201
                 R[i, r, 0], R[i, r, 1], R[i, r, 2] = c * p0 - s * p2, p1, s * p0 + c * p2
             z[i, r] = R[i, r, axes[i]]
         for a in range(3):
-            for b in range(3):
-                acc = 0.0
-                for k in range(3):
-                    for m in range(3):
-                        acc += R[i, a, k] * inert[i, k, m] * R[i, b, m]
+            for b in range(a, 3):
+                acc = (R[i, a, 0] * inert[i, 0] * R[i, b, 0] + R[i, a, 1] * inert[i, 1] * R[i, b, 1]
+                       + R[i, a, 2] * inert[i, 2] * R[i, b, 2])
                 Iw[i, a, b] = acc
+                Iw[i, b, a] = acc
 
 
 @njit(cache=True)
@@ -237,23 +249,18 @@ def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True)
-def cct_control(tool, jm, bm, gear, ctl, theta, qd, M, V, G, R, o, z, w, wd, ao, a_cp_out,
-                xd, xd_dot, xd_ddot, D, J, Jc, rhs, qa, qdd_des, tau, volt):  # noqa: ANN001, ANN201
+def cct_control(tool, jm, bm, gear, ctl, theta, qd, M, bias_hat, jdqd, R, o, z, a_cp_out,
+                xd, xd_dot, xd_ddot, J, Jc, rhs, qa, qdd_des, tau, volt):  # noqa: ANN001, ANN201
     """CCT (joints 1..3) + tool-level PD (4, 5), as :func:`kdmr_core.cct.control`.
 
-    Needs the frames and, in w/wd/ao, the forward pass with qdd = 0 and a0 = 0 (V's RNEA),
-    which gives J' theta'. Writes the motor torques and voltages; returns
-    (det J_c, peak |demanded voltage|).
+    Needs the frames, M, the model's bias ``s_V V + s_G G`` and J' theta'. Writes the motor
+    torques and voltages; returns (det J_c, peak |demanded voltage|).
     """
     rt = _rot(R, 4, (tool[0], tool[1], tool[2]))
     X = (o[4, 0] + rt[0], o[4, 1] + rt[1], o[4, 2] + rt[2])
     for j in range(5):
         col = _cross(_row(z, j), (X[0] - o[j, 0], X[1] - o[j, 1], X[2] - o[j, 2]))
         J[0, j], J[1, j], J[2, j] = col
-    w4, wd4 = _row(w, 4), _row(wd, 4)
-    t1 = _cross(wd4, rt)
-    t2 = _cross(w4, _cross(w4, rt))
-    jdqd = (ao[4, 0] + t1[0] + t2[0], ao[4, 1] + t1[1] + t2[1], ao[4, 2] + t1[2] + t2[2])
     e4 = -(theta[1] + theta[2]) - theta[3]
     e4d = -(qd[1] + qd[2]) - qd[3]
     e5 = -theta[0] - theta[4]
@@ -276,10 +283,10 @@ def cct_control(tool, jm, bm, gear, ctl, theta, qd, M, V, G, R, o, z, w, wd, ao,
     qdd_des[0], qdd_des[1], qdd_des[2] = qa[0], qa[1], qa[2]
     qdd_des[3] = -(qa[1] + qa[2]) + aw4
     qdd_des[4] = -qa[0] + aw5
-    s_m, s_v, s_g, s_d = ctl[10], ctl[11], ctl[12], ctl[13]
+    s_m, s_d = ctl[10], ctl[13]
     peak = 0.0
     for a in range(5):  # eq. (12) with the drive terms of eq. (17)
-        acc = s_v * V[a] + s_g * G[a] + s_d * (bm[a] * qd[a] + jm[a] * qdd_des[a])
+        acc = bias_hat[a] + s_d * (bm[a] * qd[a] + jm[a] * qdd_des[a])
         for b in range(5):
             acc += s_m * M[a, b] * qdd_des[b]
         tau[a] = acc
@@ -293,25 +300,10 @@ def cct_control(tool, jm, bm, gear, ctl, theta, qd, M, V, G, R, o, z, w, wd, ao,
 
 
 @njit(cache=True)
-def _plant_accel(mass, com, inert, axes, off, jm, bm, theta, qd, a0, tau_m, R, o, z, Iw, M,
-                 Jv, h, zero, w, wd, ao, c, cdd, D, rhs, L, qdd):  # noqa: ANN001, ANN201
-    """(M + Jm) qdd = tau_m - Bm qd - (V + G), with the frames recomputed at theta."""
-    frames(axes, off, inert, theta, R, o, z, Iw)
-    mass_matrix(mass, com, R, o, z, Iw, M, Jv)
-    rnea(mass, com, R, o, z, Iw, qd, zero, a0, h, w, wd, ao, c, cdd)
-    for a in range(5):
-        for b in range(5):
-            D[a, b] = M[a, b]
-        D[a, a] += jm[a]
-        rhs[a] = tau_m[a] - bm[a] * qd[a] - h[a]
-    solve_spd(D, rhs, qdd, L)
-
-
-@njit(cache=True)
 def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, stride,
              a_base, xd, xd_dot, xd_ddot, theta0, qd0, out_theta, out_qd, out_tau, out_volt,
              out_x, out_zmp, stats):  # noqa: ANN001, ANN201
-    """The arm under CCT on the moving base, RK4 with the torque held over each period.
+    """The arm under CCT on the moving base, as :func:`kdmr_core.arm_sim.simulate_reference`.
 
     Args are the model arrays, the controller array, g [m/s^2], m_c [kg], the control period
     [s], the output stride, per-control-step base acceleration and desired end-effector
@@ -328,38 +320,46 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
                          np.empty((5, 3)), np.empty((5, 3)))
     M, D, L, Jv, J = (np.empty((5, 5)), np.empty((5, 5)), np.zeros((5, 5)), np.empty((5, 3)),
                       np.empty((3, 5)))
-    V, G, h, zero, tau, volt, rhs = (np.empty(5), np.empty(5), np.empty(5), np.zeros(5),
-                                     np.empty(5), np.empty(5), np.empty(5))
+    G, h, zero, tau, volt, rhs, bias_hat = (np.empty(5), np.empty(5), np.zeros(5), np.empty(5),
+                                            np.empty(5), np.empty(5), np.empty(5))
     theta, qd, qdd = theta0.copy(), qd0.copy(), np.empty(5)
-    ts, qs = np.empty(5), np.empty(5)
-    k1q, k2q, k3q, k4q = np.empty(5), np.empty(5), np.empty(5), np.empty(5)
-    k2d, k3d, k4d = np.empty(5), np.empty(5), np.empty(5)
     a0, a_cp = np.empty(3), np.empty(3)
     Jc, rhs3, qa, qdd_des = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(5)
     stats[0], stats[1] = 0.0, -1.0
     limit = ctl[16]
+    s_v, s_g = ctl[11], ctl[12]
     for k in range(n + 1):
         frames(axes, off, inert, theta, R, o, z, Iw)
         mass_matrix(mass, com, R, o, z, Iw, M, Jv)
         a0[0], a0[1], a0[2] = a_base[k, 0], a_base[k, 1], a_base[k, 2] + g
-        rnea(mass, com, R, o, z, Iw, zero, zero, a0, G, w, wd, ao, c, cdd)
-        # V's forward pass (qdd = 0, a0 = 0) is needed by the controller for J' theta'
-        a0[:] = 0.0
-        rnea(mass, com, R, o, z, Iw, qd, zero, a0, V, w, wd, ao, c, cdd)
-        det, peak = cct_control(tool, jm, bm, gear, ctl, theta, qd, M, V, G, R, o, z, w, wd,
-                                ao, a_cp, xd[k], xd_dot[k], xd_ddot[k], D, J, Jc, rhs3, qa,
-                                qdd_des, tau, volt)
+        rnea(mass, com, R, o, z, Iw, qd, zero, a0, h, w, wd, ao, c, cdd)  # V + G
+        # J' theta' is the end-effector's acceleration in that pass less the uniform a0
+        rt = _rot(R, 4, (tool[0], tool[1], tool[2]))
+        t1 = _cross(_row(wd, 4), rt)
+        t2 = _cross(_row(w, 4), _cross(_row(w, 4), rt))
+        jdqd = (ao[4, 0] + t1[0] + t2[0] - a0[0], ao[4, 1] + t1[1] + t2[1] - a0[1],
+                ao[4, 2] + t1[2] + t2[2] - a0[2])
+        if s_v == s_g:
+            for a in range(5):
+                bias_hat[a] = s_v * h[a]
+        else:
+            rnea(mass, com, R, o, z, Iw, zero, zero, a0, G, w, wd, ao, c, cdd)
+            for a in range(5):
+                bias_hat[a] = s_v * (h[a] - G[a]) + s_g * G[a]
+        det, peak = cct_control(tool, jm, bm, gear, ctl, theta, qd, M, bias_hat, jdqd, R, o, z,
+                                a_cp, xd[k], xd_dot[k], xd_ddot[k], J, Jc, rhs3, qa, qdd_des,
+                                tau, volt)
         if abs(det) < SINGULAR_DET:
             return STATUS_SINGULAR, k
         if peak > stats[0]:
             stats[0] = peak
         if peak > limit and stats[1] < 0:
             stats[1] = k
-        for a in range(5):
+        for a in range(5):  # the plant: (M + Jm) qdd = tau_m - Bm qd - (V + G)
             for b in range(5):
                 D[a, b] = M[a, b]
             D[a, a] += jm[a]
-            rhs[a] = tau[a] - bm[a] * qd[a] - V[a] - G[a]
+            rhs[a] = tau[a] - bm[a] * qd[a] - h[a]
         solve_spd(D, rhs, qdd, L)
         ok = True
         for a in range(5):
@@ -375,39 +375,13 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
                 out_qd[row, a] = qd[a]
                 out_tau[row, a] = tau[a] - jm[a] * qdd[a] - bm[a] * qd[a]
                 out_volt[row, a] = volt[a]
-            rt = _rot(R, 4, (tool[0], tool[1], tool[2]))
             for r in range(3):
                 out_x[row, r] = o[4, r] + rt[r]
             a0[0], a0[1], a0[2] = a_base[k, 0], a_base[k, 1], a_base[k, 2]
             forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd)
             zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out_zmp, row)
-        if k == n:
-            break
-        # RK4 over [t_k, t_k+1] with tau held (zero-order hold of the digital controller)
+        # semi-implicit Euler over the control period, torque held
         for a in range(5):
-            k1q[a] = qd[a]
-            ts[a] = theta[a] + 0.5 * dt * qd[a]
-            qs[a] = qd[a] + 0.5 * dt * qdd[a]
-            k2q[a] = qs[a]
-        a0[0] = 0.5 * (a_base[k, 0] + a_base[k + 1, 0])
-        a0[1] = 0.5 * (a_base[k, 1] + a_base[k + 1, 1])
-        a0[2] = 0.5 * (a_base[k, 2] + a_base[k + 1, 2]) + g
-        _plant_accel(mass, com, inert, axes, off, jm, bm, ts, qs, a0, tau, R, o, z, Iw, M,
-                     Jv, h, zero, w, wd, ao, c, cdd, D, rhs, L, k2d)
-        for a in range(5):
-            ts[a] = theta[a] + 0.5 * dt * k2q[a]
-            qs[a] = qd[a] + 0.5 * dt * k2d[a]
-            k3q[a] = qs[a]
-        _plant_accel(mass, com, inert, axes, off, jm, bm, ts, qs, a0, tau, R, o, z, Iw, M,
-                     Jv, h, zero, w, wd, ao, c, cdd, D, rhs, L, k3d)
-        for a in range(5):
-            ts[a] = theta[a] + dt * k3q[a]
-            qs[a] = qd[a] + dt * k3d[a]
-            k4q[a] = qs[a]
-        a0[0], a0[1], a0[2] = a_base[k + 1, 0], a_base[k + 1, 1], a_base[k + 1, 2] + g
-        _plant_accel(mass, com, inert, axes, off, jm, bm, ts, qs, a0, tau, R, o, z, Iw, M,
-                     Jv, h, zero, w, wd, ao, c, cdd, D, rhs, L, k4d)
-        for a in range(5):
-            theta[a] += dt / 6.0 * (k1q[a] + 2.0 * k2q[a] + 2.0 * k3q[a] + k4q[a])
-            qd[a] += dt / 6.0 * (qdd[a] + 2.0 * k2d[a] + 2.0 * k3d[a] + k4d[a])
+            qd[a] += dt * qdd[a]
+            theta[a] += dt * qd[a]
     return STATUS_OK, n + 1

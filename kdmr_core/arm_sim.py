@@ -10,9 +10,9 @@ through the Jacobians at the nominal posture with the wrist holding the tool lev
 phi_dot and phi_ddot = (A x + B u)_3 of the linear model.
 
 The arm starts at rest at the level-tool posture of X_d(0) (with a matched model that is an
-equilibrium: the computed torque carries the gravity load) and is integrated by RK4 at the control period with
-the controller's torque held over each period; the base acceleration is interpolated linearly
-inside a period. Both paths, :func:`simulate_reference` (numpy) and the compiled kernel, do this.
+equilibrium: the computed torque carries the gravity load) and is integrated at the control period with
+the controller's torque held over each period by semi-implicit (symplectic) Euler: one
+dynamics evaluation per period, shared with the controller (docs/model.md, section 9). Both paths, :func:`simulate_reference` (numpy) and the compiled kernel, do this.
 """
 
 from __future__ import annotations
@@ -164,22 +164,8 @@ def simulate_reference(model: ArmModel, params: CctParams, g_mps2: float,
             out["volt"][row] = ctl.voltage_v
             out["x"][row] = model.forward_kinematics(theta)
             out["zmp"][row] = zmp_m(model, g_mps2, cart_mass_kg, theta, qd, qdd, a[k])
-        if k == n:
-            break
-        a_mid = 0.5 * (a[k] + a[k + 1])
-
-        def f(q: np.ndarray, v: np.ndarray, acc: np.ndarray,
-              tau: np.ndarray = tau) -> np.ndarray:
-            return joint_acceleration(model, g_mps2, q, v, tau, acc)
-
-        k2q = qd + 0.5 * dt * qdd
-        k2d = f(theta + 0.5 * dt * qd, k2q, a_mid)
-        k3q = qd + 0.5 * dt * k2d
-        k3d = f(theta + 0.5 * dt * k2q, k3q, a_mid)
-        k4q = qd + dt * k3d
-        k4d = f(theta + dt * k3q, k4q, a[k + 1])
-        theta = theta + dt / 6 * (qd + 2 * k2q + 2 * k3q + k4q)
-        qd = qd + dt / 6 * (qdd + 2 * k2d + 2 * k3d + k4d)
+        qd = qd + dt * qdd  # semi-implicit Euler, torque held over the period
+        theta = theta + dt * qd
     if status:
         valid = (fail - 1) // stride + 1 if fail > 0 else 0
     _hold_tail(out, valid)
