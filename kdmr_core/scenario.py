@@ -65,6 +65,53 @@ class AxisIn(BaseModel):
     v_des: Command | None = None
 
 
+def _bounded(lo: float, hi: float, description: str, strict_lo: bool = False) -> Any:
+    bounds = {"gt": lo} if strict_lo else {"ge": lo}
+    return Field(default=None, le=hi, allow_inf_nan=False, description=description, **bounds)
+
+
+class ArmIn(BaseModel):
+    """The arm in the loop: CCT and wrist gains, model mismatch, motors, control rate.
+
+    Any field left out takes the default (docs/model.md, sections 6-9).
+    """
+
+    model_config = _STRICT
+    kp_x: float | None = _bounded(0, limits.CCT_KP_MAX, "CCT position gain, x [1/s^2]", True)
+    kp_y: float | None = _bounded(0, limits.CCT_KP_MAX, "CCT position gain, y [1/s^2]", True)
+    kp_z: float | None = _bounded(0, limits.CCT_KP_MAX, "CCT position gain, z [1/s^2]", True)
+    kv_x: float | None = _bounded(0, limits.CCT_KV_MAX, "CCT velocity gain, x [1/s]")
+    kv_y: float | None = _bounded(0, limits.CCT_KV_MAX, "CCT velocity gain, y [1/s]")
+    kv_z: float | None = _bounded(0, limits.CCT_KV_MAX, "CCT velocity gain, z [1/s]")
+    kp_wrist_pitch: float | None = _bounded(
+        0, limits.CCT_KP_MAX, "tool-level PD position gain, joint 4 [1/s^2]", True)
+    kp_wrist_roll: float | None = _bounded(
+        0, limits.CCT_KP_MAX, "tool-level PD position gain, joint 5 [1/s^2]", True)
+    kv_wrist_pitch: float | None = _bounded(
+        0, limits.CCT_KV_MAX, "tool-level PD velocity gain, joint 4 [1/s]")
+    kv_wrist_roll: float | None = _bounded(
+        0, limits.CCT_KV_MAX, "tool-level PD velocity gain, joint 5 [1/s]")
+    mismatch_m: float | None = _bounded(
+        0, limits.MISMATCH_MAX, "controller's M^ = this x M (1 = matched) [-]", True)
+    mismatch_v: float | None = _bounded(
+        0, limits.MISMATCH_MAX, "controller's V^ = this x V [-]")
+    mismatch_g: float | None = _bounded(
+        0, limits.MISMATCH_MAX, "controller's G^ = this x G [-]")
+    mismatch_drive: float | None = _bounded(
+        0, limits.MISMATCH_MAX, "controller's Jm, Bm = this x Table 1's [-]", True)
+    motor_resistance_ohm: float | None = _bounded(
+        0, limits.RESISTANCE_MAX_OHM, "motor terminal resistance Rm, eq. (17) [ohm]", True)
+    motor_torque_constant_nmpa: float | None = _bounded(
+        0, limits.TORQUE_CONSTANT_MAX_NMPA, "motor torque constant K_T, eq. (17) [N m/A]",
+        True)
+    supply_v: float | None = _bounded(0, limits.SUPPLY_MAX_V, "supply voltage limit [V]", True)
+    saturate: bool | None = Field(
+        default=None, description="clip the voltages at the supply (else only flag them)")
+    control_rate_hz: float | None = _bounded(
+        limits.CONTROL_RATE_MIN_HZ, limits.CONTROL_RATE_MAX_HZ,
+        "CCT loop rate; 1 / dt_s must divide it [Hz]")
+
+
 class ScenarioIn(BaseModel):
     """A run request: every field optional; missing ones come from ``preset``, then defaults."""
 
@@ -73,6 +120,7 @@ class ScenarioIn(BaseModel):
     plant: PlantIn | None = None
     pitch: AxisIn | None = None
     roll: AxisIn | None = None
+    arm: ArmIn | None = None
     duration_s: float | None = _positive(limits.DURATION_MAX_S, "simulated time [s]")
     dt_s: float | None = Field(default=None, ge=limits.DT_MIN_S, le=limits.DT_MAX_S,
                                allow_inf_nan=False, description="sample time [s]")
@@ -99,6 +147,31 @@ class AxisScenario(BaseModel):
     v_des: list[tuple[float, float]]
 
 
+class ArmScenario(BaseModel):
+    """Complete arm settings (see :class:`ArmIn`)."""
+
+    model_config = _STRICT
+    kp_x: float
+    kp_y: float
+    kp_z: float
+    kv_x: float
+    kv_y: float
+    kv_z: float
+    kp_wrist_pitch: float
+    kp_wrist_roll: float
+    kv_wrist_pitch: float
+    kv_wrist_roll: float
+    mismatch_m: float
+    mismatch_v: float
+    mismatch_g: float
+    mismatch_drive: float
+    motor_resistance_ohm: float
+    motor_torque_constant_nmpa: float
+    supply_v: float
+    saturate: bool
+    control_rate_hz: float
+
+
 class Scenario(BaseModel):
     """A complete scenario: everything a run depends on."""
 
@@ -107,6 +180,7 @@ class Scenario(BaseModel):
     plant: Plant
     pitch: AxisScenario
     roll: AxisScenario
+    arm: ArmScenario
     duration_s: float
     dt_s: float
 
@@ -154,14 +228,25 @@ def default_scenario() -> Scenario:
     """The default run: both panels of Fig. 5 at once, with the default plant.
 
     Pitch uses Model 1 (fixed ZMP) with a 3.5 m/s step at 1 s, roll uses Model 2 (relaxed
-    ZMP) with a 1 m/s step at 1 s, 6 s at 1 ms.
+    ZMP) with a 1 m/s step at 1 s, 6 s at 1 ms; the arm at the paper's CCT gains, 1 kHz.
     """
+    from kdmr_core.cct import CctParams
     from kdmr_core.defaults import default_plant  # defaults need the solver, which needs us
 
+    c = CctParams()
+    arm = ArmScenario(
+        kp_x=c.kp[0], kp_y=c.kp[1], kp_z=c.kp[2], kv_x=c.kv[0], kv_y=c.kv[1], kv_z=c.kv[2],
+        kp_wrist_pitch=c.kp_wrist[0], kp_wrist_roll=c.kp_wrist[1],
+        kv_wrist_pitch=c.kv_wrist[0], kv_wrist_roll=c.kv_wrist[1],
+        mismatch_m=c.mismatch[0], mismatch_v=c.mismatch[1], mismatch_g=c.mismatch[2],
+        mismatch_drive=c.mismatch[3], motor_resistance_ohm=c.resistance_ohm,
+        motor_torque_constant_nmpa=c.torque_constant_nmpa, supply_v=c.supply_v,
+        saturate=c.saturate, control_rate_hz=1.0 / c.control_dt_s)
     return Scenario(
         plant=Plant(**default_plant().__dict__),
         pitch=AxisScenario(Q=MODEL1_Q, R=MODEL1_R, v_des=[(1.0, 3.5)]),
         roll=AxisScenario(Q=MODEL2_Q, R=MODEL2_R, v_des=[(1.0, 1.0)]),
+        arm=arm,
         duration_s=6.0,
         dt_s=1e-3,
     )

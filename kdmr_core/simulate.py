@@ -4,6 +4,9 @@ The command is piecewise constant, so the closed loop ``x' = (A - B K) x + B K e
 discretized exactly (zero-order hold, matrix exponential) over each sample; a breakpoint that
 falls between two samples splits that sample into two exact sub-steps. The series are the
 exact continuous-time solution at the sample instants.
+
+The recursion runs in a small numba kernel (``compiled=True``, the default); the plain Python
+loop is kept as the readable reference (``compiled=False``), and the tests hold them together.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.linalg import expm
 
 from kdmr_core.command import VelocityCommand
@@ -75,8 +79,52 @@ def _zoh(Acl: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarr
     return e[:n, :n], e[:n, n]
 
 
+@njit(cache=True)
+def _propagate(Phi, Gamma, r, special, P_s, q_s, x):  # noqa: ANN001, ANN202
+    """x[k+1] = Phi x[k] + Gamma r[k], or the affine map (P_s, q_s)[special[k]] if >= 0."""
+    for k in range(x.shape[0] - 1):
+        j = special[k]
+        for i in range(3):
+            if j >= 0:
+                x[k + 1, i] = (P_s[j, i, 0] * x[k, 0] + P_s[j, i, 1] * x[k, 1]
+                               + P_s[j, i, 2] * x[k, 2] + q_s[j, i])
+            else:
+                x[k + 1, i] = (Phi[i, 0] * x[k, 0] + Phi[i, 1] * x[k, 1] + Phi[i, 2] * x[k, 2]
+                               + Gamma[i] * r[k])
+
+
+def _states_compiled(Acl: np.ndarray, b: np.ndarray, Phi: np.ndarray, Gamma: np.ndarray,
+                     command: VelocityCommand, t_s: np.ndarray,
+                     v_des: np.ndarray) -> np.ndarray:
+    """The same recursion as the reference loop; samples split by a breakpoint are folded
+    into one affine map each (x -> P x + q) before the compiled loop runs."""
+    n = len(t_s)
+    special = np.full(n, -1, dtype=np.int64)
+    maps_P, maps_q = [], []
+    breaks = np.asarray(command.times_s, dtype=float)
+    ks = np.searchsorted(t_s, breaks, side="right") - 1  # the sample each breakpoint is in
+    for k in sorted({int(k) for k, tb in zip(ks, breaks, strict=True)
+                     if 0 <= k < n - 1 and tb > t_s[k]}):
+        t0, t1 = t_s[k], t_s[k + 1]
+        P, q = np.eye(3), np.zeros(3)
+        tau, r = float(t0), float(v_des[k])
+        for j in np.flatnonzero((breaks > t0) & (breaks < t1)):
+            Pj, Gj = _zoh(Acl, b, float(breaks[j] - tau))
+            P, q = Pj @ P, Pj @ q + Gj * r
+            tau, r = float(breaks[j]), command.values_mps[j]
+        Pj, Gj = _zoh(Acl, b, float(t1 - tau))
+        special[k] = len(maps_P)
+        maps_P.append(Pj @ P)
+        maps_q.append(Pj @ q + Gj * r)
+    x = np.zeros((n, 3))
+    _propagate(Phi, Gamma, np.ascontiguousarray(v_des, dtype=float), special,
+               np.array(maps_P).reshape(-1, 3, 3), np.array(maps_q).reshape(-1, 3), x)
+    return x
+
+
 def simulate_axis(plant: PlantParams, axis: Axis, design: LqrDesign,
-                  command: VelocityCommand, t_s: np.ndarray) -> AxisResponse:
+                  command: VelocityCommand, t_s: np.ndarray,
+                  compiled: bool = True) -> AxisResponse:
     """Simulate one axis from rest (x = 0) on the uniform grid ``t_s``."""
     A, B = linear_model(plant, axis)
     K = np.asarray(design.K)
@@ -86,6 +134,9 @@ def simulate_axis(plant: PlantParams, axis: Axis, design: LqrDesign,
     Phi, Gamma = _zoh(Acl, b, dt)
     breaks = np.asarray(command.times_s, dtype=float)
     v_des = command.sample(t_s)
+    if compiled:
+        return _response(plant, axis, A, B, K, t_s, v_des,
+                         _states_compiled(Acl, b, Phi, Gamma, command, t_s, v_des))
 
     x = np.zeros((len(t_s), 3))
     xk = np.zeros(3)
@@ -107,7 +158,11 @@ def simulate_axis(plant: PlantParams, axis: Axis, design: LqrDesign,
         else:
             xk = Phi @ xk + Gamma * r
         x[k + 1] = xk
+    return _response(plant, axis, A, B, K, t_s, v_des, x)
 
+
+def _response(plant: PlantParams, axis: Axis, A: np.ndarray, B: np.ndarray, K: np.ndarray,
+              t_s: np.ndarray, v_des: np.ndarray, x: np.ndarray) -> AxisResponse:
     err = -x
     err[:, 0] += v_des
     u = err @ K.T
