@@ -230,7 +230,9 @@ class ArmModel:
         """Forward Newton-Euler pass: each body's motion in B.
 
         Args:
-            theta, theta_dot, theta_ddot: joint angles, rates, accelerations (5,).
+            theta: joint angles (5,) [rad].
+            theta_dot: joint rates (5,) [rad/s].
+            theta_ddot: joint accelerations (5,) [rad/s^2].
             a0: acceleration given to the base origin [m/s^2]; ``a_base - g_vec`` turns the
                 pass into one with gravity and base pseudo-forces.
 

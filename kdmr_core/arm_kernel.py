@@ -180,7 +180,7 @@ def mass_matrix(mass, com, R, o, z, Iw, M, Jv):  # noqa: ANN001, ANN201
 
 @njit(cache=True)
 def solve_spd(A, b, x, L):  # noqa: ANN001, ANN201
-    """x = A^-1 b for symmetric positive definite A by Cholesky (L: n x n scratch)."""
+    """X = A^-1 b for symmetric positive definite A by Cholesky (L: n x n scratch)."""
     n = A.shape[0]
     for i in range(n):
         for j in range(i + 1):
@@ -202,7 +202,7 @@ def solve_spd(A, b, x, L):  # noqa: ANN001, ANN201
 
 @njit(cache=True)
 def solve3(A, b, x):  # noqa: ANN001, ANN201
-    """x = A^-1 b for 3x3 A by the adjugate; returns det(A) (x untouched if singular)."""
+    """X = A^-1 b for 3x3 A by the adjugate; returns det(A) (x untouched if singular)."""
     c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
     c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
     c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]

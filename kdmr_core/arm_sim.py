@@ -10,9 +10,10 @@ through the Jacobians at the nominal posture with the wrist holding the tool lev
 phi_dot and phi_ddot = (A x + B u)_3 of the linear model.
 
 The arm starts at rest at the level-tool posture of X_d(0) (with a matched model that is an
-equilibrium: the computed torque carries the gravity load) and is integrated at the control period with
-the controller's torque held over each period by semi-implicit (symplectic) Euler: one
-dynamics evaluation per period, shared with the controller (docs/model.md, section 9). Both paths, :func:`simulate_reference` (numpy) and the compiled kernel, do this.
+equilibrium: the computed torque carries the gravity load) and is integrated at the control
+period with the controller's torque held over each period by semi-implicit (symplectic) Euler:
+one dynamics evaluation per period, shared with the controller (docs/model.md, section 9).
+Both paths, :func:`simulate_reference` (numpy) and the compiled kernel, do this.
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ from kdmr_core import arm_kernel
 from kdmr_core.arm import ArmModel
 from kdmr_core.cct import LEVEL_TOOL, CctParams, control, joint_acceleration
 from kdmr_core.zmp import zmp_m
-
 
 
 @dataclass(frozen=True)
@@ -88,14 +88,26 @@ def com_to_tool_map(model: ArmModel) -> np.ndarray:
     return model.jacobian(q) @ LEVEL_TOOL @ np.linalg.inv(com_jacobian(model, q) @ LEVEL_TOOL)
 
 
+_MAPS: dict[int, tuple[ArmModel, float, np.ndarray, np.ndarray]] = {}
+
+
+def _nominal_map(model: ArmModel) -> tuple[float, np.ndarray, np.ndarray]:
+    """(h, T, X_nominal) of ``model``, computed once per model object."""
+    hit = _MAPS.get(id(model))
+    if hit is None or hit[0] is not model:
+        q = np.asarray(model.theta_nominal_rad)
+        hit = (model, float(model.com(q)[2]), com_to_tool_map(model),
+               model.forward_kinematics(q))
+        _MAPS.clear()
+        _MAPS[id(model)] = hit
+    return hit[1], hit[2], hit[3]
+
+
 def desired_trajectory(model: ArmModel, phi_y: np.ndarray, phi_x: np.ndarray,
                        derivs_y: tuple[np.ndarray, np.ndarray],
                        derivs_x: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, ...]:
     """X_d, X_d', X_d'' (n, 3) from the pendulum angles and their first two derivatives."""
-    q = np.asarray(model.theta_nominal_rad)
-    h = model.com(q)[2]
-    T = com_to_tool_map(model)
-    x0 = model.forward_kinematics(q)
+    h, T, x0 = _nominal_map(model)
 
     def dc(py: np.ndarray, px: np.ndarray) -> np.ndarray:
         return h * np.stack([py, -px, np.zeros_like(py)], axis=1)

@@ -96,8 +96,10 @@ def _propagate(Phi, Gamma, r, special, P_s, q_s, x):  # noqa: ANN001, ANN202
 def _states_compiled(Acl: np.ndarray, b: np.ndarray, Phi: np.ndarray, Gamma: np.ndarray,
                      command: VelocityCommand, t_s: np.ndarray,
                      v_des: np.ndarray) -> np.ndarray:
-    """The same recursion as the reference loop; samples split by a breakpoint are folded
-    into one affine map each (x -> P x + q) before the compiled loop runs."""
+    """The reference loop's recursion, compiled.
+
+    Samples split by a breakpoint are folded into one affine map each (x -> P x + q) first.
+    """
     n = len(t_s)
     special = np.full(n, -1, dtype=np.int64)
     maps_P, maps_q = [], []

@@ -3,11 +3,31 @@
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
 
+def numba_cache_dir(data_dir: Path) -> Path | None:
+    """Where numba should cache compiled kernels, or None to keep its own choice.
+
+    ``NUMBA_CACHE_DIR`` set by the user wins. Otherwise numba caches next to the sources;
+    when that folder is not writable (a read-only install) the cache goes under the data
+    folder, which the server must be able to write anyway.
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return None
+    package = Path(__file__).resolve().parents[1] / "kdmr_core"
+    if os.access(package, os.W_OK):
+        return None
+    return data_dir / "numba-cache"
+
+
 def _serve(args: argparse.Namespace) -> None:
+    cache = numba_cache_dir(args.data_dir)
+    if cache is not None:  # must be set before numba is first imported
+        os.environ["NUMBA_CACHE_DIR"] = str(cache)
+
     import uvicorn
 
     from server.config import Settings
@@ -15,8 +35,8 @@ def _serve(args: argparse.Namespace) -> None:
 
     settings = Settings(host=args.host, port=args.port, data_dir=args.data_dir)
     app = create_app(settings)
-    # warm the defaults (m_c calibration) before the first request pays for it
-    app.state.service.defaults()
+    # calibrate m_c and load the compiled kernels before the first request pays for them
+    app.state.service.warm_up()
     uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level)
 
 

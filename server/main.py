@@ -6,7 +6,7 @@ from fastapi import FastAPI
 from fastapi.responses import RedirectResponse
 from threadpoolctl import threadpool_limits
 
-from server.api.routes import health, lqr, runs, scenarios
+from server.api.routes import health, lqr, robot, runs, scenarios
 from server.config import Settings
 from server.errors import install_error_handlers
 from server.service import TunerService
@@ -26,7 +26,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.service = TunerService()
     install_error_handlers(app)
-    for module in (health, scenarios, lqr, runs):
+    for module in (health, scenarios, lqr, runs, robot):
         app.include_router(module.router)
 
     @app.get("/", include_in_schema=False)

@@ -79,6 +79,38 @@ class AxisMetricsOut(BaseModel):
     steps: list[StepOut]
 
 
+class ArmMetricsOut(BaseModel):
+    """Figures of merit of the arm in the loop (see kdmr_core.arm_run.ArmMetrics)."""
+
+    status: str = Field(description='"ok" or "diverged at t = ... s: <why>"')
+    diverged_at_s: float | None
+    ee_error_peak_x_m: float
+    ee_error_peak_y_m: float
+    ee_error_peak_z_m: float
+    zmp_peak_x_norm: float
+    zmp_peak_y_norm: float
+    zmp_margin_min_norm: float
+    zmp_margin_min_m: float
+    tipover: bool
+    tipover_time_s: float | None
+    zmp_linear_diff_peak_x_norm: float
+    zmp_linear_diff_peak_y_norm: float
+    torque_peak_nm: list[float]
+    voltage_peak_v: float
+    voltage_peak_joint: int
+    supply_v: float
+    voltage_limit_exceeded: bool
+    voltage_limit_time_s: float | None
+
+
+class RunMetricsOut(BaseModel):
+    """Metrics of both axes and of the arm."""
+
+    pitch: AxisMetricsOut
+    roll: AxisMetricsOut
+    arm: ArmMetricsOut
+
+
 class RunResponse(BaseModel):
     """A run: its id, full scenario, designs, metrics and series."""
 
@@ -86,10 +118,12 @@ class RunResponse(BaseModel):
     model_version: str
     scenario: Scenario
     lqr: dict[str, LqrResponse]
-    metrics: dict[str, AxisMetricsOut]
+    metrics: RunMetricsOut
     series: dict[str, list[float]] = Field(
-        description="t_s and <axis>.<name> for v_mps, v_des_mps, accel_mps2, phi_rad, "
-                    "phi_dot_radps, f_n, tau_nm, zmp_m, zmp_norm")
+        description="t_s; <axis>.<name> for v_mps, v_des_mps, accel_mps2, phi_rad, "
+                    "phi_dot_radps, f_n, tau_nm, zmp_m, zmp_norm; ee.x_m, ee.y_m, ee.z_m, "
+                    "ee.x_des_m, ee.y_des_m, ee.z_des_m; zmp.x_norm, zmp.y_norm (whole "
+                    "system); q.1_rad..q.5_rad; tau.1_nm..tau.5_nm; motor.1_v..motor.5_v")
 
 
 class Preset(BaseModel):

@@ -13,8 +13,9 @@ import numpy as np
 
 from kdmr_core.lqr import LqrDesign, design_axis
 from kdmr_core.plant import Axis, linear_model
-from kdmr_core.run import MODEL_VERSION, RunResult, plant_params, run_scenario
+from kdmr_core.run import MODEL_VERSION, RunResult, arm_model, plant_params, run_scenario
 from kdmr_core.scenario import PRESETS, AxisIn, ScenarioIn, default_scenario, resolve, run_id
+from kdmr_core.urdf import robot_urdf
 from server.schemas import LqrRequest
 
 
@@ -65,6 +66,7 @@ class TunerService:
             A, B = linear_model(params, axis)
             lqr[axis] = lqr_payload(axis, run.design, A, B, spec.Q, spec.R, plant)
             metrics[axis] = asdict(run.metrics)
+        metrics["arm"] = asdict(result.arm.metrics)
         return {
             "id": rid,
             "model_version": MODEL_VERSION,
@@ -85,6 +87,20 @@ class TunerService:
         A, B = linear_model(params, request.axis)
         return lqr_payload(request.axis, design, A, B, spec.Q, spec.R,
                            scenario.plant.model_dump())
+
+    @staticmethod
+    def robot_urdf() -> str:
+        """The URDF of KDMR-1 from the model's own parameters (default plant's m_c)."""
+        return robot_urdf(arm_model(), default_scenario().plant.m_c_kg)
+
+    def warm_up(self) -> None:
+        """Pay the one-off costs before the first request.
+
+        That is the m_c calibration and loading (on a cold cache: compiling) the numba kernels
+        with a short run.
+        """
+        self.defaults()
+        self.run(ScenarioIn(duration_s=0.01))
 
     @staticmethod
     def presets() -> list[dict[str, Any]]:
