@@ -10,7 +10,6 @@ from kdmr_core import arm_sim
 from kdmr_core.arm import ArmModel
 from kdmr_core.cct import CctParams
 from kdmr_core.errors import ParameterError
-from kdmr_core.limits import SAMPLES_MAX
 from kdmr_core.plant import PlantParams, linear_model
 from kdmr_core.scenario import ArmScenario
 from kdmr_core.simulate import AxisResponse
@@ -37,8 +36,10 @@ def cct_params(arm: ArmScenario) -> CctParams:
         saturate=arm.saturate, control_dt_s=1.0 / arm.control_rate_hz)
 
 
-def control_stride(control_rate_hz: float, dt_s: float, duration_s: float) -> int:
+def control_stride(control_rate_hz: float, dt_s: float) -> int:
     """Control steps per output sample; the rate must be a whole multiple of 1 / dt_s.
+
+    (The schema's bounds already cap a run at 60 s x 10 kHz = 600 000 control steps.)
 
     Raises:
         ParameterError: naming ``arm.control_rate_hz``.
@@ -47,9 +48,6 @@ def control_stride(control_rate_hz: float, dt_s: float, duration_s: float) -> in
     if stride < 1 or abs(stride - control_rate_hz * dt_s) > 1e-9 * max(1.0, stride):
         raise ParameterError("arm.control_rate_hz",
                              f"must be a whole multiple of 1 / dt_s = {1 / dt_s:g} Hz")
-    if duration_s * control_rate_hz > SAMPLES_MAX:
-        raise ParameterError("arm.control_rate_hz",
-                             f"duration_s x control_rate_hz must not exceed {SAMPLES_MAX}")
     return stride
 
 
@@ -174,7 +172,7 @@ def run_arm(model: ArmModel, plant: PlantParams, arm: ArmScenario, t_s: np.ndarr
     """Drive the arm by the axes' motion (``control``: the axes on the control grid)."""
     params = cct_params(arm)
     dt_out = float(t_s[1] - t_s[0])
-    stride = control_stride(arm.control_rate_hz, dt_out, float(t_s[-1]))
+    stride = control_stride(arm.control_rate_hz, dt_out)
     inputs = arm_inputs(model, plant, control[0], control[1], params.control_dt_s)
     sim = arm_sim.simulate_compiled if compiled else arm_sim.simulate_reference
     trace = sim(model, params, plant.g_mps2, plant.m_c_kg, inputs, stride)

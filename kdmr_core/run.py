@@ -106,7 +106,7 @@ def run_scenario(scenario: Scenario, compiled: bool = True) -> RunResult:
     """
     plant = plant_params(scenario.plant)
     t = time_grid(scenario.duration_s, scenario.dt_s)
-    stride = control_stride(scenario.arm.control_rate_hz, scenario.dt_s, scenario.duration_s)
+    stride = control_stride(scenario.arm.control_rate_hz, scenario.dt_s)
     t_control = t if stride == 1 else time_grid(scenario.duration_s, scenario.dt_s / stride)
     runs, on_control_grid = {}, {}
     for axis in AXES:

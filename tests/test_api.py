@@ -108,6 +108,13 @@ BAD = [
     ("/api/v1/runs", {"plant": {"l_m": "long"}}, "plant.l_m"),
     ("/api/v1/runs", {"bogus": 1}, "bogus"),
     ("/api/v1/runs", {"plant": {"m_c": 1}}, "plant.m_c"),
+    ("/api/v1/runs", {"arm": {"kp_x": 0}}, "arm.kp_x"),
+    ("/api/v1/runs", {"arm": {"kv_y": -1}}, "arm.kv_y"),
+    ("/api/v1/runs", {"arm": {"mismatch_m": 11}}, "arm.mismatch_m"),
+    ("/api/v1/runs", {"arm": {"supply_v": 0}}, "arm.supply_v"),
+    ("/api/v1/runs", {"arm": {"control_rate_hz": 1500}}, "arm.control_rate_hz"),
+    ("/api/v1/runs", {"arm": {"control_rate_hz": 50}}, "arm.control_rate_hz"),
+    ("/api/v1/runs", {"arm": {"gain": 1}}, "arm.gain"),
 ]
 
 
@@ -131,3 +138,40 @@ def test_nan_and_infinity_literals_are_422(api: httpx.Client) -> None:
 def test_malformed_json_is_422(api: httpx.Client) -> None:
     r = api.post("/api/v1/runs", content="{", headers={"content-type": "application/json"})
     assert r.status_code == 422
+
+
+ARM_SERIES = (["ee.x_m", "ee.y_m", "ee.z_m", "ee.x_des_m", "ee.y_des_m", "ee.z_des_m",
+               "zmp.x_norm", "zmp.y_norm"] + [f"q.{i}_rad" for i in range(1, 6)]
+              + [f"tau.{i}_nm" for i in range(1, 6)] + [f"motor.{i}_v" for i in range(1, 6)])
+
+
+def test_run_carries_the_arm_in_the_loop(api: httpx.Client) -> None:
+    body = api.post("/api/v1/runs", json={"arm": {"kp_x": 200, "kv_x": 20}}).json()
+    n = len(body["series"]["t_s"])
+    for name in ARM_SERIES:
+        assert len(body["series"][name]) == n, name
+    arm = body["metrics"]["arm"]
+    assert arm["status"] == "ok"
+    assert arm["ee_error_peak_x_m"] < 2e-3
+    assert set(arm) >= {"ee_error_peak_y_m", "ee_error_peak_z_m", "zmp_peak_x_norm",
+                        "zmp_margin_min_norm", "voltage_peak_v", "voltage_limit_exceeded"}
+    assert body["scenario"]["arm"]["kp_y"] == 30.0 and body["model_version"] == "2"
+
+
+def test_mismatch_shows_up_in_the_tracking_error(api: httpx.Client) -> None:
+    good = api.post("/api/v1/runs", json={"duration_s": 3.0}).json()["metrics"]["arm"]
+    bad = api.post("/api/v1/runs", json={"duration_s": 3.0,
+                                         "arm": {"mismatch_g": 0.5}}).json()["metrics"]["arm"]
+    assert bad["ee_error_peak_z_m"] > 10 * good["ee_error_peak_z_m"]
+
+
+def test_robot_urdf_is_served_and_loads(api: httpx.Client) -> None:
+    import io
+
+    import yourdfpy
+
+    r = api.get("/api/v1/robot.urdf")
+    assert r.status_code == 200
+    assert r.headers["content-type"].startswith("application/xml")
+    robot = yourdfpy.URDF.load(io.StringIO(r.text))
+    assert len(robot.actuated_joint_names) == 5

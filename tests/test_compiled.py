@@ -1,0 +1,81 @@
+"""The compiled paths equal the readable numpy reference paths to 1e-9."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from kdmr_core.arm_run import arm_inputs
+from kdmr_core.arm_sim import simulate_compiled, simulate_reference
+from kdmr_core.cct import CctParams
+from kdmr_core.command import VelocityCommand
+from kdmr_core.lqr import design_axis
+from kdmr_core.plant import PlantParams
+from kdmr_core.run import arm_model, run_scenario
+from kdmr_core.scenario import MODEL2_Q, MODEL2_R, ScenarioIn, resolve
+from kdmr_core.simulate import simulate_axis, time_grid
+
+FIELDS = ("theta_rad", "theta_dot_radps", "tau_nm", "voltage_v", "x_m", "zmp_m")
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_linear_recursion_compiled_equals_reference(plant: PlantParams, axis: str) -> None:
+    """Off-grid breakpoints, two in one sample, a step on a sample instant."""
+    design = design_axis(plant, axis, MODEL2_Q, MODEL2_R)
+    command = VelocityCommand.from_breakpoints(
+        [[0.2345, 1.0], [0.2349, 2.0], [1.0, -0.5], [1.7777, 0.3]])
+    t = time_grid(2.5, 0.01)
+    a = simulate_axis(plant, axis, design, command, t)
+    b = simulate_axis(plant, axis, design, command, t, compiled=False)
+    for name in ("v_mps", "phi_rad", "phi_dot_radps", "accel_mps2", "tau_nm", "zmp_norm"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-9)
+
+
+CASES = {
+    "matched": CctParams(),
+    "mismatch": CctParams(mismatch=(0.7, 1.3, 0.9, 0.8)),
+    "saturated": CctParams(supply_v=6.0, saturate=True),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_arm_loop_compiled_equals_reference(case: str) -> None:
+    """0.4 s of the default scenario around its first step (base and arm moving)."""
+    scenario = resolve(ScenarioIn(duration_s=1.4,
+                                  pitch={"v_des": [[1.0, 3.5]]}, roll={"v_des": [[1.0, 1.0]]}))
+    result = run_scenario(scenario)
+    params = CASES[case]
+    inputs = arm_inputs(arm_model(), scenario_plant(scenario), result.pitch.response,
+                        result.roll.response, params.control_dt_s)
+    window = slice(1000, 1401)
+    inputs = dataclasses.replace(
+        inputs, a_base_mps2=inputs.a_base_mps2[window], x_d_m=inputs.x_d_m[window],
+        x_d_dot_mps=inputs.x_d_dot_mps[window], x_d_ddot_mps2=inputs.x_d_ddot_mps2[window])
+    fast = simulate_compiled(arm_model(), params, 9.81, 93.05, inputs, stride=2)
+    slow = simulate_reference(arm_model(), params, 9.81, 93.05, inputs, stride=2)
+    assert fast.status == slow.status == 0
+    assert np.abs(fast.x_m - inputs.x_d_m[::2]).max() > 1e-6  # the arm really worked
+    for name in FIELDS:
+        np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=0, atol=1e-9)
+    assert fast.peak_demand_v == pytest.approx(slow.peak_demand_v, abs=1e-9)
+    assert fast.over_limit_step == slow.over_limit_step
+    if case == "saturated":
+        assert fast.over_limit_step >= 0
+
+
+def scenario_plant(scenario: object) -> PlantParams:
+    from kdmr_core.run import plant_params
+
+    return plant_params(scenario.plant)  # type: ignore[attr-defined]
+
+
+def test_whole_run_compiled_equals_reference() -> None:
+    scenario = resolve(ScenarioIn(duration_s=0.3, pitch={"v_des": [[0.1, 2.0]]},
+                                  roll={"v_des": [[0.05, -1.0]]}))
+    fast = run_scenario(scenario).series()
+    slow = run_scenario(scenario, compiled=False).series()
+    assert fast.keys() == slow.keys()
+    for name in fast:
+        np.testing.assert_allclose(fast[name], slow[name], rtol=0, atol=1e-9, err_msg=name)

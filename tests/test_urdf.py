@@ -1,0 +1,41 @@
+"""The generated URDF loads in yourdfpy with Table 1's masses and the model's kinematics."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+import yourdfpy
+
+from kdmr_core.arm import ArmModel
+from kdmr_core.arm_geometry import TABLE1
+from kdmr_core.urdf import robot_urdf
+
+MODEL = ArmModel.from_params()
+
+
+@pytest.fixture(scope="module")
+def robot() -> yourdfpy.URDF:
+    return yourdfpy.URDF.load(io.StringIO(robot_urdf(MODEL, 93.05)))
+
+
+def test_masses_are_table1_and_the_payload(robot: yourdfpy.URDF) -> None:
+    links = robot.robot.links
+    masses = {link.name: link.inertial.mass for link in links}
+    assert [masses[f"link{i}"] for i in range(1, 6)] == [j.link_mass_kg for j in TABLE1]
+    assert masses["payload"] == pytest.approx(6.0)
+    assert sum(masses.values()) == pytest.approx(93.05 + 35.8)  # m_c (with link 1) + m_p
+    inertia = {link.name: link.inertial.inertia for link in links}
+    for i, joint in enumerate(TABLE1, start=1):
+        np.testing.assert_allclose(np.diag(inertia[f"link{i}"]), joint.link_inertia_kgm2)
+
+
+def test_joints_and_kinematics_match_the_model(robot: yourdfpy.URDF) -> None:
+    assert robot.actuated_joint_names == [f"joint{i}" for i in range(1, 6)]
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.uniform(-2, 2, 5)
+        robot.update_cfg(q)
+        T = robot.get_transform("payload", "platform")
+        np.testing.assert_allclose(T[:3, 3], MODEL.forward_kinematics(q), atol=1e-12)
