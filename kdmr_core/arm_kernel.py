@@ -1,6 +1,6 @@
 """Compiled twin of :mod:`kdmr_core.arm`, :mod:`kdmr_core.cct` and :mod:`kdmr_core.zmp`.
 
-The same algorithms in scalar loops for numba (``@njit(cache=True)``: a fresh process loads the
+The same algorithms in scalar loops for numba (``@njit(cache=True, fastmath=_FAST)``: a fresh process loads the
 machine code from the cache instead of compiling it). 3-vectors are tuples and every array is
 allocated once per run, so the inner loop allocates nothing. The readable reference path is the
 numpy one; ``tests/test_compiled.py`` holds the two together to 1e-9.
@@ -20,6 +20,9 @@ from numba import njit
 
 from kdmr_core.arm import ArmModel
 
+#: Reassociation and fused multiply-add, but no "no NaN / no infinity" assumptions: the
+#: blow-up check relies on isfinite.
+_FAST = {"contract", "reassoc", "nsz", "arcp"}
 #: Blow-up bound: any |theta_dot| above this, or a non-finite number, ends the run [rad/s].
 QD_MAX = 1e3
 #: |det| of eq. (11)'s 3x3 system below which the arm counts as singular [m^3].
@@ -45,17 +48,17 @@ def model_arrays(model: ArmModel) -> tuple[np.ndarray, ...]:
             np.ascontiguousarray(model.drive_damping_nms), np.ascontiguousarray(model.gear_ratio))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=_FAST)
 def _cross(a, b):  # noqa: ANN001, ANN202
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=_FAST)
 def _row(A, i):  # noqa: ANN001, ANN202
     return (A[i, 0], A[i, 1], A[i, 2])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=_FAST)
 def _rot(R, i, v):  # noqa: ANN001, ANN202
     """R[i] @ v."""
     return (R[i, 0, 0] * v[0] + R[i, 0, 1] * v[1] + R[i, 0, 2] * v[2],
@@ -63,7 +66,7 @@ def _rot(R, i, v):  # noqa: ANN001, ANN202
             R[i, 2, 0] * v[0] + R[i, 2, 1] * v[1] + R[i, 2, 2] * v[2])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST, inline="always")
 def frames(axes, off, inert, theta, R, o, z, Iw):  # noqa: ANN001, ANN201
     """Joint frames in B: rotations R, origins o, axes z, and world inertias Iw = R I R^T.
 
@@ -94,7 +97,7 @@ def frames(axes, off, inert, theta, R, o, z, Iw):  # noqa: ANN001, ANN201
                 Iw[i, b, a] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST, inline="always")
 def forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd):  # noqa: ANN001, ANN201
     """Angular velocity/acceleration, origin and CoM accelerations of every body in B."""
     wp = (0.0, 0.0, 0.0)
@@ -122,7 +125,7 @@ def forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd):  # noqa: ANN001,
         wp, wdp, ap, op = wi, wdi, a_o, oi
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST, inline="always")
 def rnea(mass, com, R, o, z, Iw, qd, qdd, a0, tau, w, wd, ao, c, cdd):  # noqa: ANN001, ANN201
     """Recursive Newton-Euler: tau = M qdd + V + G for base-origin acceleration a0."""
     forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd)
@@ -153,32 +156,38 @@ def rnea(mass, com, R, o, z, Iw, qd, qdd, a0, tau, w, wd, ao, c, cdd):  # noqa: 
         tau[i] = z[i, 0] * N[0] + z[i, 1] * N[1] + z[i, 2] * N[2]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST, inline="always")
 def mass_matrix(mass, com, R, o, z, Iw, M, Jv):  # noqa: ANN001, ANN201
-    """M of eq. (4) from the body Jacobians: sum m Jv^T Jv + Jw^T I Jw (frames computed)."""
+    """M of eq. (4) from the body Jacobians: sum m Jv^T Jv + Jw^T I Jw (frames computed).
+
+    Leaves the CoM Jacobians in ``Jv`` (5 bodies, 5 joints, 3): column j of body i.
+    """
     for j in range(5):
         for k in range(5):
             M[j, k] = 0.0
     for i in range(5):
         rc = _rot(R, i, _row(com, i))
         ci = (o[i, 0] + rc[0], o[i, 1] + rc[1], o[i, 2] + rc[2])
-        for j in range(i + 1):
-            jv = _cross(_row(z, j), (ci[0] - o[j, 0], ci[1] - o[j, 1], ci[2] - o[j, 2]))
-            Jv[j, 0], Jv[j, 1], Jv[j, 2] = jv
+        for j in range(5):
+            if j <= i:
+                jv = _cross(_row(z, j), (ci[0] - o[j, 0], ci[1] - o[j, 1], ci[2] - o[j, 2]))
+            else:
+                jv = (0.0, 0.0, 0.0)
+            Jv[i, j, 0], Jv[i, j, 1], Jv[i, j, 2] = jv
         for k in range(i + 1):
             Iz = (Iw[i, 0, 0] * z[k, 0] + Iw[i, 0, 1] * z[k, 1] + Iw[i, 0, 2] * z[k, 2],
                   Iw[i, 1, 0] * z[k, 0] + Iw[i, 1, 1] * z[k, 1] + Iw[i, 1, 2] * z[k, 2],
                   Iw[i, 2, 0] * z[k, 0] + Iw[i, 2, 1] * z[k, 1] + Iw[i, 2, 2] * z[k, 2])
             for j in range(k + 1):
-                M[j, k] += (mass[i] * (Jv[j, 0] * Jv[k, 0] + Jv[j, 1] * Jv[k, 1]
-                                       + Jv[j, 2] * Jv[k, 2])
+                M[j, k] += (mass[i] * (Jv[i, j, 0] * Jv[i, k, 0] + Jv[i, j, 1] * Jv[i, k, 1]
+                                       + Jv[i, j, 2] * Jv[i, k, 2])
                             + z[j, 0] * Iz[0] + z[j, 1] * Iz[1] + z[j, 2] * Iz[2])
     for j in range(5):
         for k in range(j):
             M[j, k] = M[k, j]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST, inline="always")
 def solve_spd(A, b, x, L):  # noqa: ANN001, ANN201
     """X = A^-1 b for symmetric positive definite A by Cholesky (L: n x n scratch)."""
     n = A.shape[0]
@@ -200,7 +209,7 @@ def solve_spd(A, b, x, L):  # noqa: ANN001, ANN201
         x[i] = s / L[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST, inline="always")
 def solve3(A, b, x):  # noqa: ANN001, ANN201
     """X = A^-1 b for 3x3 A by the adjugate; returns det(A) (x untouched if singular)."""
     c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
@@ -221,9 +230,9 @@ def solve3(A, b, x):  # noqa: ANN001, ANN201
     return det
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST, inline="always")
 def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
-    """Whole-system ZMP (p_x, p_y) into out[k] from a forward pass with a0 = a_base."""
+    """Whole-system ZMP (p_x, p_y) into out[:, k] from the bodies' motion (a0 = a_base)."""
     num_x = 0.0
     num_y = 0.0
     den = m_c * g
@@ -244,11 +253,11 @@ def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
         num_x += m * (c[i, 0] * gz - c[i, 2] * cdd[i, 0])
         num_y += m * (c[i, 1] * gz - c[i, 2] * cdd[i, 1])
         den += m * gz
-    out[k, 0] = num_x / den
-    out[k, 1] = num_y / den
+    out[0, k] = num_x / den
+    out[1, k] = num_y / den
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST, inline="always")
 def cct_control(tool, jm, bm, gear, ctl, theta, qd, M, bias_hat, jdqd, R, o, z, a_cp_out,
                 xd, xd_dot, xd_ddot, J, Jc, rhs, qa, qdd_des, tau, volt):  # noqa: ANN001, ANN201
     """CCT (joints 1..3) + tool-level PD (4, 5), as :func:`kdmr_core.cct.control`.
@@ -299,7 +308,7 @@ def cct_control(tool, jm, bm, gear, ctl, theta, qd, M, bias_hat, jdqd, R, o, z, 
     return det, peak
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, stride,
              a_base, xd, xd_dot, xd_ddot, theta0, qd0, out_theta, out_qd, out_tau, out_volt,
              out_x, out_zmp, stats):  # noqa: ANN001, ANN201
@@ -307,7 +316,8 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
 
     Args are the model arrays, the controller array, g [m/s^2], m_c [kg], the control period
     [s], the output stride, per-control-step base acceleration and desired end-effector
-    trajectory (n+1, 3), the initial state, and the outputs (every ``stride``-th step).
+    trajectory (n+1, 3), the initial state, and the outputs (channels x samples, every
+    ``stride``-th step).
     ``stats`` receives [peak |demanded V|, first step over the supply (or -1)].
 
     Returns:
@@ -318,8 +328,8 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
     o, z = np.empty((5, 3)), np.empty((5, 3))
     w, wd, ao, c, cdd = (np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3)),
                          np.empty((5, 3)), np.empty((5, 3)))
-    M, D, L, Jv, J = (np.empty((5, 5)), np.empty((5, 5)), np.zeros((5, 5)), np.empty((5, 3)),
-                      np.empty((3, 5)))
+    M, D, L, Jv, J = (np.empty((5, 5)), np.empty((5, 5)), np.zeros((5, 5)),
+                      np.empty((5, 5, 3)), np.empty((3, 5)))
     G, h, zero, tau, volt, rhs, bias_hat = (np.empty(5), np.empty(5), np.zeros(5), np.empty(5),
                                             np.empty(5), np.empty(5), np.empty(5))
     theta, qd, qdd = theta0.copy(), qd0.copy(), np.empty(5)
@@ -332,6 +342,8 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
         frames(axes, off, inert, theta, R, o, z, Iw)
         mass_matrix(mass, com, R, o, z, Iw, M, Jv)
         a0[0], a0[1], a0[2] = a_base[k, 0], a_base[k, 1], a_base[k, 2] + g
+        if s_v != s_g:  # G alone, before the bias pass whose workspace the ZMP reuses
+            rnea(mass, com, R, o, z, Iw, zero, zero, a0, G, w, wd, ao, c, cdd)
         rnea(mass, com, R, o, z, Iw, qd, zero, a0, h, w, wd, ao, c, cdd)  # V + G
         # J' theta' is the end-effector's acceleration in that pass less the uniform a0
         rt = _rot(R, 4, (tool[0], tool[1], tool[2]))
@@ -343,7 +355,6 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
             for a in range(5):
                 bias_hat[a] = s_v * h[a]
         else:
-            rnea(mass, com, R, o, z, Iw, zero, zero, a0, G, w, wd, ao, c, cdd)
             for a in range(5):
                 bias_hat[a] = s_v * (h[a] - G[a]) + s_g * G[a]
         det, peak = cct_control(tool, jm, bm, gear, ctl, theta, qd, M, bias_hat, jdqd, R, o, z,
@@ -371,14 +382,23 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
         if k % stride == 0:
             row = k // stride
             for a in range(5):
-                out_theta[row, a] = theta[a]
-                out_qd[row, a] = qd[a]
-                out_tau[row, a] = tau[a] - jm[a] * qdd[a] - bm[a] * qd[a]
-                out_volt[row, a] = volt[a]
+                out_theta[a, row] = theta[a]
+                out_qd[a, row] = qd[a]
+                out_tau[a, row] = tau[a] - jm[a] * qdd[a] - bm[a] * qd[a]
+                out_volt[a, row] = volt[a]
             for r in range(3):
-                out_x[row, r] = o[4, r] + rt[r]
-            a0[0], a0[1], a0[2] = a_base[k, 0], a_base[k, 1], a_base[k, 2]
-            forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd)
+                out_x[r, row] = o[4, r] + rt[r]
+            # the bodies' motion with the actual qdd, by linearity from the bias pass (qdd = 0,
+            # a0 = a_base + g): c'' += Jv qdd - g e_z, w' += sum_j<=i z_j qdd_j
+            for i in range(5):
+                for r in range(3):
+                    acc = cdd[i, r] - (g if r == 2 else 0.0)
+                    spin = wd[i, r]
+                    for j in range(i + 1):
+                        acc += Jv[i, j, r] * qdd[j]
+                        spin += z[j, r] * qdd[j]
+                    cdd[i, r] = acc
+                    wd[i, r] = spin
             zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out_zmp, row)
         # semi-implicit Euler over the control period, torque held
         for a in range(5):

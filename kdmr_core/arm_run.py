@@ -114,12 +114,12 @@ class ArmMetrics:
 
 @dataclass(frozen=True)
 class ArmRun:
-    """The arm's series on the output grid (read-only) and its metrics.
+    """The arm's series on the output grid (read-only, channel-major) and its metrics.
 
     Attributes:
-        x_m, x_des_m: (m, 3) end-effector position and its desired value in B [m].
-        zmp_norm: (m, 2) whole-system ZMP over the half spans [-].
-        theta_rad, tau_nm, voltage_v: (m, 5) joints, link-side torques, motor voltages.
+        x_m, x_des_m: (3, m) end-effector position and its desired value in B [m].
+        zmp_norm: (2, m) whole-system ZMP over the half spans [-].
+        theta_rad, tau_nm, voltage_v: (5, m) joints, link-side torques, motor voltages.
         metrics: :class:`ArmMetrics`.
     """
 
@@ -137,11 +137,11 @@ def arm_metrics(t_s: np.ndarray, run: arm_sim.ArmTrace, x_des: np.ndarray,
                 params: CctParams) -> ArmMetrics:
     """Compute :class:`ArmMetrics` from the valid output rows."""
     v = max(run.valid, 1)
-    err = np.abs(x_des[:v] - run.x_m[:v]).max(axis=0)
-    zabs = np.abs(zmp_norm[:v])
-    peaks = zabs.max(axis=0)
-    outside = np.flatnonzero((zabs > 1.0).any(axis=1))
-    volt = np.abs(run.voltage_v[:v]).max(axis=0)
+    err = np.abs(x_des[:, :v] - run.x_m[:, :v]).max(axis=1)
+    zabs = np.abs(zmp_norm[:, :v])
+    peaks = zabs.max(axis=1)
+    outside = np.flatnonzero((zabs > 1.0).any(axis=0))
+    volt = np.abs(run.voltage_v[:, :v]).max(axis=1)
     diverged = None
     status = "ok"
     if run.status:
@@ -156,9 +156,9 @@ def arm_metrics(t_s: np.ndarray, run: arm_sim.ArmTrace, x_des: np.ndarray,
         zmp_margin_min_norm=float(1.0 - peaks.max()),
         zmp_margin_min_m=float(((1.0 - peaks) * half_spans_m).min()),
         tipover=bool(outside.size), tipover_time_s=float(t_s[outside[0]]) if outside.size else None,
-        zmp_linear_diff_peak_x_norm=float(np.abs(zmp_norm[:v, 0] - zmp_linear_norm[:v, 0]).max()),
-        zmp_linear_diff_peak_y_norm=float(np.abs(zmp_norm[:v, 1] - zmp_linear_norm[:v, 1]).max()),
-        torque_peak_nm=tuple(float(x) for x in np.abs(run.tau_nm[:v]).max(axis=0)),
+        zmp_linear_diff_peak_x_norm=float(np.abs(zmp_norm[0, :v] - zmp_linear_norm[0, :v]).max()),
+        zmp_linear_diff_peak_y_norm=float(np.abs(zmp_norm[1, :v] - zmp_linear_norm[1, :v]).max()),
+        torque_peak_nm=tuple(float(x) for x in np.abs(run.tau_nm[:, :v]).max(axis=1)),
         voltage_peak_v=float(max(run.peak_demand_v, volt.max())),
         voltage_peak_joint=int(np.argmax(volt)) + 1,
         supply_v=params.supply_v, voltage_limit_exceeded=over >= 0,
@@ -177,9 +177,9 @@ def run_arm(model: ArmModel, plant: PlantParams, arm: ArmScenario, t_s: np.ndarr
     sim = arm_sim.simulate_compiled if compiled else arm_sim.simulate_reference
     trace = sim(model, params, plant.g_mps2, plant.m_c_kg, inputs, stride)
     half = np.array([plant.half_span_pitch_m, plant.half_span_roll_m])
-    x_des = inputs.x_d_m[::stride]
-    zmp_norm = trace.zmp_m / half
-    linear = np.stack([pitch.zmp_norm, roll.zmp_norm], axis=1)
+    x_des = np.ascontiguousarray(inputs.x_d_m[::stride].T)
+    zmp_norm = trace.zmp_m / half[:, None]
+    linear = np.stack([pitch.zmp_norm, roll.zmp_norm])
     metrics = arm_metrics(t_s, trace, x_des, zmp_norm, linear, half, params)
     return ArmRun(_frozen(trace.x_m), _frozen(x_des), _frozen(zmp_norm),
                   _frozen(trace.theta_rad), _frozen(trace.tau_nm), _frozen(trace.voltage_v),

@@ -49,12 +49,13 @@ class ArmInputs:
 
 @dataclass(frozen=True)
 class ArmTrace:
-    """Raw loop output at the output samples; rows past ``valid`` hold the last valid one.
+    """Raw loop output at the output samples, channel-major (channels x samples, each series
+    contiguous); samples past ``valid`` hold the last valid one.
 
     Attributes:
-        theta_rad, theta_dot_radps, tau_nm, voltage_v: (m, 5) joint angles, rates, link-side
+        theta_rad, theta_dot_radps, tau_nm, voltage_v: (5, m) joint angles, rates, link-side
             joint torques (eq. (4)'s tau) and motor voltages (eq. (17), as applied).
-        x_m: (m, 3) end-effector position in B; zmp_m: (m, 2) whole-system ZMP.
+        x_m: (3, m) end-effector position in B; zmp_m: (2, m) whole-system ZMP.
         status: 0 ok, 1 blow-up, 2 singular Jacobian; fail_step: control step it happened.
         peak_demand_v: largest |voltage| the controller asked for (before any clipping).
         over_limit_step: first control step whose demand exceeded the supply, or -1.
@@ -137,8 +138,8 @@ def level_tool_ik(model: ArmModel, x_m: np.ndarray) -> np.ndarray:
 
 def _hold_tail(trace: dict[str, np.ndarray], valid: int) -> None:
     for a in trace.values():
-        if 0 < valid < len(a):
-            a[valid:] = a[valid - 1]
+        if 0 < valid < a.shape[1]:
+            a[:, valid:] = a[:, valid - 1:valid]
         elif valid == 0:
             a[:] = 0.0
 
@@ -148,7 +149,7 @@ def simulate_reference(model: ArmModel, params: CctParams, g_mps2: float,
     """The arm loop in plain numpy, step by step (slow; the readable reference)."""
     n = len(inputs.a_base_mps2) - 1
     m = n // stride + 1
-    out = {k: np.zeros((m, s)) for k, s in (("theta", 5), ("qd", 5), ("tau", 5), ("volt", 5),
+    out = {k: np.zeros((s, m)) for k, s in (("theta", 5), ("qd", 5), ("tau", 5), ("volt", 5),
                                             ("x", 3), ("zmp", 2))}
     theta, qd = np.array(inputs.theta0_rad, float), np.zeros(5)
     dt, a = inputs.dt_s, inputs.a_base_mps2
@@ -171,11 +172,12 @@ def simulate_reference(model: ArmModel, params: CctParams, g_mps2: float,
             break
         if k % stride == 0:
             row = k // stride
-            out["theta"][row], out["qd"][row] = theta, qd
-            out["tau"][row] = tau - model.drive_inertia_kgm2 * qdd - model.drive_damping_nms * qd
-            out["volt"][row] = ctl.voltage_v
-            out["x"][row] = model.forward_kinematics(theta)
-            out["zmp"][row] = zmp_m(model, g_mps2, cart_mass_kg, theta, qd, qdd, a[k])
+            out["theta"][:, row], out["qd"][:, row] = theta, qd
+            out["tau"][:, row] = (tau - model.drive_inertia_kgm2 * qdd
+                                  - model.drive_damping_nms * qd)
+            out["volt"][:, row] = ctl.voltage_v
+            out["x"][:, row] = model.forward_kinematics(theta)
+            out["zmp"][:, row] = zmp_m(model, g_mps2, cart_mass_kg, theta, qd, qdd, a[k])
         qd = qd + dt * qdd  # semi-implicit Euler, torque held over the period
         theta = theta + dt * qd
     if status:
@@ -190,7 +192,7 @@ def simulate_compiled(model: ArmModel, params: CctParams, g_mps2: float,
     """The same loop through the numba kernel."""
     n = len(inputs.a_base_mps2) - 1
     m = n // stride + 1
-    out = {k: np.zeros((m, s)) for k, s in (("theta", 5), ("qd", 5), ("tau", 5), ("volt", 5),
+    out = {k: np.zeros((s, m)) for k, s in (("theta", 5), ("qd", 5), ("tau", 5), ("volt", 5),
                                             ("x", 3), ("zmp", 2))}
     stats = np.zeros(2)
     c = np.ascontiguousarray

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
+from scipy.linalg import eigvals, schur, solve_continuous_lyapunov
 
 from kdmr_core.errors import KdmrError, ParameterError
 from kdmr_core.plant import Axis, PlantParams, linear_model
@@ -106,6 +107,54 @@ def _uncontrollable_unstable(A: np.ndarray, B: np.ndarray) -> list[complex]:
     return bad
 
 
+def _care_schur(A: np.ndarray, B: np.ndarray, Q: np.ndarray,
+                R: np.ndarray) -> np.ndarray | None:
+    """Stabilizing solution of eq. (20) by the ordered real Schur form of the Hamiltonian.
+
+    ``H = [[A, -B R^-1 B^T], [-Q, -A^T]]``; its stable invariant subspace [U1; U2] gives
+    S = U2 U1^-1 (Laub's method), polished by one Newton-Kleinman step (a Lyapunov solve) when
+    its residual is not already at rounding level.
+    Returns None when the stable subspace or the residual is not right; the caller then
+    uses python-control's solver. For the 3-state models this is ~20x faster.
+    """
+    n = A.shape[0]
+    G = B @ np.linalg.solve(R, B.T)
+    H = np.block([[A, -G], [-Q, -A.T]])
+    T, U, sdim = schur(H, output="real", sort="lhp", check_finite=False)
+    if sdim != n:
+        return None
+    U1, U2 = U[:n, :n], U[n:, :n]
+    try:
+        S = np.linalg.solve(U1.T, U2.T).T
+    except np.linalg.LinAlgError:
+        return None
+    S = (S + S.T) / 2
+
+    def small_residual(S: np.ndarray) -> bool:
+        residual = A.T @ S + S @ A - S @ G @ S + Q
+        scale = max(1.0, float(np.abs(S @ A).max()), float(np.abs(Q).max()))
+        return bool(np.all(np.isfinite(S)) and np.abs(residual).max() <= 1e-12 * scale)
+
+    if small_residual(S):
+        return S
+    K = np.linalg.solve(R, B.T @ S)
+    S = solve_continuous_lyapunov((A - B @ K).T, -(Q + K.T @ R @ K))  # Newton-Kleinman
+    S = (S + S.T) / 2
+    return S if small_residual(S) else None
+
+
+def _siso_zeros(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Finite zeros of c (sI - A)^-1 b: generalized eigenvalues of the Rosenbrock pencil."""
+    n = A.shape[0]
+    P = np.block([[A, b[:, None]], [c[None, :], np.zeros((1, 1))]])
+    E = np.zeros((n + 1, n + 1))
+    E[:n, :n] = np.eye(n)
+    z = eigvals(P, E, homogeneous_eigvals=True, check_finite=False)
+    alpha, beta = z
+    finite = np.abs(beta) > 1e-12 * np.maximum(1.0, np.abs(alpha))
+    return np.sort_complex(alpha[finite] / beta[finite])
+
+
 def design_lqr(A: np.ndarray, B: np.ndarray, Q: object, R: object,
                field_q: str = "Q", field_r: str = "R") -> LqrDesign:
     """Solve eq. (20) and return K of eq. (21) with S and the closed-loop poles.
@@ -125,12 +174,18 @@ def design_lqr(A: np.ndarray, B: np.ndarray, Q: object, R: object,
             f"(Q, A) is not detectable: modes {bad} are unstable and unweighted, so no "
             "finite-cost design stabilizes them; weight a state that sees them",
         )
-    try:
-        K, S, poles = ct.lqr(A, B, Qm, Rm)
-    except Exception as exc:  # the solver's own errors carry no field: give them one
-        raise KdmrError(f"Riccati solver failed: {exc}") from exc
-    first = ct.ss(A, B[:, :1], np.eye(1, n), np.zeros((1, 1)))
-    return LqrDesign(_frozen(K), _frozen(S), _frozen(poles), _frozen(first.zeros()))
+    S_fast = _care_schur(A, B, Qm, Rm)
+    if S_fast is not None:
+        S = S_fast
+        K = np.linalg.solve(Rm, B.T @ S)
+        poles = np.linalg.eigvals(A - B @ K)
+    else:
+        try:
+            K, S, poles = ct.lqr(A, B, Qm, Rm)
+        except Exception as exc:  # the solver's own errors carry no field: give them one
+            raise KdmrError(f"Riccati solver failed: {exc}") from exc
+    zeros = _siso_zeros(A, B[:, 0], np.eye(1, n)[0])
+    return LqrDesign(_frozen(K), _frozen(S), _frozen(poles), _frozen(zeros))
 
 
 def design_axis(plant: PlantParams, axis: Axis, Q: object, R: object,

@@ -70,13 +70,13 @@ class RunResult:
                 out[f"{axis}.{name}"] = getattr(response, name)
         arm = self.arm
         for i, c in enumerate("xyz"):
-            out[f"ee.{c}_m"] = arm.x_m[:, i]
-            out[f"ee.{c}_des_m"] = arm.x_des_m[:, i]
-        out["zmp.x_norm"], out["zmp.y_norm"] = arm.zmp_norm[:, 0], arm.zmp_norm[:, 1]
+            out[f"ee.{c}_m"] = arm.x_m[i]
+            out[f"ee.{c}_des_m"] = arm.x_des_m[i]
+        out["zmp.x_norm"], out["zmp.y_norm"] = arm.zmp_norm[0], arm.zmp_norm[1]
         for j in range(5):
-            out[f"q.{j + 1}_rad"] = arm.theta_rad[:, j]
-            out[f"tau.{j + 1}_nm"] = arm.tau_nm[:, j]
-            out[f"motor.{j + 1}_v"] = arm.voltage_v[:, j]
+            out[f"q.{j + 1}_rad"] = arm.theta_rad[j]
+            out[f"tau.{j + 1}_nm"] = arm.tau_nm[j]
+            out[f"motor.{j + 1}_v"] = arm.voltage_v[j]
         return out
 
 

@@ -28,7 +28,7 @@ def step_response(params: CctParams, offset_m: np.ndarray, duration_s: float) ->
     run = simulate_compiled(MODEL, params, 9.81, 93.0,
                             ArmInputs(params.control_dt_s, zero, xd, zero, zero, Q_NOM))
     assert run.status == 0
-    return xd - run.x_m
+    return xd - run.x_m.T
 
 
 def second_order(kp: float, kv: float, e0: float, t: np.ndarray) -> np.ndarray:

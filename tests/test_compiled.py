@@ -56,7 +56,7 @@ def test_arm_loop_compiled_equals_reference(case: str) -> None:
     fast = simulate_compiled(arm_model(), params, 9.81, 93.05, inputs, stride=2)
     slow = simulate_reference(arm_model(), params, 9.81, 93.05, inputs, stride=2)
     assert fast.status == slow.status == 0
-    assert np.abs(fast.x_m - inputs.x_d_m[::2]).max() > 1e-6  # the arm really worked
+    assert np.abs(fast.x_m - inputs.x_d_m[::2].T).max() > 1e-6  # the arm really worked
     for name in FIELDS:
         np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=0, atol=1e-9)
     assert fast.peak_demand_v == pytest.approx(slow.peak_demand_v, abs=1e-9)
