@@ -1,9 +1,11 @@
 """Compiled twin of :mod:`kdmr_core.arm`, :mod:`kdmr_core.cct` and :mod:`kdmr_core.zmp`.
 
-The same algorithms in scalar loops for numba (``@njit(cache=True, fastmath=_FAST)``: a fresh process loads the
-machine code from the cache instead of compiling it). 3-vectors are tuples and every array is
-allocated once per run, so the inner loop allocates nothing. The readable reference path is the
-numpy one; ``tests/test_compiled.py`` holds the two together to 1e-9.
+The same algorithms in scalar loops for numba (``@njit(cache=True)``: a fresh process loads the
+machine code from the cache instead of compiling it). 3-vectors are tuples, every array is
+allocated once per run, so the inner loop allocates nothing, and the helpers are inlined into
+the loop (``inline="always"``; it costs compile time once, then halves the run time). The
+readable reference path is the numpy one; ``tests/test_compiled.py`` holds the two together
+to 1e-9.
 
 Model arrays (from :func:`model_arrays`): ``axes`` (5,) int, ``off`` (5,3), ``mass`` (5,),
 ``com`` (5,3), ``inert`` (5,3) principal inertias (bodies as the dynamics see them, payload

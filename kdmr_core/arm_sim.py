@@ -49,8 +49,9 @@ class ArmInputs:
 
 @dataclass(frozen=True)
 class ArmTrace:
-    """Raw loop output at the output samples, channel-major (channels x samples, each series
-    contiguous); samples past ``valid`` hold the last valid one.
+    """Raw loop output at the output samples, channel-major (channels x samples).
+
+    Each series is contiguous; samples past ``valid`` hold the last valid one.
 
     Attributes:
         theta_rad, theta_dot_radps, tau_nm, voltage_v: (5, m) joint angles, rates, link-side
