@@ -46,6 +46,13 @@ def _ro(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A x b for 3-vectors (np.cross is ~30x slower on tiny arrays, and this is the hot path)."""
+    a0, a1, a2 = np.asarray(a, dtype=float).tolist()
+    b0, b1, b2 = np.asarray(b, dtype=float).tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def axis_rotation(axis: int, angle_rad: float) -> np.ndarray:
     """Rotation matrix about the x (``axis=0``) or y (``axis=1``) axis."""
     c, s = np.cos(angle_rad), np.sin(angle_rad)
@@ -175,7 +182,7 @@ class ArmModel:
         p = o[body] + R[body] @ point_local
         J = np.zeros((3, N_JOINTS))
         for j in range(body + 1):
-            J[:, j] = np.cross(z[j], p - o[j])
+            J[:, j] = cross3(z[j], p - o[j])
         return J
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
@@ -198,13 +205,13 @@ class ArmModel:
         z = self.joint_axes(R)
         p = o[4] + R[4] @ self.tool_m
         w = np.cumsum(z * qd[:, None], axis=0)  # angular velocity of frame i
-        o_dot = np.array([sum((np.cross(z[j], o[i] - o[j]) * qd[j] for j in range(i)),
+        o_dot = np.array([sum((cross3(z[j], o[i] - o[j]) * qd[j] for j in range(i)),
                               np.zeros(3)) for i in range(N_JOINTS)])
         p_dot = self.jacobian(theta) @ qd
         Jd = np.zeros((3, N_JOINTS))
         for j in range(N_JOINTS):
-            z_dot = np.cross(w[j], z[j])
-            Jd[:, j] = np.cross(z_dot, p - o[j]) + np.cross(z[j], p_dot - o_dot[j])
+            z_dot = cross3(w[j], z[j])
+            Jd[:, j] = cross3(z_dot, p - o[j]) + cross3(z[j], p_dot - o_dot[j])
         return Jd
 
     # -- dynamics ------------------------------------------------------------------------------
@@ -219,7 +226,7 @@ class ArmModel:
             Jv = np.zeros((3, N_JOINTS))
             Jw = np.zeros((3, N_JOINTS))
             for j in range(i + 1):
-                Jv[:, j] = np.cross(z[j], c - o[j])
+                Jv[:, j] = cross3(z[j], c - o[j])
                 Jw[:, j] = z[j]
             I_world = R[i] @ self.body_inertias_kgm2[i] @ R[i].T
             M += self.body_masses_kg[i] * Jv.T @ Jv + Jw.T @ I_world @ Jw
@@ -249,12 +256,12 @@ class ArmModel:
             np.zeros(3)
         for i in range(N_JOINTS):
             r = o[i] - o_prev
-            a_o = a_prev + np.cross(wd_prev, r) + np.cross(w_prev, np.cross(w_prev, r))
+            a_o = a_prev + cross3(wd_prev, r) + cross3(w_prev, cross3(w_prev, r))
             w[i] = w_prev + z[i] * qd[i]
-            w_d[i] = wd_prev + z[i] * qdd[i] + np.cross(w_prev, z[i] * qd[i])
+            w_d[i] = wd_prev + z[i] * qdd[i] + cross3(w_prev, z[i] * qd[i])
             c[i] = o[i] + R[i] @ self.body_coms_m[i]
             rc = c[i] - o[i]
-            c_dd[i] = a_o + np.cross(w_d[i], rc) + np.cross(w[i], np.cross(w[i], rc))
+            c_dd[i] = a_o + cross3(w_d[i], rc) + cross3(w[i], cross3(w[i], rc))
             w_prev, wd_prev, a_prev, o_prev = w[i], w_d[i], a_o, o[i]
         return {"R": R, "o": o, "z": z, "c": c, "c_ddot": c_dd, "w": w, "w_dot": w_d}
 
@@ -267,10 +274,10 @@ class ArmModel:
         for i in reversed(range(N_JOINTS)):
             I_world = b["R"][i] @ self.body_inertias_kgm2[i] @ b["R"][i].T
             f = self.body_masses_kg[i] * b["c_ddot"][i]
-            n = I_world @ b["w_dot"][i] + np.cross(b["w"][i], I_world @ b["w"][i])
-            N = n + np.cross(b["c"][i] - b["o"][i], f) + N_next
+            n = I_world @ b["w_dot"][i] + cross3(b["w"][i], I_world @ b["w"][i])
+            N = n + cross3(b["c"][i] - b["o"][i], f) + N_next
             if o_next is not None:
-                N = N + np.cross(o_next - b["o"][i], F_next)
+                N = N + cross3(o_next - b["o"][i], F_next)
             F_next, N_next, o_next = f + F_next, N, b["o"][i]
             tau[i] = b["z"][i] @ N
         return tau

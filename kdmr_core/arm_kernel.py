@@ -50,17 +50,17 @@ def model_arrays(model: ArmModel) -> tuple[np.ndarray, ...]:
             np.ascontiguousarray(model.drive_damping_nms), np.ascontiguousarray(model.gear_ratio))
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
 def _cross(a, b):  # noqa: ANN001, ANN202
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
 def _row(A, i):  # noqa: ANN001, ANN202
     return (A[i, 0], A[i, 1], A[i, 2])
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, inline="always", fastmath=_FAST, error_model="numpy")
 def _rot(R, i, v):  # noqa: ANN001, ANN202
     """R[i] @ v."""
     return (R[i, 0, 0] * v[0] + R[i, 0, 1] * v[1] + R[i, 0, 2] * v[2],
@@ -68,7 +68,7 @@ def _rot(R, i, v):  # noqa: ANN001, ANN202
             R[i, 2, 0] * v[0] + R[i, 2, 1] * v[1] + R[i, 2, 2] * v[2])
 
 
-@njit(cache=True, fastmath=_FAST, inline="always")
+@njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def frames(axes, off, inert, theta, R, o, z, Iw):  # noqa: ANN001, ANN201
     """Joint frames in B: rotations R, origins o, axes z, and world inertias Iw = R I R^T.
 
@@ -99,7 +99,7 @@ def frames(axes, off, inert, theta, R, o, z, Iw):  # noqa: ANN001, ANN201
                 Iw[i, b, a] = acc
 
 
-@njit(cache=True, fastmath=_FAST, inline="always")
+@njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd):  # noqa: ANN001, ANN201
     """Angular velocity/acceleration, origin and CoM accelerations of every body in B."""
     wp = (0.0, 0.0, 0.0)
@@ -127,7 +127,7 @@ def forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd):  # noqa: ANN001,
         wp, wdp, ap, op = wi, wdi, a_o, oi
 
 
-@njit(cache=True, fastmath=_FAST, inline="always")
+@njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def rnea(mass, com, R, o, z, Iw, qd, qdd, a0, tau, w, wd, ao, c, cdd):  # noqa: ANN001, ANN201
     """Recursive Newton-Euler: tau = M qdd + V + G for base-origin acceleration a0."""
     forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd)
@@ -158,7 +158,7 @@ def rnea(mass, com, R, o, z, Iw, qd, qdd, a0, tau, w, wd, ao, c, cdd):  # noqa: 
         tau[i] = z[i, 0] * N[0] + z[i, 1] * N[1] + z[i, 2] * N[2]
 
 
-@njit(cache=True, fastmath=_FAST, inline="always")
+@njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def mass_matrix(mass, com, R, o, z, Iw, M, Jv):  # noqa: ANN001, ANN201
     """M of eq. (4) from the body Jacobians: sum m Jv^T Jv + Jw^T I Jw (frames computed).
 
@@ -189,29 +189,37 @@ def mass_matrix(mass, com, R, o, z, Iw, M, Jv):  # noqa: ANN001, ANN201
             M[j, k] = M[k, j]
 
 
-@njit(cache=True, fastmath=_FAST, inline="always")
+@njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def solve_spd(A, b, x, L):  # noqa: ANN001, ANN201
-    """X = A^-1 b for symmetric positive definite A by Cholesky (L: n x n scratch)."""
+    """X = A^-1 b for symmetric positive definite A by L D L^T (no square roots).
+
+    ``L`` is (n + 1) x n scratch: L below the diagonal, D on it, 1 / D in the last row.
+    """
     n = A.shape[0]
     for i in range(n):
-        for j in range(i + 1):
+        for j in range(i):
             s = A[i, j]
             for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = math.sqrt(s) if i == j else s / L[j, j]
+                s -= L[i, k] * L[j, k] * L[k, k]
+            L[i, j] = s * L[n, j]
+        d = A[i, i]
+        for k in range(i):
+            d -= L[i, k] * L[i, k] * L[k, k]
+        L[i, i] = d
+        L[n, i] = 1.0 / d
     for i in range(n):
         s = b[i]
         for k in range(i):
             s -= L[i, k] * x[k]
-        x[i] = s / L[i, i]
+        x[i] = s
     for i in range(n - 1, -1, -1):
-        s = x[i]
+        s = x[i] * L[n, i]
         for k in range(i + 1, n):
             s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
+        x[i] = s
 
 
-@njit(cache=True, fastmath=_FAST, inline="always")
+@njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def solve3(A, b, x):  # noqa: ANN001, ANN201
     """X = A^-1 b for 3x3 A by the adjugate; returns det(A) (x untouched if singular)."""
     c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
@@ -226,13 +234,14 @@ def solve3(A, b, x):  # noqa: ANN001, ANN201
     c20 = A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]
     c21 = A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2]
     c22 = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
-    x[0] = (c00 * b[0] + c10 * b[1] + c20 * b[2]) / det
-    x[1] = (c01 * b[0] + c11 * b[1] + c21 * b[2]) / det
-    x[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det
+    inv = 1.0 / det
+    x[0] = (c00 * b[0] + c10 * b[1] + c20 * b[2]) * inv
+    x[1] = (c01 * b[0] + c11 * b[1] + c21 * b[2]) * inv
+    x[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) * inv
     return det
 
 
-@njit(cache=True, fastmath=_FAST, inline="always")
+@njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
     """Whole-system ZMP (p_x, p_y) into out[:, k] from the bodies' motion (a0 = a_base)."""
     num_x = 0.0
@@ -259,7 +268,7 @@ def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
     out[1, k] = num_y / den
 
 
-@njit(cache=True, fastmath=_FAST, inline="always")
+@njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def cct_control(tool, jm, bm, gear, ctl, theta, qd, M, bias_hat, jdqd, R, o, z, a_cp_out,
                 xd, xd_dot, xd_ddot, J, Jc, rhs, qa, qdd_des, tau, volt):  # noqa: ANN001, ANN201
     """CCT (joints 1..3) + tool-level PD (4, 5), as :func:`kdmr_core.cct.control`.
@@ -310,7 +319,7 @@ def cct_control(tool, jm, bm, gear, ctl, theta, qd, M, bias_hat, jdqd, R, o, z, 
     return det, peak
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
 def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, stride,
              a_base, xd, xd_dot, xd_ddot, theta0, qd0, out_theta, out_qd, out_tau, out_volt,
              out_x, out_zmp, stats):  # noqa: ANN001, ANN201
@@ -330,7 +339,7 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
     o, z = np.empty((5, 3)), np.empty((5, 3))
     w, wd, ao, c, cdd = (np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3)),
                          np.empty((5, 3)), np.empty((5, 3)))
-    M, D, L, Jv, J = (np.empty((5, 5)), np.empty((5, 5)), np.zeros((5, 5)),
+    M, D, L, Jv, J = (np.empty((5, 5)), np.empty((5, 5)), np.zeros((6, 5)),
                       np.empty((5, 5, 3)), np.empty((3, 5)))
     G, h, zero, tau, volt, rhs, bias_hat = (np.empty(5), np.empty(5), np.zeros(5), np.empty(5),
                                             np.empty(5), np.empty(5), np.empty(5))

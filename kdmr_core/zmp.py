@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kdmr_core.arm import ArmModel
+from kdmr_core.arm import ArmModel, cross3
 
 
 def zmp_m(model: ArmModel, g_mps2: float, cart_mass_kg: float, theta: np.ndarray,
@@ -32,7 +32,7 @@ def zmp_m(model: ArmModel, g_mps2: float, cart_mass_kg: float, theta: np.ndarray
     for i in range(5):
         I_world = b["R"][i] @ model.body_inertias_kgm2[i] @ b["R"][i].T
         w, w_dot = b["w"][i], b["w_dot"][i]
-        H_dot = I_world @ w_dot + np.cross(w, I_world @ w)
+        H_dot = I_world @ w_dot + cross3(w, I_world @ w)
         num_x -= H_dot[1]
         num_y += H_dot[0]
         if i == 0:  # link 1's mass is in the cart (its CoM is on the roll axis)

@@ -1,0 +1,112 @@
+"""Cost of one full re-simulation: what every slider move pays.
+
+Both LQR designs, both linear closed loops, 6 s of the CCT arm loop at 1 kHz, the whole-system
+ZMP and every metric, on the default scenario (both panels of Fig. 5, paper gains). Two
+pipelines run in this process on the same scenario:
+
+* baseline (naive): python-control's ``lqr`` and ``forced_response`` for the axes, and the
+  numpy arm loop stepped in Python (:func:`kdmr_core.arm_sim.simulate_reference`);
+* ours: :func:`kdmr_core.run.run_scenario` (Schur Riccati, compiled recursions).
+
+Run: ``.venv/bin/python benchmarks/bench_simulate.py [--repeat N]``. The last two lines are
+``resimulate_ms: X`` (median) and ``speedup_vs_baseline: Nx``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import control as ct  # noqa: E402
+import numpy as np  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+from kdmr_core.arm_run import arm_metrics, cct_params, pendulum_motion  # noqa: E402
+from kdmr_core.arm_sim import (  # noqa: E402
+    ArmInputs,
+    desired_trajectory,
+    level_tool_ik,
+    simulate_reference,
+)
+from kdmr_core.command import VelocityCommand  # noqa: E402
+from kdmr_core.metrics import axis_metrics  # noqa: E402
+from kdmr_core.plant import linear_model, zmp_m  # noqa: E402
+from kdmr_core.run import arm_model, plant_params, run_scenario  # noqa: E402
+from kdmr_core.scenario import default_scenario  # noqa: E402
+from kdmr_core.simulate import AxisResponse, time_grid  # noqa: E402
+
+
+def baseline(scenario) -> dict:  # noqa: ANN001
+    """The naive pipeline: python-control for the axes, a numpy arm loop stepped in Python."""
+    plant = plant_params(scenario.plant)
+    t = time_grid(scenario.duration_s, scenario.dt_s)
+    responses = {}
+    for axis in ("pitch", "roll"):
+        spec = getattr(scenario, axis)
+        A, B = linear_model(plant, axis)
+        K, _, _ = ct.lqr(A, B, np.array(spec.Q), np.array(spec.R))
+        command = VelocityCommand.from_breakpoints(spec.v_des)
+        v_des = command.sample(t)
+        closed = ct.ss(A - B @ K, B @ K[:, :1], np.eye(3), np.zeros((3, 1)))
+        x = ct.forced_response(closed, T=t, U=v_des).outputs.T
+        u = (np.stack([v_des, 0 * v_des, 0 * v_des], 1) - x) @ K.T
+        zmp = zmp_m(plant, axis, u[:, 1])
+        r = AxisResponse(axis, t, x[:, 0], v_des, x @ A[0] + u @ B[0], x[:, 1], x[:, 2],
+                         u[:, 0], u[:, 1], zmp, zmp / plant.half_span_m(axis))
+        responses[axis] = (r, axis_metrics(r, command, plant.g_mps2, plant.half_span_m(axis)))
+    model, params = arm_model(), cct_params(scenario.arm)
+    py, pyd, pydd, ax = pendulum_motion(plant, responses["pitch"][0])
+    px, pxd, pxdd, ay = pendulum_motion(plant, responses["roll"][0])
+    x_d, x_dd, x_ddd = desired_trajectory(model, py, px, (pyd, pydd), (pxd, pxdd))
+    inputs = ArmInputs(params.control_dt_s, np.stack([ax, ay, 0 * ax], 1), x_d, x_dd, x_ddd,
+                       level_tool_ik(model, x_d[:1])[0])
+    trace = simulate_reference(model, params, plant.g_mps2, plant.m_c_kg, inputs)
+    half = np.array([plant.half_span_pitch_m, plant.half_span_roll_m])
+    linear = np.stack([responses["pitch"][0].zmp_norm, responses["roll"][0].zmp_norm])
+    return {"axes": responses,
+            "arm": arm_metrics(t, trace, x_d.T, trace.zmp_m / half[:, None], linear, half,
+                               params)}
+
+
+def timed(fn, repeat: int) -> list[float]:  # noqa: ANN001
+    out = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        out.append((time.perf_counter() - t0) * 1e3)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=50, help="runs of ours (median)")
+    parser.add_argument("--baseline-repeat", type=int, default=1, help="runs of the baseline")
+    args = parser.parse_args()
+    threadpool_limits(limits=1)
+    scenario = default_scenario()
+
+    t0 = time.perf_counter()
+    first = run_scenario(scenario)
+    print(f"first run in this process (numba cache load or compile): "
+          f"{(time.perf_counter() - t0) * 1e3:.0f} ms")
+    ref = baseline(scenario)
+    # the two pipelines compute the same thing
+    print(f"X tracking error, ours / baseline: {first.arm.metrics.ee_error_peak_x_m * 1e3:.3f}"
+          f" / {ref['arm'].ee_error_peak_x_m * 1e3:.3f} mm")
+
+    base_ms = timed(lambda: baseline(scenario), args.baseline_repeat)
+    ours_ms = timed(lambda: run_scenario(scenario), args.repeat)
+    base, ours = statistics.median(base_ms), statistics.median(ours_ms)
+    print(f"baseline_ms: {base:.1f} (median of {len(base_ms)})")
+    print(f"ours_ms: median {ours:.2f}, min {min(ours_ms):.2f}, max {max(ours_ms):.2f} "
+          f"({len(ours_ms)} runs, {len(first.t_s)} samples, 1 kHz CCT)")
+    print(f"resimulate_ms: {ours:.2f}")
+    print(f"speedup_vs_baseline: {base / ours:.0f}x")
+
+
+if __name__ == "__main__":
+    main()
