@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.integrate import solve_ivp
@@ -53,11 +53,21 @@ def test_jacobian_rate_matches_finite_differences(q: np.ndarray, qd: np.ndarray)
 @settings(max_examples=30, deadline=None)
 @given(dx=arrays(float, 3, elements=st.floats(-0.08, 0.08)))
 def test_level_tool_ik_round_trips(dx: np.ndarray) -> None:
+    """Every reachable point (wrist within l2 + l3 of S) comes back exactly."""
     x = MODEL.forward_kinematics(np.asarray(MODEL.theta_nominal_rad)) + dx
+    assume(np.linalg.norm(x - np.array([0.3, 0.0, 0.0])) < 0.6 - 1e-6)
     q = level_tool_ik(MODEL, x)[0]
     np.testing.assert_allclose(MODEL.forward_kinematics(q), x, atol=1e-12)
     assert q[1] + q[2] + q[3] == pytest.approx(0.0, abs=1e-12)  # tool level
     assert q[2] < 0  # elbow forward
+
+
+def test_level_tool_ik_stretches_toward_an_unreachable_point() -> None:
+    x = np.array([0.3, 0.0, 0.75])  # wrist 0.75 m above S, links 2 + 3 are 0.6 m
+    q = level_tool_ik(MODEL, x)[0]
+    wrist = MODEL.frames(q)[1][3]
+    assert q[2] == pytest.approx(0.0, abs=1e-7)  # straight
+    np.testing.assert_allclose(wrist, [0.0, 0.0, 0.6], atol=1e-9)
 
 
 @settings(max_examples=60, deadline=None)
