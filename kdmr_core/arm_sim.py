@@ -188,6 +188,19 @@ def simulate_reference(model: ArmModel, params: CctParams, g_mps2: float,
                     status, fail, peak, over, valid)
 
 
+_ARRAYS: dict[int, tuple[ArmModel, tuple[np.ndarray, ...]]] = {}
+
+
+def _kernel_arrays(model: ArmModel) -> tuple[np.ndarray, ...]:
+    """The model's kernel arrays, built once per model object."""
+    hit = _ARRAYS.get(id(model))
+    if hit is None or hit[0] is not model:
+        hit = (model, arm_kernel.model_arrays(model))
+        _ARRAYS.clear()
+        _ARRAYS[id(model)] = hit
+    return hit[1]
+
+
 def simulate_compiled(model: ArmModel, params: CctParams, g_mps2: float,
                       cart_mass_kg: float, inputs: ArmInputs, stride: int = 1) -> ArmTrace:
     """The same loop through the numba kernel."""
@@ -198,7 +211,7 @@ def simulate_compiled(model: ArmModel, params: CctParams, g_mps2: float,
     stats = np.zeros(2)
     c = np.ascontiguousarray
     status, fail = arm_kernel.simulate(
-        *arm_kernel.model_arrays(model), params.as_array(), float(g_mps2), float(cart_mass_kg),
+        *_kernel_arrays(model), params.as_array(), float(g_mps2), float(cart_mass_kg),
         float(inputs.dt_s), int(stride), c(inputs.a_base_mps2), c(inputs.x_d_m),
         c(inputs.x_d_dot_mps), c(inputs.x_d_ddot_mps2), c(inputs.theta0_rad, dtype=float),
         np.zeros(5), out["theta"], out["qd"], out["tau"], out["volt"], out["x"], out["zmp"],

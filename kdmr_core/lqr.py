@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
-from scipy.linalg import eigvals, schur, solve_continuous_lyapunov
+from scipy.linalg import schur, solve_continuous_lyapunov
 
 from kdmr_core.errors import KdmrError, ParameterError
 from kdmr_core.plant import Axis, PlantParams, linear_model
@@ -144,15 +144,17 @@ def _care_schur(A: np.ndarray, B: np.ndarray, Q: np.ndarray,
 
 
 def _siso_zeros(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Finite zeros of c (sI - A)^-1 b: generalized eigenvalues of the Rosenbrock pencil."""
-    n = A.shape[0]
-    P = np.block([[A, b[:, None]], [c[None, :], np.zeros((1, 1))]])
-    E = np.zeros((n + 1, n + 1))
-    E[:n, :n] = np.eye(n)
-    z = eigvals(P, E, homogeneous_eigvals=True, check_finite=False)
-    alpha, beta = z
-    finite = np.abs(beta) > 1e-12 * np.maximum(1.0, np.abs(alpha))
-    return np.sort_complex(alpha[finite] / beta[finite])
+    """Finite zeros of c (sI - A)^-1 b, the roots of its numerator polynomial.
+
+    ``det(sI - A + b c) = det(sI - A) (1 + c (sI - A)^-1 b)``, so the numerator
+    ``c adj(sI - A) b`` is the difference of the two characteristic polynomials.
+    """
+    num = np.poly(A - np.outer(b, c)) - np.poly(A)
+    scale = np.abs(num).max()
+    nonzero = np.flatnonzero(np.abs(num) > 1e-12 * scale) if scale > 0 else []
+    if len(nonzero) == 0:
+        return np.zeros(0, dtype=complex)
+    return np.sort_complex(np.roots(num[nonzero[0]:]).astype(complex))
 
 
 def design_lqr(A: np.ndarray, B: np.ndarray, Q: object, R: object,

@@ -1,0 +1,39 @@
+"""The fast Riccati (Schur) and zero computations agree with python-control's."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from kdmr_core.lqr import _care_schur, _siso_zeros, design_lqr
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_schur_riccati_matches_python_control(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    A, B = rng.normal(size=(3, 3)), rng.normal(size=(3, 2))
+    X = rng.normal(size=(3, 3))
+    Q = X @ X.T + 1e-3 * np.eye(3)
+    R = np.diag(10.0 ** rng.uniform(-5, 2, 2))
+    S = _care_schur(A, B, Q, R)
+    K_ref, S_ref, _ = ct.lqr(A, B, Q, R)
+    if S is not None:  # None means "fall back", which design_lqr does
+        np.testing.assert_allclose(S, S_ref, rtol=1e-7, atol=1e-9 * np.abs(S_ref).max())
+    design = design_lqr(A, B, Q, R)
+    np.testing.assert_allclose(design.K, K_ref, rtol=1e-6, atol=1e-8 * np.abs(K_ref).max())
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_siso_zeros_match_python_control(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    A, b, c = rng.normal(size=(3, 3)), rng.normal(size=3), rng.normal(size=3)
+    ref = np.sort_complex(ct.ss(A, b[:, None], c[None, :], np.zeros((1, 1))).zeros())
+    ours = _siso_zeros(A, b, c)
+    assert len(ours) == len(ref)
+    # match each zero to its nearest reference (the sort order of conjugates can differ)
+    for z in ours:
+        assert np.min(np.abs(ref - z)) < 1e-7 * max(1.0, abs(z))
