@@ -24,7 +24,7 @@ from kdmr_core.arm import ArmModel
 
 #: Reassociation and fused multiply-add, but no "no NaN / no infinity" assumptions: the
 #: blow-up check relies on isfinite.
-_FAST = {"contract", "reassoc", "nsz", "arcp"}
+_FAST = {"contract", "reassoc", "nsz", "arcp", "afn"}
 #: Blow-up bound: any |theta_dot| above this, or a non-finite number, ends the run [rad/s].
 QD_MAX = 1e3
 #: |det| of eq. (11)'s 3x3 system below which the arm counts as singular [m^3].
@@ -91,10 +91,15 @@ def frames(axes, off, inert, theta, R, o, z, Iw):  # noqa: ANN001, ANN201
             else:
                 R[i, r, 0], R[i, r, 1], R[i, r, 2] = c * p0 - s * p2, p1, s * p0 + c * p2
             z[i, r] = R[i, r, axes[i]]
+        isotropic = inert[i, 0] == inert[i, 1] and inert[i, 1] == inert[i, 2]
         for a in range(3):
             for b in range(a, 3):
-                acc = (R[i, a, 0] * inert[i, 0] * R[i, b, 0] + R[i, a, 1] * inert[i, 1] * R[i, b, 1]
-                       + R[i, a, 2] * inert[i, 2] * R[i, b, 2])
+                if isotropic:  # R I R^T = I for I = I_i 1
+                    acc = inert[i, 0] if a == b else 0.0
+                else:
+                    acc = (R[i, a, 0] * inert[i, 0] * R[i, b, 0]
+                           + R[i, a, 1] * inert[i, 1] * R[i, b, 1]
+                           + R[i, a, 2] * inert[i, 2] * R[i, b, 2])
                 Iw[i, a, b] = acc
                 Iw[i, b, a] = acc
 
@@ -269,8 +274,8 @@ def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
-def cct_control(tool, jm, bm, gear, ctl, theta, qd, M, bias_hat, jdqd, R, o, z, a_cp_out,
-                xd, xd_dot, xd_ddot, J, Jc, rhs, qa, qdd_des, tau, volt):  # noqa: ANN001, ANN201
+def cct_control(tool, jm, bm, volts_per_nm, ctl, theta, qd, M, bias_hat, jdqd, R, o, z,
+                a_cp_out, xd, xd_dot, xd_ddot, J, Jc, rhs, qa, qdd_des, tau, volt):  # noqa: ANN001, ANN201
     """CCT (joints 1..3) + tool-level PD (4, 5), as :func:`kdmr_core.cct.control`.
 
     Needs the frames, M, the model's bias ``s_V V + s_G G`` and J' theta'. Writes the motor
@@ -310,7 +315,7 @@ def cct_control(tool, jm, bm, gear, ctl, theta, qd, M, bias_hat, jdqd, R, o, z, 
         for b in range(5):
             acc += s_m * M[a, b] * qdd_des[b]
         tau[a] = acc
-        k_v = ctl[14] / (gear[a] * ctl[15])
+        k_v = volts_per_nm[a]
         volt[a] = k_v * acc  # eq. (17)
         peak = max(peak, abs(volt[a]))
         if ctl[17] > 0.5 and abs(volt[a]) > ctl[16]:
@@ -348,6 +353,9 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
     Jc, rhs3, qa, qdd_des = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(5)
     stats[0], stats[1] = 0.0, -1.0
     limit = ctl[16]
+    k_volt = np.empty(5)  # Rm / (n K_T) of eq. (17)
+    for a in range(5):
+        k_volt[a] = ctl[14] / (gear[a] * ctl[15])
     s_v, s_g = ctl[11], ctl[12]
     for k in range(n + 1):
         frames(axes, off, inert, theta, R, o, z, Iw)
@@ -368,9 +376,9 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
         else:
             for a in range(5):
                 bias_hat[a] = s_v * (h[a] - G[a]) + s_g * G[a]
-        det, peak = cct_control(tool, jm, bm, gear, ctl, theta, qd, M, bias_hat, jdqd, R, o, z,
-                                a_cp, xd[k], xd_dot[k], xd_ddot[k], J, Jc, rhs3, qa, qdd_des,
-                                tau, volt)
+        det, peak = cct_control(tool, jm, bm, k_volt, ctl, theta, qd, M, bias_hat, jdqd, R, o,
+                                z, a_cp, xd[k], xd_dot[k], xd_ddot[k], J, Jc, rhs3, qa,
+                                qdd_des, tau, volt)
         if abs(det) < SINGULAR_DET:
             return STATUS_SINGULAR, k
         if peak > stats[0]:

@@ -94,11 +94,12 @@ def validate_weights(Q: object, R: object, n: int, m: int,
     return Qm, Rm
 
 
-def _uncontrollable_unstable(A: np.ndarray, B: np.ndarray) -> list[complex]:
+def _uncontrollable_unstable(A: np.ndarray, B: np.ndarray,
+                             eigenvalues: np.ndarray | None = None) -> list[complex]:
     """Eigenvalues with Re >= 0 that fail the PBH rank test rank [A - lam I, B] = n."""
     n = A.shape[0]
     bad = []
-    for lam in np.linalg.eigvals(A):
+    for lam in np.linalg.eigvals(A) if eigenvalues is None else eigenvalues:
         if lam.real < -1e-9:
             continue
         sv = np.linalg.svd(np.hstack([A - lam * np.eye(n), B]), compute_uv=False)
@@ -143,18 +144,36 @@ def _care_schur(A: np.ndarray, B: np.ndarray, Q: np.ndarray,
     return S if small_residual(S) else None
 
 
+def _char_poly(A: np.ndarray) -> np.ndarray:
+    """Coefficients of det(sI - A), highest power first (Faddeev-LeVerrier)."""
+    n = A.shape[0]
+    coeffs = np.zeros(n + 1)
+    coeffs[0] = 1.0
+    Mk = np.zeros_like(A)
+    eye = np.eye(n)
+    for k in range(1, n + 1):
+        Mk = A @ Mk + coeffs[k - 1] * eye
+        coeffs[k] = -np.trace(A @ Mk) / k
+    return coeffs
+
+
 def _siso_zeros(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     """Finite zeros of c (sI - A)^-1 b, the roots of its numerator polynomial.
 
     ``det(sI - A + b c) = det(sI - A) (1 + c (sI - A)^-1 b)``, so the numerator
     ``c adj(sI - A) b`` is the difference of the two characteristic polynomials.
     """
-    num = np.poly(A - np.outer(b, c)) - np.poly(A)
+    num = _char_poly(A - np.outer(b, c)) - _char_poly(A)
     scale = np.abs(num).max()
     nonzero = np.flatnonzero(np.abs(num) > 1e-12 * scale) if scale > 0 else []
     if len(nonzero) == 0:
         return np.zeros(0, dtype=complex)
-    return np.sort_complex(np.roots(num[nonzero[0]:]).astype(complex))
+    num = num[nonzero[0]:]
+    if len(num) == 3:  # the usual case here: a quadratic, in closed form
+        a, b2, c2 = num
+        root = np.sqrt(complex(b2 * b2 - 4 * a * c2))
+        return np.sort_complex(np.array([(-b2 - root) / (2 * a), (-b2 + root) / (2 * a)]))
+    return np.sort_complex(np.roots(num).astype(complex))
 
 
 def design_lqr(A: np.ndarray, B: np.ndarray, Q: object, R: object,
@@ -168,9 +187,10 @@ def design_lqr(A: np.ndarray, B: np.ndarray, Q: object, R: object,
     """
     n, m = B.shape
     Qm, Rm = validate_weights(Q, R, n, m, field_q, field_r)
-    if bad := _uncontrollable_unstable(A, B):
+    modes = np.linalg.eigvals(A)  # A and A^T share them
+    if bad := _uncontrollable_unstable(A, B, modes):
         raise ParameterError("plant", f"(A, B) is not stabilizable: modes {bad} cannot be moved")
-    if bad := _uncontrollable_unstable(A.T, Qm):
+    if bad := _uncontrollable_unstable(A.T, Qm, modes):
         raise ParameterError(
             field_q,
             f"(Q, A) is not detectable: modes {bad} are unstable and unweighted, so no "
