@@ -83,7 +83,8 @@ def timed(fn, repeat: int) -> list[float]:  # noqa: ANN001
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=50, help="runs of ours (median)")
+    parser.add_argument("--repeat", type=int, default=50,
+                        help="runs of ours before and again after the baseline (median of all)")
     parser.add_argument("--baseline-repeat", type=int, default=1, help="runs of the baseline")
     args = parser.parse_args()
     threadpool_limits(limits=1)
@@ -93,17 +94,23 @@ def main() -> None:
     first = run_scenario(scenario)
     print(f"first run in this process (numba cache load or compile): "
           f"{(time.perf_counter() - t0) * 1e3:.0f} ms")
-    ref = baseline(scenario)
-    # the two pipelines compute the same thing
+    # ours first, then the baseline, then ours again: the long Python baseline leaves the
+    # process measurably slower (allocator, caches), so both of ours are reported
+    ours_before = timed(lambda: run_scenario(scenario), args.repeat)
+    results = []
+    base_ms = timed(lambda: results.append(baseline(scenario)), args.baseline_repeat)
+    # the two pipelines compute the same thing (forced_response interpolates the command
+    # linearly between samples, so its steps are 1 ms ramps: close, not identical)
     print(f"X tracking error, ours / baseline: {first.arm.metrics.ee_error_peak_x_m * 1e3:.3f}"
-          f" / {ref['arm'].ee_error_peak_x_m * 1e3:.3f} mm")
-
-    base_ms = timed(lambda: baseline(scenario), args.baseline_repeat)
-    ours_ms = timed(lambda: run_scenario(scenario), args.repeat)
+          f" / {results[-1]['arm'].ee_error_peak_x_m * 1e3:.3f} mm")
+    ours_after = timed(lambda: run_scenario(scenario), args.repeat)
+    ours_ms = ours_before + ours_after
+    print(f"ours_ms before / after the baseline: {statistics.median(ours_before):.2f} / "
+          f"{statistics.median(ours_after):.2f} (medians)")
     base, ours = statistics.median(base_ms), statistics.median(ours_ms)
     print(f"baseline_ms: {base:.1f} (median of {len(base_ms)})")
     print(f"ours_ms: median {ours:.2f}, min {min(ours_ms):.2f}, max {max(ours_ms):.2f} "
-          f"({len(ours_ms)} runs, {len(first.t_s)} samples, 1 kHz CCT)")
+          f"({len(ours_ms)} runs in all, {len(first.t_s)} samples, 1 kHz CCT)")
     print(f"resimulate_ms: {ours:.2f}")
     print(f"speedup_vs_baseline: {base / ours:.0f}x")
 

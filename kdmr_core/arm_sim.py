@@ -111,11 +111,17 @@ def desired_trajectory(model: ArmModel, phi_y: np.ndarray, phi_x: np.ndarray,
     """X_d, X_d', X_d'' (n, 3) from the pendulum angles and their first two derivatives."""
     h, T, x0 = _nominal_map(model)
 
-    def dc(py: np.ndarray, px: np.ndarray) -> np.ndarray:
-        return h * np.stack([py, -px, np.zeros_like(py)], axis=1)
+    def mapped(py: np.ndarray, px: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        # T dc with dc = h (phi_y, -phi_x, 0), column by column (a (n, 3) @ (3, 3) product
+        # is 4x slower on these shapes)
+        out = np.empty((len(py), 3))
+        for r in range(3):
+            out[:, r] = offset[r] + h * (T[r, 0] * py - T[r, 1] * px)
+        return out
 
-    return (x0 + dc(phi_y, phi_x) @ T.T, dc(derivs_y[0], derivs_x[0]) @ T.T,
-            dc(derivs_y[1], derivs_x[1]) @ T.T)
+    zero = np.zeros(3)
+    return (mapped(phi_y, phi_x, x0), mapped(derivs_y[0], derivs_x[0], zero),
+            mapped(derivs_y[1], derivs_x[1], zero))
 
 
 def level_tool_ik(model: ArmModel, x_m: np.ndarray) -> np.ndarray:

@@ -165,21 +165,22 @@ def simulate_axis(plant: PlantParams, axis: Axis, design: LqrDesign,
 
 def _response(plant: PlantParams, axis: Axis, A: np.ndarray, B: np.ndarray, K: np.ndarray,
               t_s: np.ndarray, v_des: np.ndarray, x: np.ndarray) -> AxisResponse:
-    err = -x
-    err[:, 0] += v_des
-    u = err @ K.T
-    accel = x @ A[0] + u @ B[0]
-    zmp = zmp_m(plant, axis, u[:, 1])
+    v, phi, phi_dot = (np.ascontiguousarray(x[:, i]) for i in range(3))
+    # u = K (x_d - x), column by column ((n, 3) @ (3, 2) products are slow on these shapes)
+    f = K[0, 0] * (v_des - v) - K[0, 1] * phi - K[0, 2] * phi_dot
+    tau = K[1, 0] * (v_des - v) - K[1, 1] * phi - K[1, 2] * phi_dot
+    accel = A[0, 0] * v + A[0, 1] * phi + A[0, 2] * phi_dot + B[0, 0] * f + B[0, 1] * tau
+    zmp = zmp_m(plant, axis, tau)
     return AxisResponse(
         axis=axis,
         t_s=_frozen(t_s),
-        v_mps=_frozen(x[:, 0]),
+        v_mps=_frozen(v),
         v_des_mps=_frozen(v_des),
         accel_mps2=_frozen(accel),
-        phi_rad=_frozen(x[:, 1]),
-        phi_dot_radps=_frozen(x[:, 2]),
-        f_n=_frozen(u[:, 0]),
-        tau_nm=_frozen(u[:, 1]),
+        phi_rad=_frozen(phi),
+        phi_dot_radps=_frozen(phi_dot),
+        f_n=_frozen(f),
+        tau_nm=_frozen(tau),
         zmp_m=_frozen(zmp),
         zmp_norm=_frozen(zmp / plant.half_span_m(axis)),
     )
