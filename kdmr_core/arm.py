@@ -40,7 +40,7 @@ N_JOINTS = 5
 X_AXIS, Y_AXIS = 0, 1
 
 
-def _ro(a: np.ndarray) -> np.ndarray:
+def _ro(a: object) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a

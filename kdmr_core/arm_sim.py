@@ -216,7 +216,7 @@ def simulate_compiled(model: ArmModel, params: CctParams, g_mps2: float,
                                             ("x", 3), ("zmp", 2))}
     stats = np.zeros(2)
     c = np.ascontiguousarray
-    status, fail = arm_kernel.simulate(
+    status, fail = arm_kernel.simulate(  # type: ignore[call-arg]
         *_kernel_arrays(model), params.as_array(), float(g_mps2), float(cart_mass_kg),
         float(inputs.dt_s), int(stride), c(inputs.a_base_mps2), c(inputs.x_d_m),
         c(inputs.x_d_dot_mps), c(inputs.x_d_ddot_mps2), c(inputs.theta0_rad, dtype=float),

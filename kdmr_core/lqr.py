@@ -165,8 +165,8 @@ def _siso_zeros(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     """
     num = _char_poly(A - np.outer(b, c)) - _char_poly(A)
     scale = np.abs(num).max()
-    nonzero = np.flatnonzero(np.abs(num) > 1e-12 * scale) if scale > 0 else []
-    if len(nonzero) == 0:
+    nonzero = np.flatnonzero(np.abs(num) > 1e-12 * scale)
+    if scale == 0 or len(nonzero) == 0:
         return np.zeros(0, dtype=complex)
     num = num[nonzero[0]:]
     if len(num) == 3:  # the usual case here: a quadratic, in closed form

@@ -66,8 +66,9 @@ class AxisIn(BaseModel):
 
 
 def _bounded(lo: float, hi: float, description: str, strict_lo: bool = False) -> Any:
-    bounds = {"gt": lo} if strict_lo else {"ge": lo}
-    return Field(default=None, le=hi, allow_inf_nan=False, description=description, **bounds)
+    if strict_lo:
+        return Field(default=None, gt=lo, le=hi, allow_inf_nan=False, description=description)
+    return Field(default=None, ge=lo, le=hi, allow_inf_nan=False, description=description)
 
 
 class ArmIn(BaseModel):

@@ -102,7 +102,8 @@ def _states_compiled(Acl: np.ndarray, b: np.ndarray, Phi: np.ndarray, Gamma: np.
     """
     n = len(t_s)
     special = np.full(n, -1, dtype=np.int64)
-    maps_P, maps_q = [], []
+    maps_P: list[np.ndarray] = []
+    maps_q: list[np.ndarray] = []
     breaks = np.asarray(command.times_s, dtype=float)
     ks = np.searchsorted(t_s, breaks, side="right") - 1  # the sample each breakpoint is in
     for k in sorted({int(k) for k, tb in zip(ks, breaks, strict=True)

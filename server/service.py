@@ -80,7 +80,7 @@ class TunerService:
         """An LQR design of one axis; missing weights and plant fields take the defaults."""
         axis_in = AxisIn(Q=request.Q, R=request.R)
         scenario = resolve(ScenarioIn(preset=request.preset, plant=request.plant,
-                                      **{request.axis: axis_in}))
+                                      **{request.axis: axis_in}))  # type: ignore[arg-type]
         spec = getattr(scenario, request.axis)
         params = plant_params(scenario.plant)
         design = design_axis(params, request.axis, spec.Q, spec.R, prefix="")

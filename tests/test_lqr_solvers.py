@@ -32,6 +32,8 @@ def test_siso_zeros_match_python_control(seed: int) -> None:
     rng = np.random.default_rng(seed)
     A, b, c = rng.normal(size=(3, 3)), rng.normal(size=3), rng.normal(size=3)
     ref = np.sort_complex(ct.ss(A, b[:, None], c[None, :], np.zeros((1, 1))).zeros())
+    # python-control sometimes reports an infinite zero as a huge finite one (1e16): drop it
+    ref = ref[np.abs(ref) < 1e8]
     ours = _siso_zeros(A, b, c)
     assert len(ours) == len(ref)
     # match each zero to its nearest reference (the sort order of conjugates can differ)
