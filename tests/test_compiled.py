@@ -79,3 +79,27 @@ def test_whole_run_compiled_equals_reference() -> None:
     assert fast.keys() == slow.keys()
     for name in fast:
         np.testing.assert_allclose(fast[name], slow[name], rtol=0, atol=1e-9, err_msg=name)
+
+
+def test_a_fresh_process_loads_the_kernels_from_the_cache() -> None:
+    """cache=True: once compiled (here, by this process), a new process does not recompile."""
+    import json
+    import subprocess
+    import sys
+
+    run_scenario(resolve(ScenarioIn(duration_s=0.01)))  # compiled and cached by now
+    code = (
+        "import json\n"
+        "from kdmr_core.run import run_scenario\n"
+        "from kdmr_core.scenario import ScenarioIn, resolve\n"
+        "from kdmr_core import arm_kernel, simulate\n"
+        "run_scenario(resolve(ScenarioIn(duration_s=0.01)))\n"
+        "print(json.dumps({f.__name__: [sum(f.stats.cache_hits.values()),\n"
+        "                               sum(f.stats.cache_misses.values())]\n"
+        "                  for f in (arm_kernel.simulate, simulate._propagate)}))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    stats = json.loads(out.stdout.strip().splitlines()[-1])
+    for name, (hits, misses) in stats.items():
+        assert hits >= 1 and misses == 0, (name, hits, misses)
