@@ -274,6 +274,15 @@ def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
+def _cartesian_rhs(r, c0, c1, c2, c3, c4, qd, ctl, xd, xd_dot, xd_ddot, X, jdqd, aw4,
+                   aw5):  # noqa: ANN001, ANN202
+    """Row r of eq. (11)'s right-hand side: X_cp'' (eq. (10)) - J' theta' - J_w a_w."""
+    xdot = c0[r] * qd[0] + c1[r] * qd[1] + c2[r] * qd[2] + c3[r] * qd[3] + c4[r] * qd[4]
+    a_cp = xd_ddot[r] + ctl[3 + r] * (xd_dot[r] - xdot) + ctl[r] * (xd[r] - X[r])
+    return a_cp - jdqd[r] - c3[r] * aw4 - c4[r] * aw5
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def cct_control(tool, jm, bm, volts_per_nm, ctl, theta, qd, M, bias_hat, jdqd, R, o, z,
                 a_cp_out, xd, xd_dot, xd_ddot, J, Jc, rhs, qa, qdd_des, tau, volt):  # noqa: ANN001, ANN201
     """CCT (joints 1..3) + tool-level PD (4, 5), as :func:`kdmr_core.cct.control`.
@@ -283,44 +292,49 @@ def cct_control(tool, jm, bm, volts_per_nm, ctl, theta, qd, M, bias_hat, jdqd, R
     """
     rt = _rot(R, 4, (tool[0], tool[1], tool[2]))
     X = (o[4, 0] + rt[0], o[4, 1] + rt[1], o[4, 2] + rt[2])
-    for j in range(5):
-        col = _cross(_row(z, j), (X[0] - o[j, 0], X[1] - o[j, 1], X[2] - o[j, 2]))
-        J[0, j], J[1, j], J[2, j] = col
-    e4 = -(theta[1] + theta[2]) - theta[3]
-    e4d = -(qd[1] + qd[2]) - qd[3]
-    e5 = -theta[0] - theta[4]
-    e5d = -qd[0] - qd[4]
-    aw4 = ctl[6] * e4 + ctl[8] * e4d
-    aw5 = ctl[7] * e5 + ctl[9] * e5d
-    for r in range(3):
-        xdot = 0.0
-        for j in range(5):
-            xdot += J[r, j] * qd[j]
-        a_cp_out[r] = (xd_ddot[r] + ctl[3 + r] * (xd_dot[r] - xdot)
-                       + ctl[r] * (xd[r] - X[r]))  # eq. (10)
-        Jc[r, 0] = J[r, 0] - J[r, 4]
-        Jc[r, 1] = J[r, 1] - J[r, 3]
-        Jc[r, 2] = J[r, 2] - J[r, 3]
-        rhs[r] = a_cp_out[r] - jdqd[r] - J[r, 3] * aw4 - J[r, 4] * aw5
-    det = solve3(Jc, rhs, qa)  # eq. (11)
+    # the columns of J (3x5) as tuples: scalars the compiler can keep in registers
+    c0 = _cross(_row(z, 0), (X[0] - o[0, 0], X[1] - o[0, 1], X[2] - o[0, 2]))
+    c1 = _cross(_row(z, 1), (X[0] - o[1, 0], X[1] - o[1, 1], X[2] - o[1, 2]))
+    c2 = _cross(_row(z, 2), (X[0] - o[2, 0], X[1] - o[2, 1], X[2] - o[2, 2]))
+    c3 = _cross(_row(z, 3), (X[0] - o[3, 0], X[1] - o[3, 1], X[2] - o[3, 2]))
+    c4 = _cross(_row(z, 4), (X[0] - o[4, 0], X[1] - o[4, 1], X[2] - o[4, 2]))
+    q0, q1, q2, q3, q4 = qd[0], qd[1], qd[2], qd[3], qd[4]
+    aw4 = ctl[6] * (-(theta[1] + theta[2]) - theta[3]) + ctl[8] * (-(q1 + q2) - q3)
+    aw5 = ctl[7] * (-theta[0] - theta[4]) + ctl[9] * (-q0 - q4)
+    b0 = _cartesian_rhs(0, c0, c1, c2, c3, c4, qd, ctl, xd, xd_dot, xd_ddot, X, jdqd, aw4, aw5)
+    b1 = _cartesian_rhs(1, c0, c1, c2, c3, c4, qd, ctl, xd, xd_dot, xd_ddot, X, jdqd, aw4, aw5)
+    b2 = _cartesian_rhs(2, c0, c1, c2, c3, c4, qd, ctl, xd, xd_dot, xd_ddot, X, jdqd, aw4, aw5)
+    # J_c = J C: columns (c0 - c4, c1 - c3, c2 - c3); eq. (11) by the adjugate
+    a00, a01, a02 = c0[0] - c4[0], c1[0] - c3[0], c2[0] - c3[0]
+    a10, a11, a12 = c0[1] - c4[1], c1[1] - c3[1], c2[1] - c3[1]
+    a20, a21, a22 = c0[2] - c4[2], c1[2] - c3[2], c2[2] - c3[2]
+    m00 = a11 * a22 - a12 * a21
+    m01 = a12 * a20 - a10 * a22
+    m02 = a10 * a21 - a11 * a20
+    det = a00 * m00 + a01 * m01 + a02 * m02
     if abs(det) < SINGULAR_DET:
         return det, 0.0
-    qdd_des[0], qdd_des[1], qdd_des[2] = qa[0], qa[1], qa[2]
-    qdd_des[3] = -(qa[1] + qa[2]) + aw4
-    qdd_des[4] = -qa[0] + aw5
+    inv = 1.0 / det
+    qa0 = (m00 * b0 + (a02 * a21 - a01 * a22) * b1 + (a01 * a12 - a02 * a11) * b2) * inv
+    qa1 = (m01 * b0 + (a00 * a22 - a02 * a20) * b1 + (a02 * a10 - a00 * a12) * b2) * inv
+    qa2 = (m02 * b0 + (a01 * a20 - a00 * a21) * b1 + (a00 * a11 - a01 * a10) * b2) * inv
+    dd3, dd4 = -(qa1 + qa2) + aw4, -qa0 + aw5
+    qdd_des[0], qdd_des[1], qdd_des[2], qdd_des[3], qdd_des[4] = qa0, qa1, qa2, dd3, dd4
     s_m, s_d = ctl[10], ctl[13]
+    saturate, limit = ctl[17] > 0.5, ctl[16]
     peak = 0.0
     for a in range(5):  # eq. (12) with the drive terms of eq. (17)
-        acc = bias_hat[a] + s_d * (bm[a] * qd[a] + jm[a] * qdd_des[a])
-        for b in range(5):
-            acc += s_m * M[a, b] * qdd_des[b]
+        acc = (bias_hat[a] + s_d * (bm[a] * qd[a] + jm[a] * qdd_des[a])
+               + s_m * (M[a, 0] * qa0 + M[a, 1] * qa1 + M[a, 2] * qa2 + M[a, 3] * dd3
+                        + M[a, 4] * dd4))
+        v = volts_per_nm[a] * acc  # eq. (17)
+        peak = max(peak, abs(v))
+        if saturate and abs(v) > limit:
+            v = math.copysign(limit, v)
+            acc = v / volts_per_nm[a]
         tau[a] = acc
-        k_v = volts_per_nm[a]
-        volt[a] = k_v * acc  # eq. (17)
-        peak = max(peak, abs(volt[a]))
-        if ctl[17] > 0.5 and abs(volt[a]) > ctl[16]:
-            volt[a] = math.copysign(ctl[16], volt[a])
-            tau[a] = volt[a] / k_v
+        volt[a] = v
+    a_cp_out[0], a_cp_out[1], a_cp_out[2] = b0, b1, b2
     return det, peak
 
 

@@ -212,7 +212,7 @@ def simulate_compiled(model: ArmModel, params: CctParams, g_mps2: float,
     """The same loop through the numba kernel."""
     n = len(inputs.a_base_mps2) - 1
     m = n // stride + 1
-    out = {k: np.zeros((s, m)) for k, s in (("theta", 5), ("qd", 5), ("tau", 5), ("volt", 5),
+    out = {k: np.empty((s, m)) for k, s in (("theta", 5), ("qd", 5), ("tau", 5), ("volt", 5),
                                             ("x", 3), ("zmp", 2))}
     stats = np.zeros(2)
     c = np.ascontiguousarray
