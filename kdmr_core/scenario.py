@@ -118,6 +118,11 @@ MODEL2_R = [[1e-5, 0.0], [0.0, 1e-5]]  # eq. (23)
 
 #: name -> (what it is, the fields it sets). Applied over the defaults, under the request.
 PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
+    "paper-fig5": (
+        "Both panels of Fig. 5 at once (the default scenario): Model 1 on pitch with a "
+        "3.5 m/s step at 1 s, Model 2 on roll with a 1 m/s step at 1 s.",
+        {},
+    ),
     "fixed-zmp": (
         "Model 1 weights (eq. 22) on both axes: force cheap, torque dear; ZMP held at the "
         "pivot, velocity reverses first.",

@@ -1,0 +1,109 @@
+"""HTTP glue of the dashboard: its page at ``/`` and ``/r/{id}``, and a websocket proxy.
+
+viser serves its client and websocket on a port of its own (bound to 127.0.0.1). So that one
+URL opens everything, the API's port serves viser's self-contained ``index.html`` and relays
+the websocket the page opens on the same path. A share page first writes the run id into the
+browser's localStorage (viser's ``viser-user:`` namespace), where the dashboard reads it when
+the client connects — viser's ClientHandle does not see the page URL.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import re
+from functools import cache
+from importlib.resources import files
+
+import websockets
+from fastapi import APIRouter, HTTPException, WebSocket
+from fastapi.responses import HTMLResponse
+from starlette.websockets import WebSocketDisconnect
+
+RUN_ID = re.compile(r"^[a-z2-7]{16}$")
+
+
+@cache
+def client_html() -> str:
+    """The built client page of viser."""
+    return (files("viser") / "client" / "build" / "index.html").read_text(encoding="utf-8")
+
+
+def page_for_run(rid: str) -> str:
+    """The client page, with a first script that names the run to open."""
+    script = f"<script>localStorage.setItem('viser-user:run', {json.dumps(rid)});</script>"
+    return client_html().replace("<head>", f"<head>{script}", 1)
+
+
+def dashboard_router() -> APIRouter:
+    """Routes serving the dashboard page and relaying its websocket to viser.
+
+    viser's port is read from ``app.state.viser_port``, set when the app starts.
+    """
+    router = APIRouter(include_in_schema=False)
+
+    @router.get("/")
+    def index() -> HTMLResponse:
+        return HTMLResponse(client_html())
+
+    @router.get("/r/{rid}")
+    def shared(rid: str) -> HTMLResponse:
+        if not RUN_ID.match(rid):
+            raise HTTPException(404, f"no run {rid!r}: ids are 16 characters a-z, 2-7")
+        return HTMLResponse(page_for_run(rid))
+
+    @router.websocket("/")
+    async def relay_root(ws: WebSocket) -> None:
+        await relay(ws, ws.app.state.viser_port)
+
+    @router.websocket("/r/{rid}")
+    async def relay_shared(ws: WebSocket, rid: str) -> None:
+        await relay(ws, ws.app.state.viser_port)
+
+    return router
+
+
+async def relay(ws: WebSocket, port: int) -> None:
+    """Pass frames both ways between the browser and viser, echoing viser's subprotocol."""
+    offered = ws.scope.get("subprotocols", [])
+    sub = next((p for p in offered if p.startswith("viser-v")), None)
+    await ws.accept(subprotocol=sub)
+    try:
+        upstream = await websockets.connect(
+            f"ws://127.0.0.1:{port}", subprotocols=[sub] if sub else None,  # type: ignore[list-item]
+            max_size=None, compression=None, ping_interval=None)
+    except OSError:
+        await ws.close(code=1011)
+        return
+
+    async def down() -> None:
+        async for message in upstream:
+            if isinstance(message, bytes):
+                await ws.send_bytes(message)
+            else:
+                await ws.send_text(message)
+
+    async def up() -> None:
+        while True:
+            message = await ws.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            if message.get("bytes") is not None:
+                await upstream.send(message["bytes"])
+            elif message.get("text") is not None:
+                await upstream.send(message["text"])
+
+    tasks = [asyncio.create_task(down()), asyncio.create_task(up())]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for task in tasks:
+            task.cancel()
+        for task in tasks:
+            with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect,
+                                     websockets.ConnectionClosed, RuntimeError):
+                await task
+        await upstream.close()
+        with contextlib.suppress(RuntimeError, WebSocketDisconnect):
+            await ws.close()

@@ -1,0 +1,46 @@
+"""The dashboard: a viser server whose every browser gets its own :class:`ClientSession`."""
+
+from __future__ import annotations
+
+import threading
+
+import viser
+
+from kdmr_core.scenario import ScenarioIn, resolve
+from web.protocol import RunService
+from web.session import ClientSession
+
+#: localStorage key (under viser's prefix) through which a share page names its run.
+RUN_KEY = "run"
+
+
+class Dashboard:
+    """Per-client sessions on ``server``, all calling ``service``."""
+
+    def __init__(self, server: viser.ViserServer, service: RunService) -> None:
+        self.server = server
+        self.service = service
+        self.sessions: dict[int, ClientSession] = {}
+        self._lock = threading.Lock()
+        server.on_client_connect(self._connect)
+        server.on_client_disconnect(self._disconnect)
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        client.camera.position = (-1.5, -1.8, 1.1)
+        client.camera.look_at = (0.15, 0.0, 0.3)
+        session = ClientSession(client, self.service, resolve(ScenarioIn()))
+        with self._lock:
+            self.sessions[client.client_id] = session
+        try:  # a share page (/r/{id}) leaves the run's id in this browser's localStorage
+            rid = client.local_storage.get_item(RUN_KEY, timeout=15)
+        except (RuntimeError, TimeoutError):
+            rid = None
+        if rid:
+            client.local_storage.remove_item(RUN_KEY)
+            session.show_stored(rid)
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            session = self.sessions.pop(client.client_id, None)
+        if session is not None:
+            session.close()

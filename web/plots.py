@@ -1,0 +1,139 @@
+"""uPlot charts of a run, with an optional pinned reference run overlaid (A/B)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from kdmr_core.run import RunResult
+
+#: Most points sent per series; extremes of every series are always kept (the 0.7 g jolt of
+#: Model 1 lasts one sample at the step, and a plot that drops it would lie).
+MAX_POINTS = 1200
+COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd")
+REF_COLOR = "#999999"
+
+Extract = Callable[[RunResult], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One curve of a chart: a label and how to read it from a run."""
+
+    label: str
+    extract: Extract
+    dash: bool = False
+
+
+@dataclass(frozen=True)
+class Chart:
+    """A chart: title, y label, curves and optional fixed bounds drawn as lines."""
+
+    title: str
+    y_label: str
+    curves: tuple[Curve, ...]
+    bounds: tuple[float, ...] = ()
+
+
+def display_indices(n: int, series: list[np.ndarray], max_points: int = MAX_POINTS) -> np.ndarray:
+    """Evenly strided sample indices plus every series' argmin and argmax, sorted."""
+    if n <= max_points:
+        return np.arange(n)
+    stride = int(np.ceil(n / max_points))
+    keep = [np.arange(0, n, stride), np.array([n - 1])]
+    for y in series:
+        finite = np.where(np.isfinite(y), y, 0.0)
+        keep.append(np.array([int(np.argmin(finite)), int(np.argmax(finite))]))
+    return np.unique(np.concatenate(keep))
+
+
+def _series(r: RunResult, name: str) -> np.ndarray:
+    return r.series()[name]
+
+
+def _axis_charts(axis: str) -> tuple[Chart, ...]:
+    def s(name: str, scale: float = 1.0) -> Extract:
+        return lambda r: _series(r, f"{axis}.{name}") * scale
+
+    return (
+        Chart(f"{axis}: velocity", "m/s", (Curve("v", s("v_mps")),
+                                           Curve("v_des", s("v_des_mps"), dash=True))),
+        Chart(f"{axis}: acceleration", "g", (Curve("a", lambda r: _series(
+            r, f"{axis}.accel_mps2") / r.scenario.plant.g_mps2),)),
+        Chart(f"{axis}: pendulum angle", "deg", (Curve("φ", s("phi_rad", 180 / np.pi)),)),
+        Chart(f"{axis}: inputs", "N, N·m", (Curve("f", s("f_n")), Curve("τ", s("tau_nm")))),
+    )
+
+
+def zmp_charts() -> tuple[Chart, ...]:
+    """ZMP of each axis in the support polygon's normalized units, with the ±1 edges."""
+    return (
+        Chart("ZMP x (pitch), normalized", "-", (Curve("linear model", lambda r: _series(
+            r, "pitch.zmp_norm")),), bounds=(-1.0, 1.0)),
+        Chart("ZMP y (roll), normalized", "-", (Curve("linear model", lambda r: _series(
+            r, "roll.zmp_norm")),), bounds=(-1.0, 1.0)),
+    )
+
+
+def charts_by_tab() -> dict[str, tuple[Chart, ...]]:
+    """Every chart of the dashboard, grouped by tab."""
+    return {"Pitch": _axis_charts("pitch"), "Roll": _axis_charts("roll"), "ZMP": zmp_charts()}
+
+
+class Plots:
+    """The charts of one client; ``show`` redraws them all from a run (and a reference)."""
+
+    def __init__(self, gui: viser.GuiApi) -> None:
+        self._charts: list[tuple[Chart, viser.GuiUplotHandle]] = []
+        self._with_reference = False
+        tabs = gui.add_tab_group()
+        for name, charts in charts_by_tab().items():
+            with tabs.add_tab(name):
+                for chart in charts:
+                    self._charts.append((chart, self._add(gui, chart)))
+
+    @staticmethod
+    def _series_config(chart: Chart, with_reference: bool = False) -> tuple[dict, ...]:
+        cfg: list[dict] = [{"label": "t [s]"}]
+        for i, curve in enumerate(chart.curves):
+            cfg.append({"label": curve.label, "stroke": COLORS[i % len(COLORS)], "width": 1.5,
+                        **({"dash": (6, 4)} if curve.dash else {})})
+        for curve in chart.curves:
+            cfg.append({"label": f"ref {curve.label}", "stroke": REF_COLOR, "width": 1.0,
+                        "dash": (3, 3), "show": with_reference})
+        for b in chart.bounds:
+            cfg.append({"label": f"edge {b:+g}", "stroke": "#e8590c", "width": 1.0,
+                        "dash": (2, 6)})
+        return tuple(cfg)
+
+    def _add(self, gui: viser.GuiApi, chart: Chart) -> viser.GuiUplotHandle:
+        n = 1 + 2 * len(chart.curves) + len(chart.bounds)
+        empty = tuple(np.zeros(2) for _ in range(n))
+        return gui.add_uplot(
+            data=empty, series=self._series_config(chart), title=chart.title,
+            scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
+            axes=({"label": "t [s]"}, {"label": chart.y_label}),
+            legend={"show": True}, aspect=2.0,
+        )
+
+    def show(self, run: RunResult, reference: RunResult | None) -> None:
+        """Redraw every chart from ``run``, overlaying ``reference`` when pinned."""
+        t = run.t_s
+        toggle = (reference is not None) != self._with_reference
+        self._with_reference = reference is not None
+        for chart, handle in self._charts:
+            ys = [np.asarray(c.extract(run), dtype=float) for c in chart.curves]
+            idx = display_indices(len(t), ys)
+            data = [t[idx], *(y[idx] for y in ys)]
+            for curve, y in zip(chart.curves, ys, strict=True):
+                # uPlot ranges over hidden series too, so a hidden reference repeats the run
+                ref = y[idx] if reference is None else np.interp(
+                    t[idx], reference.t_s, curve.extract(reference))
+                data.append(ref)
+            data.extend(np.full(len(idx), b) for b in chart.bounds)
+            if toggle:
+                handle.series = self._series_config(chart, self._with_reference)
+            handle.data = tuple(np.asarray(d, dtype=np.float64) for d in data)

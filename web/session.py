@@ -1,0 +1,195 @@
+"""One browser's dashboard: its controls, worker, plots, scene, playback and sharing."""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from kdmr_core.errors import KdmrError
+from kdmr_core.run import RunResult
+from kdmr_core.scenario import PRESETS, Scenario, ScenarioIn, resolve
+from web.controls import CUSTOM_PRESET, Controls
+from web.metrics_panel import metrics_html
+from web.plots import Plots
+from web.protocol import RunService
+from web.scene import Frames, RobotScene
+from web.worker import LatestWins
+
+FRAME_S = 1 / 30  # playback frame period
+
+
+@dataclass
+class Shown:
+    """The run on screen and its id."""
+
+    rid: str
+    run: RunResult
+
+
+class ClientSession:
+    """Everything one client sees; every change re-runs the shared service (latest wins)."""
+
+    def __init__(self, client: viser.ClientHandle, service: RunService,
+                 scenario: Scenario) -> None:
+        self.client = client
+        self.service = service
+        self.shown: Shown | None = None
+        self.reference: RunResult | None = None
+        self.last_error: str | None = None
+        self.runs_done = 0
+        self._lock = threading.Lock()
+        gui = client.gui
+        gui.configure_theme(control_width="large", show_share_button=False,
+                            brand_color=(47, 84, 150))
+        self.status = gui.add_markdown("**starting…**")
+        self.metrics = gui.add_html("")
+        with gui.add_folder("Playback"):
+            self.play = gui.add_button("Pause")
+            self.time = gui.add_slider("t [s]", 0.0, scenario.duration_s, 0.01, 0.0)
+            self.speed = gui.add_dropdown("speed", ("0.25x", "0.5x", "1x", "2x"),
+                                          initial_value="1x")
+            self.loop = gui.add_checkbox("loop", True)
+        with gui.add_folder("Compare and share"):
+            self.pin = gui.add_button("Pin as reference (A/B)")
+            self.unpin = gui.add_button("Clear reference")
+            self.share = gui.add_button("Share link")
+            self.link = gui.add_text("link", "", disabled=True)
+        with gui.add_folder("Tuning"):
+            self.controls = Controls(gui, scenario, self.request_run)
+        self.plots = Plots(gui)
+        self.scene = RobotScene(client.scene)
+        self.worker: LatestWins[ScenarioIn] = LatestWins(
+            self._simulate, name=f"sim-{client.client_id}")
+        self._playing = True
+        self._t = 0.0
+        self._stop = threading.Event()
+        self._wire()
+        self._player = threading.Thread(target=self._playback, daemon=True,
+                                        name=f"play-{client.client_id}")
+        self._player.start()
+        self.request_run()
+
+    # -- wiring ----------------------------------------------------------------------------
+    def _wire(self) -> None:
+        @self.play.on_click
+        def _(_: viser.GuiEvent) -> None:
+            self._playing = not self._playing
+            self.play.label = "Pause" if self._playing else "Play"
+
+        @self.time.on_update
+        def _(event: viser.GuiEvent) -> None:
+            if event.client is not None:  # the user scrubbed: stop and show that instant
+                self._playing = False
+                self.play.label = "Play"
+                self._t = float(self.time.value)
+                self._draw_frame()
+
+        @self.pin.on_click
+        def _(_: viser.GuiEvent) -> None:
+            if self.shown is not None:
+                self.reference = self.shown.run
+                self._redraw_result()
+
+        @self.unpin.on_click
+        def _(_: viser.GuiEvent) -> None:
+            self.reference = None
+            self._redraw_result()
+
+        @self.share.on_click
+        def _(_: viser.GuiEvent) -> None:
+            if self.shown is not None:
+                self.link.value = self.service.share_url(self.shown.rid, self.shown.run)
+
+        @self.controls.reset.on_click
+        def _(_: viser.GuiEvent) -> None:
+            name = self.controls.preset.value
+            self.controls.load(resolve(ScenarioIn(preset=None if name == CUSTOM_PRESET
+                                                  else name)))
+            self.request_run()
+
+        @self.controls.preset.on_update
+        def _(event: viser.GuiEvent) -> None:
+            if event.client is not None and self.controls.preset.value in PRESETS:
+                self.controls.load(resolve(ScenarioIn(preset=self.controls.preset.value)))
+                self.request_run()
+
+    # -- simulation ------------------------------------------------------------------------
+    def request_run(self) -> None:
+        """Queue a run of the scenario the controls show (superseded requests are dropped)."""
+        self.status.content = "**running…**"
+        self.worker.submit(self.controls.request())
+
+    def _simulate(self, request: ScenarioIn) -> None:
+        start = time.perf_counter()
+        try:
+            rid, run = self.service.run(request)
+        except (KdmrError, ValueError) as exc:  # ParameterError and pydantic errors alike
+            self.last_error = str(exc)
+            kept = " — showing the last good result" if self.shown else ""
+            self.status.content = f"**⚠ {self.last_error}**{kept}"
+            return
+        elapsed_ms = 1000 * (time.perf_counter() - start)
+        self.last_error = None
+        with self._lock:
+            self.shown = Shown(rid, run)
+            self.runs_done += 1
+        self.scene.set_run(Frames.from_run(run))
+        self._redraw_result()
+        if not self.worker.has_pending:
+            self.status.content = f"**ready** · run `{rid}` · {elapsed_ms:.0f} ms"
+
+    def show_stored(self, rid: str) -> bool:
+        """Open the stored run ``rid`` with its sliders set; False if it is unknown."""
+        run = self.service.load(rid)
+        if run is None:
+            self.status.content = f"**⚠ no stored run `{rid}`**"
+            return False
+        self.controls.load(run.scenario)
+        self.request_run()
+        return True
+
+    def _redraw_result(self) -> None:
+        shown = self.shown
+        if shown is None:
+            return
+        with self.client.atomic():
+            self.plots.show(shown.run, self.reference)
+            self.metrics.content = metrics_html(shown.run, self.reference)
+            self.time.max = float(shown.run.t_s[-1])
+        self._draw_frame()
+
+    # -- playback --------------------------------------------------------------------------
+    def _draw_frame(self) -> None:
+        frames = self.scene.frames
+        if frames is None:
+            return
+        dt = float(frames.t_s[1] - frames.t_s[0])
+        k = int(round(self._t / dt))
+        with self.client.atomic():
+            self.scene.show(k)
+
+    def _playback(self) -> None:
+        speeds = {"0.25x": 0.25, "0.5x": 0.5, "1x": 1.0, "2x": 2.0}
+        while not self._stop.wait(FRAME_S):
+            frames = self.scene.frames
+            if not self._playing or frames is None:
+                continue
+            end = float(frames.t_s[-1])
+            self._t += FRAME_S * speeds.get(self.speed.value, 1.0)
+            if self._t > end:
+                if self.loop.value:
+                    self._t = 0.0
+                else:
+                    self._t, self._playing = end, False
+                    self.play.label = "Play"
+            self.time.value = float(np.round(self._t, 2))
+            self._draw_frame()
+
+    def close(self) -> None:
+        """Stop the playback and the worker threads."""
+        self._stop.set()
+        self.worker.stop()
