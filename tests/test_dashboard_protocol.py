@@ -1,0 +1,75 @@
+"""The dashboard over its websocket, as a browser would speak to it (through the relay)."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+
+import httpx
+import pytest
+from conftest import LiveServer
+from viser_protocol import ViserTestClient
+
+pytestmark = pytest.mark.server
+
+READY = re.compile(r"\*\*ready\*\* · run `([a-z2-7]{16})`")
+
+
+def ready_id(client: ViserTestClient) -> str | None:
+    text = client.markdown_with("**ready**")
+    m = READY.search(text or "")
+    return m.group(1) if m else None
+
+
+@pytest.fixture()
+def dash(live_server: LiveServer) -> Iterator[ViserTestClient]:
+    client = ViserTestClient(live_server.url.replace("http://", "ws://") + "/")
+    client.wait_for(lambda: ready_id(client) is not None)
+    yield client
+    client.close()
+
+
+def test_slider_reruns_the_shared_service_and_updates_plots_and_scene(
+        dash: ViserTestClient, api: httpx.Client) -> None:
+    first = ready_id(dash)
+    plots, scene = dash.uplot_updates, dash.scene_updates
+    dash.set_value(dash.find("log10 R f", 0), -3.0)  # pitch force weight 3e-5 -> 1e-3
+    dash.wait_for(lambda: ready_id(dash) not in (None, first))
+    dash.pump(1.0)
+    assert dash.uplot_updates > plots
+    assert dash.scene_updates > scene
+    # the REST API, given the same inputs, names the same run and reports the same metrics
+    body = api.post("/api/v1/runs", json={"pitch": {"R": [[1e-3, 0.0], [0.0, 100.0]]}}).json()
+    assert body["id"] == ready_id(dash)
+    html = dash.html()
+    assert f"{body['metrics']['pitch']['peak_accel_g']:.3f}" in html
+    assert f"{body['metrics']['pitch']['undershoot_mps']:.3f}" in html
+
+
+def test_clients_have_their_own_sliders(live_server: LiveServer) -> None:
+    url = live_server.url.replace("http://", "ws://") + "/"
+    a, b = ViserTestClient(url), ViserTestClient(url)
+    try:
+        a.wait_for(lambda: ready_id(a) is not None)
+        b.wait_for(lambda: ready_id(b) is not None)
+        before = ready_id(b)
+        a.set_value(a.find("v target [m/s]", 0), 2.0)
+        a.wait_for(lambda: ready_id(a) not in (None, before))
+        b.pump(2.0)
+        assert ready_id(b) == before
+    finally:
+        a.close()
+        b.close()
+
+
+def test_invalid_design_shows_the_reason_and_keeps_the_last_result(
+        dash: ViserTestClient) -> None:
+    good = ready_id(dash)
+    html = dash.html()
+    dash.set_value(dash.find("log10 Q v", 1), -6.0)  # roll: nothing weighted any more
+    dash.wait_for(lambda: dash.markdown_with("not detectable") is not None)
+    text = dash.markdown_with("not detectable") or ""
+    assert "roll.Q" in text and "last good result" in text
+    dash.pump(0.5)
+    assert dash.html() == html  # the metrics of the last good run stay on screen
+    assert good is not None
