@@ -28,7 +28,7 @@ class Dashboard:
     def _connect(self, client: viser.ClientHandle) -> None:
         client.camera.position = (-1.5, -1.8, 1.1)
         client.camera.look_at = (0.15, 0.0, 0.3)
-        session = ClientSession(client, self.service, resolve(ScenarioIn()))
+        session = ClientSession(client, self.service, resolve(ScenarioIn(preset="paper-fig5")))
         with self._lock:
             self.sessions[client.client_id] = session
         try:  # a share page (/r/{id}) leaves the run's id in this browser's localStorage

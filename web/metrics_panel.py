@@ -17,11 +17,11 @@ def _zmp_color(m: AxisMetrics) -> str:
 
 
 def _cell(text: str, color: str) -> str:
-    return f'<td style="color:{color};text-align:right;padding:1px 6px">{html.escape(text)}</td>'
+    return f'<td style="color:{color};text-align:right;padding:1px 3px">{html.escape(text)}</td>'
 
 
 def _row(label: str, cells: list[str]) -> str:
-    return f'<tr><td style="padding:1px 6px">{html.escape(label)}</td>{"".join(cells)}</tr>'
+    return f'<tr><td style="padding:1px 3px">{html.escape(label)}</td>{"".join(cells)}</tr>'
 
 
 def metrics_html(run: RunResult, reference: RunResult | None = None) -> str:
@@ -52,8 +52,8 @@ def metrics_html(run: RunResult, reference: RunResult | None = None) -> str:
         lambda m: f"at {m.tipover_time_s:.2f} s" if m.tipover else "no",
         lambda m: FAIL if m.tipover else OK)))
     head = "".join(
-        f'<th style="text-align:right;padding:1px 6px">{a}</th>'
-        + ('<th style="text-align:right;color:#adb5bd;padding:1px 6px">ref</th>'
+        f'<th style="text-align:right;padding:1px 3px">{a}</th>'
+        + ('<th style="text-align:right;color:#adb5bd;padding:1px 3px">ref</th>'
            if reference is not None else "")
         for a in axes)
     return ('<table style="font-size:0.8em;border-collapse:collapse;width:100%">'

@@ -86,14 +86,16 @@ def charts_by_tab() -> dict[str, tuple[Chart, ...]]:
 class Plots:
     """The charts of one client; ``show`` redraws them all from a run (and a reference)."""
 
-    def __init__(self, gui: viser.GuiApi) -> None:
+    def __init__(self, gui: viser.GuiApi, width_px: float = 470) -> None:
         self._charts: list[tuple[Chart, viser.GuiUplotHandle]] = []
         self._with_reference = False
-        tabs = gui.add_tab_group()
+        self.panel = gui.add_panel()  # its own window, docked left: curves beside the sliders
         for name, charts in charts_by_tab().items():
-            with tabs.add_tab(name):
+            with self.panel.add_tab(name):
                 for chart in charts:
                     self._charts.append((chart, self._add(gui, chart)))
+        self.panel.dock_left()
+        self.panel.set_width(width_px)
 
     @staticmethod
     def _series_config(chart: Chart, with_reference: bool = False) -> tuple[dict, ...]:

@@ -43,8 +43,9 @@ class ClientSession:
         self.runs_done = 0
         self._lock = threading.Lock()
         gui = client.gui
-        gui.configure_theme(control_width="large", show_share_button=False,
+        gui.configure_theme(control_width="medium", show_share_button=False,
                             brand_color=(47, 84, 150))
+        gui.main_panel.dock_right()
         self.status = gui.add_markdown("**starting…**")
         self.metrics = gui.add_html("")
         with gui.add_folder("Playback"):
