@@ -1,0 +1,64 @@
+"""Headless Debian Chromium driven by Playwright (never Playwright's own browser download)."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from playwright.sync_api import Page, sync_playwright
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = [
+    "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync", "--no-first-run",
+    "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+]
+READY = re.compile(r"ready · run ([a-z2-7]{16}) · (\d+) ms")
+
+
+@contextmanager
+def browser_pages(n: int = 1) -> Iterator[list[Page]]:
+    """``n`` pages of one headless Chromium, each in its own context (own localStorage)."""
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+        try:
+            pages = [browser.new_context(viewport={"width": 1400, "height": 900}).new_page()
+                     for _ in range(n)]
+            yield pages
+        finally:
+            browser.close()
+
+
+def ready_run(page: Page, timeout_ms: float = 90_000, not_id: str | None = None) -> str:
+    """Wait until the status says ready with a run id (other than ``not_id``); return it."""
+    page.wait_for_function(
+        """([pattern, notId]) => {
+            const m = document.body.innerText.match(new RegExp(pattern));
+            return m !== null && m[1] !== notId;
+        }""",
+        arg=[READY.pattern, not_id], timeout=timeout_ms)
+    match = READY.search(page.inner_text("body"))
+    assert match is not None
+    return match.group(1)
+
+
+def slider_input(page: Page, label: str, nth: int = 0):  # type: ignore[no-untyped-def]
+    """The number box beside the ``nth`` slider labelled ``label``."""
+    uid = page.get_by_text(label, exact=True).nth(nth).get_attribute("for")
+    root = page.locator(f"[id='{uid}']")
+    return root.locator('xpath=ancestor::div[.//input[not(@type="hidden")]][1]').locator(
+        "input:not([type=hidden])").first
+
+
+def set_slider(page: Page, label: str, value: float, nth: int = 0) -> None:
+    """Type ``value`` into a slider's number box and commit it, as a user would."""
+    box = slider_input(page, label, nth)
+    box.fill(f"{value:g}")
+    box.press("Enter")
+
+
+def metric(page: Page, row: str, column: int = 0) -> str:
+    """Text of a metrics-table cell: ``row`` label, ``column`` 0 = pitch, 1 = roll."""
+    cells = page.locator("tr", has=page.get_by_text(row, exact=True)).first.locator("td")
+    return cells.nth(1 + column).inner_text()
