@@ -51,6 +51,12 @@ def slider_input(page: Page, label: str, nth: int = 0):  # type: ignore[no-untyp
         "input:not([type=hidden])").first
 
 
+def slider_thumb(page: Page, label: str, nth: int = 0):  # type: ignore[no-untyped-def]
+    """The draggable thumb (ARIA role slider) of the ``nth`` slider labelled ``label``."""
+    uid = page.get_by_text(label, exact=True).nth(nth).get_attribute("for")
+    return page.locator(f"[id='{uid}']").get_by_role("slider")
+
+
 def set_slider(page: Page, label: str, value: float, nth: int = 0) -> None:
     """Type ``value`` into a slider's number box and commit it, as a user would."""
     box = slider_input(page, label, nth)

@@ -10,9 +10,10 @@ import viser
 
 from kdmr_core.run import RunResult
 
-#: Most points sent per series; extremes of every series are always kept (the 0.7 g jolt of
-#: Model 1 lasts one sample at the step, and a plot that drops it would lie).
-MAX_POINTS = 1200
+#: Most points sent per series (a chart is ~420 px wide); extremes of every series are always
+#: kept (the 0.7 g jolt of Model 1 lasts one sample at the step, and a plot that drops it
+#: would lie).
+MAX_POINTS = 500
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd")
 REF_COLOR = "#999999"
 
@@ -103,16 +104,17 @@ class Plots:
         for i, curve in enumerate(chart.curves):
             cfg.append({"label": curve.label, "stroke": COLORS[i % len(COLORS)], "width": 1.5,
                         **({"dash": (6, 4)} if curve.dash else {})})
-        for curve in chart.curves:
-            cfg.append({"label": f"ref {curve.label}", "stroke": REF_COLOR, "width": 1.0,
-                        "dash": (3, 3), "show": with_reference})
         for b in chart.bounds:
             cfg.append({"label": f"edge {b:+g}", "stroke": "#e8590c", "width": 1.0,
                         "dash": (2, 6)})
+        if with_reference:
+            for curve in chart.curves:
+                cfg.append({"label": f"ref {curve.label}", "stroke": REF_COLOR, "width": 1.0,
+                            "dash": (3, 3)})
         return tuple(cfg)
 
     def _add(self, gui: viser.GuiApi, chart: Chart) -> viser.GuiUplotHandle:
-        n = 1 + 2 * len(chart.curves) + len(chart.bounds)
+        n = 1 + len(chart.curves) + len(chart.bounds)
         empty = tuple(np.zeros(2) for _ in range(n))
         return gui.add_uplot(
             data=empty, series=self._series_config(chart), title=chart.title,
@@ -130,12 +132,11 @@ class Plots:
             ys = [np.asarray(c.extract(run), dtype=float) for c in chart.curves]
             idx = display_indices(len(t), ys)
             data = [t[idx], *(y[idx] for y in ys)]
-            for curve, y in zip(chart.curves, ys, strict=True):
-                # uPlot ranges over hidden series too, so a hidden reference repeats the run
-                ref = y[idx] if reference is None else np.interp(
-                    t[idx], reference.t_s, curve.extract(reference))
-                data.append(ref)
             data.extend(np.full(len(idx), b) for b in chart.bounds)
-            if toggle:
+            if reference is not None:  # reference series follow the bounds in the config
+                data.extend(np.interp(t[idx], reference.t_s, c.extract(reference))
+                            for c in chart.curves)
+            payload = tuple(np.asarray(d, dtype=np.float64) for d in data)
+            if toggle:  # series and data must change together: their counts must agree
                 handle.series = self._series_config(chart, self._with_reference)
-            handle.data = tuple(np.asarray(d, dtype=np.float64) for d in data)
+            handle.data = payload

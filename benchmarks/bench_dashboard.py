@@ -1,0 +1,94 @@
+"""Slider release -> new curves and scene, measured in a real browser (goal <= 100 ms).
+
+Starts ``kdmr serve``, opens the dashboard in headless Debian Chromium, and moves a slider one
+step at a time with the arrow keys (each press commits one value, like a release); it times
+from the key press to the
+status line naming the new run (set after the charts, the metrics and the scene frame were
+sent), timed from Python around Playwright's key press and its wait (so it includes a few ms of
+browser-driver round trip: conservative). The baseline, measured in the same process, is the
+simulation alone (the shared service function), so the ratio shows what the web path adds.
+
+    .venv/bin/python benchmarks/bench_dashboard.py [--n 15]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from browser import browser_pages, ready_run, slider_thumb  # noqa: E402
+from conftest import LiveServer  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+from kdmr_core.scenario import ScenarioIn, resolve  # noqa: E402
+from server.service import TunerService  # noqa: E402
+
+PAUSE = "--pause" in sys.argv
+
+
+def simulation_ms(n: int) -> list[float]:
+    """Median cost of the service function alone, for the same kind of change."""
+    threadpool_limits(1)
+    service = TunerService()
+    out = []
+    for i in range(n):
+        r = 10.0 ** (-4.0 + 0.05 * i)
+        request = ScenarioIn(pitch={"R": [[r, 0.0], [0.0, 100.0]]})
+        resolve(request)
+        t0 = time.perf_counter()
+        service.run(request)
+        out.append(1000 * (time.perf_counter() - t0))
+    return out
+
+
+def browser_ms(url: str, n: int) -> list[float]:
+    """One arrow-key step of a slider (one committed value) -> new ready status."""
+    out = []
+    with browser_pages(1) as (page,):
+        page.goto(url)
+        rid = ready_run(page)
+        if PAUSE:
+            page.get_by_role("button", name="Pause").click()
+        thumb = slider_thumb(page, "log10 R f", 0)
+        thumb.focus()
+        for i in range(n):
+            key = "ArrowRight" if i % 2 == 0 else "ArrowLeft"  # one slider step per press
+            t0 = time.perf_counter()
+            thumb.press(key)
+            rid = ready_run(page, not_id=rid)
+            out.append(1000 * (time.perf_counter() - t0))
+    return out
+
+
+def main() -> None:
+    """Print the figures; the last lines are the headline numbers."""
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--n", type=int, default=15)
+    parser.add_argument("--pause", action="store_true", help="pause the playback first")
+    args = parser.parse_args()
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as data:
+        server = LiveServer(Path(data))
+        try:
+            e2e = browser_ms(server.url + "/", args.n)
+        finally:
+            server.stop()
+    sim = simulation_ms(args.n)
+    e2e_med, sim_med = statistics.median(e2e), statistics.median(sim)
+    print(f"browser samples (ms): {', '.join(f'{x:.0f}' for x in e2e)}")
+    print(f"simulation_ms (baseline, service function alone): {sim_med:.1f}")
+    print(f"slider_to_update_p90_ms: {sorted(e2e)[int(0.9 * (len(e2e) - 1))]:.1f}")
+    print(f"web_overhead_ms: {e2e_med - sim_med:.1f}")
+    print(f"ratio_vs_simulation: {e2e_med / sim_med:.1f}x")
+    print(f"slider_to_update_median_ms: {e2e_med:.1f} (goal <= 100)")
+
+
+if __name__ == "__main__":
+    main()
