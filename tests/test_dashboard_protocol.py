@@ -73,3 +73,25 @@ def test_invalid_design_shows_the_reason_and_keeps_the_last_result(
     dash.pump(0.5)
     assert dash.html() == html  # the metrics of the last good run stay on screen
     assert good is not None
+
+
+def uplot_series_labels(client: ViserTestClient, title: str) -> list[str]:
+    entry = next(e for e in client.gui.values()
+                 if e["type"] == "GuiUplotMessage" and e["props"].get("title") == title)
+    return [s.get("label") for s in entry["props"]["series"]]
+
+
+def test_pinned_reference_is_overlaid_then_cleared(dash: ViserTestClient) -> None:
+    """A/B: pin the current run, change a gain, and both curves are on the chart."""
+    title = "pitch: velocity"
+    assert not any("ref" in (label or "") for label in uplot_series_labels(dash, title))
+    dash.set_value(dash.find("Pin as reference (A/B)"), True)
+    first = ready_id(dash)
+    dash.set_value(dash.find("log10 R f", 0), -3.5)
+    dash.wait_for(lambda: ready_id(dash) not in (None, first))
+    dash.wait_for(lambda: "ref v" in uplot_series_labels(dash, title))
+    entry = next(e for e in dash.gui.values() if e["props"].get("title") == title)
+    assert len(entry["props"]["data"]) == len(entry["props"]["series"])
+    assert "ref" in dash.html()  # the metrics table shows the reference column
+    dash.set_value(dash.find("Clear reference"), True)
+    dash.wait_for(lambda: "ref v" not in uplot_series_labels(dash, title))
