@@ -203,7 +203,16 @@ def canonical_json(scenario: Scenario) -> str:
                       separators=(",", ":"))
 
 
+#: Every id :func:`run_id` makes: 16 characters of lowercase RFC 4648 base32 (80 bits).
+RUN_ID_LENGTH = 16
+RUN_ID_PATTERN = r"^[a-z2-7]{16}$"
+
+
 def run_id(scenario: Scenario, model_version: str) -> str:
-    """Short URL-safe id from the full scenario and the model version (same in, same id)."""
+    """Short URL-safe id from the full scenario and the model version (same in, same id).
+
+    The first 80 bits of SHA-256 over the model version and :func:`canonical_json`, in
+    lowercase base32 (matches :data:`RUN_ID_PATTERN`).
+    """
     digest = hashlib.sha256(f"{model_version}\n{canonical_json(scenario)}".encode()).digest()
     return base64.b32encode(digest[:10]).decode().lower()

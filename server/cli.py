@@ -3,18 +3,28 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 
 def _serve(args: argparse.Namespace) -> None:
     import uvicorn
+    from pydantic import ValidationError
 
     from server.config import Settings
     from server.main import create_app
+    from server.store import StoreError
 
-    settings = Settings(host=args.host, port=args.port, data_dir=args.data_dir)
-    app = create_app(settings)
+    given = {"public_url": args.public_url} if args.public_url is not None else {}
+    try:
+        settings = Settings(host=args.host, port=args.port, data_dir=args.data_dir, **given)
+        app = create_app(settings)
+    except ValidationError as exc:
+        problems = "; ".join(f"{e['loc'][0]}: {e['msg']}" for e in exc.errors())
+        sys.exit(f"kdmr serve: {problems}")
+    except StoreError as exc:
+        sys.exit(f"kdmr serve: {exc}")
     # warm the defaults (m_c calibration) before the first request pays for it
     app.state.service.defaults()
     uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level)
@@ -29,6 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--port", type=int, default=8000, help="port (default 8000)")
     serve.add_argument("--data-dir", type=Path, default=Path("data"),
                        help="folder of the run store (default ./data)")
+    serve.add_argument("--public-url", default=None,
+                       help="base URL of share links, e.g. https://kdmr.example.org "
+                            "(default $KDMR_PUBLIC_URL, else http://HOST:PORT)")
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)

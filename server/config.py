@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -21,4 +21,20 @@ class Settings(BaseSettings):
     port: int = Field(default=8000, ge=0, le=65535, description="TCP port of the API")
     data_dir: Path = Field(default=Path("data"), description="folder of the run store")
     public_url: str | None = Field(
-        default=None, description="base URL of share links; default http://HOST:PORT")
+        default=None, description="base URL of share links; default http://HOST:PORT",
+        examples=["https://kdmr.example.org"])
+
+    @field_validator("public_url")
+    @classmethod
+    def _http_url(cls, value: str | None) -> str | None:
+        if value is not None and not value.startswith(("http://", "https://")):
+            raise ValueError("must be an absolute http:// or https:// URL")
+        return value.rstrip("/") if value is not None else None
+
+    @property
+    def base_url(self) -> str:
+        """Base of share links: ``public_url``, else ``http://HOST:PORT`` (no trailing /)."""
+        if self.public_url is not None:
+            return self.public_url
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"http://{host}:{self.port}"

@@ -1,12 +1,19 @@
-"""The one service function behind the REST API and the dashboard.
+"""The one service behind the REST API and the dashboard.
 
-``TunerService.run`` turns a scenario request into a result; the ``/api/v1/runs`` route and
-the dashboard's slider callback both call it, so they cannot disagree.
+``TunerService.run`` turns a scenario request into a result; ``create_run`` also stores it in
+the run store (or returns the stored run with the same id). The ``/api/v1/runs`` routes and
+the dashboard both call them, so they cannot disagree.
 """
 
 from __future__ import annotations
 
+import csv
+import io
+import itertools
+import math
+from collections.abc import Iterator, Mapping
 from dataclasses import asdict
+from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
@@ -16,6 +23,7 @@ from kdmr_core.plant import Axis, linear_model
 from kdmr_core.run import MODEL_VERSION, RunResult, plant_params, run_scenario
 from kdmr_core.scenario import PRESETS, AxisIn, ScenarioIn, default_scenario, resolve, run_id
 from server.schemas import LqrRequest
+from server.store import RunNotFoundError, RunStore, RunSummary, StoredRun
 
 
 def _complex_pairs(values: np.ndarray) -> list[list[float]]:
@@ -39,40 +47,154 @@ def lqr_payload(axis: Axis, design: LqrDesign, A: np.ndarray, B: np.ndarray,
     }
 
 
+#: Metrics a run listing shows of each axis (those a group has; the rest are left out).
+KEY_METRICS = ("peak_accel_g", "undershoot_mps", "overshoot_pct", "settling_time_s",
+               "zmp_peak_norm", "tipover")
+
+
+def _iso(moment: datetime) -> str:
+    """ISO 8601 in UTC with a Z, as pydantic writes it (so POST, GET and listings agree)."""
+    return moment.astimezone(UTC).isoformat(timespec="microseconds").replace("+00:00", "Z")
+
+
+def decimation_stride(dt_s: float, output_hz: float | None) -> int:
+    """The smallest stride k whose rate 1 / (k dt_s) does not exceed ``output_hz``.
+
+    Args:
+        dt_s: sample time of the full-rate series [s].
+        output_hz: the most samples per second wanted [Hz]; None for the full rate.
+
+    Returns:
+        k >= 1: keep every k-th sample (samples, not averages).
+    """
+    if output_hz is None:
+        return 1
+    return max(1, math.ceil(1.0 / (dt_s * output_hz) - 1e-9))
+
+
+def result_parts(result: RunResult) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any],
+                                             dict[str, np.ndarray]]:
+    """A result as JSON-ready parts: scenario, designs by kind, metrics by axis, series."""
+    scenario = result.scenario
+    plant = scenario.plant.model_dump()
+    params = plant_params(scenario.plant)
+    lqr, metrics = {}, {}
+    for axis in ("pitch", "roll"):
+        spec, run = getattr(scenario, axis), result.axis(axis)
+        A, B = linear_model(params, axis)
+        lqr[axis] = lqr_payload(axis, run.design, A, B, spec.Q, spec.R, plant)
+        metrics[axis] = asdict(run.metrics)
+    return scenario.model_dump(mode="json"), {"lqr": lqr}, metrics, result.series()
+
+
 class TunerService:
-    """Runs scenarios and designs gains; holds no per-request state."""
+    """Runs scenarios, stores them and designs gains; holds no per-request state.
+
+    Args:
+        store: where runs are kept (built by the composition root).
+        public_url: base of share links, e.g. ``http://127.0.0.1:8000`` (no trailing /).
+    """
 
     model_version = MODEL_VERSION
 
+    def __init__(self, store: RunStore, public_url: str) -> None:
+        self.store = store
+        self.public_url = public_url.rstrip("/")
+
     def run(self, request: ScenarioIn) -> tuple[str, RunResult]:
-        """Resolve ``request``, run it, and return its id with the result."""
+        """Resolve ``request``, run it, and return its id with the result (stores nothing)."""
         scenario = resolve(request)
         return run_id(scenario, MODEL_VERSION), run_scenario(scenario)
 
-    def run_payload(self, request: ScenarioIn) -> dict[str, Any]:
-        """``run`` as the JSON body of ``POST /api/v1/runs``."""
-        rid, result = self.run(request)
-        return self.result_payload(rid, result)
+    def create_run(self, request: ScenarioIn) -> StoredRun:
+        """Resolve ``request`` and return its stored run, running and storing it if new.
+
+        The id is content-addressed, so a stored run with the same id is the same run; it is
+        returned as stored (first ``created_at`` and preset label) without running again.
+        """
+        scenario = resolve(request)
+        rid = run_id(scenario, MODEL_VERSION)
+        stored = self.store.get(rid)
+        if stored is None:
+            stored = self.store.save(rid, MODEL_VERSION, *result_parts(run_scenario(scenario)))
+        return stored
+
+    def run_payload(self, request: ScenarioIn, output_hz: float | None = None) -> dict[str, Any]:
+        """``create_run`` as the JSON body of ``POST /api/v1/runs`` (see ``RunResponse``)."""
+        return self.stored_payload(self.create_run(request), output_hz)
+
+    def get_run(self, rid: str) -> StoredRun:
+        """The stored run ``rid``.
+
+        Raises:
+            RunNotFoundError: no run has this id.
+        """
+        stored = self.store.get(rid)
+        if stored is None:
+            raise RunNotFoundError(rid)
+        return stored
+
+    def get_payload(self, rid: str, output_hz: float | None = None) -> dict[str, Any]:
+        """The JSON body of ``GET /api/v1/runs/{id}``: the same as the POST that stored it."""
+        return self.stored_payload(self.get_run(rid), output_hz)
+
+    def share_url(self, rid: str) -> str:
+        """Absolute link to the page of run ``rid``."""
+        return f"{self.public_url}/r/{rid}"
+
+    def stored_payload(self, run: StoredRun, output_hz: float | None = None) -> dict[str, Any]:
+        """The JSON body of a stored run, series decimated to at most ``output_hz``."""
+        dt_s = float(run.scenario["dt_s"])
+        stride = decimation_stride(dt_s, output_hz)
+        return {
+            "id": run.id,
+            "share_url": self.share_url(run.id),
+            "created_at": _iso(run.created_at),
+            "model_version": run.model_version,
+            "scenario": run.scenario,
+            **run.designs,
+            "metrics": run.metrics,
+            "series_stride": stride,
+            "series_hz": 1.0 / (dt_s * stride),
+            "series": {name: values[::stride].tolist() for name, values in run.series.items()},
+        }
 
     def result_payload(self, rid: str, result: RunResult) -> dict[str, Any]:
-        """The JSON body of a run (see ``RunResponse``)."""
-        scenario = result.scenario
-        plant = scenario.plant.model_dump()
-        params = plant_params(scenario.plant)
-        lqr, metrics = {}, {}
-        for axis in ("pitch", "roll"):
-            spec, run = getattr(scenario, axis), result.axis(axis)
-            A, B = linear_model(params, axis)
-            lqr[axis] = lqr_payload(axis, run.design, A, B, spec.Q, spec.R, plant)
-            metrics[axis] = asdict(run.metrics)
-        return {
-            "id": rid,
-            "model_version": MODEL_VERSION,
-            "scenario": scenario.model_dump(mode="json"),
-            "lqr": lqr,
-            "metrics": metrics,
-            "series": {name: values.tolist() for name, values in result.series().items()},
-        }
+        """The JSON body of a result that is not stored (no link, full-rate series)."""
+        scenario, designs, metrics, series = result_parts(result)
+        return {"id": rid, "model_version": MODEL_VERSION, "scenario": scenario, **designs,
+                "metrics": metrics,
+                "series": {name: values.tolist() for name, values in series.items()}}
+
+    def recent_runs(self, limit: int, before: str | None = None) -> dict[str, Any]:
+        """A page of the run listing, newest first (see ``RunPage``).
+
+        Raises:
+            RunNotFoundError: ``before`` is not a stored run.
+        """
+        runs = self.store.recent(limit + 1, before)
+        items = [self.summary_payload(r) for r in runs[:limit]]
+        return {"items": items, "next_before": items[-1]["id"] if len(runs) > limit else None}
+
+    def summary_payload(self, run: RunSummary) -> dict[str, Any]:
+        """A run in a listing (see ``RunSummary``): key metrics of every metrics group."""
+        metrics = {group: {k: values[k] for k in KEY_METRICS if k in values}
+                   for group, values in run.metrics.items() if isinstance(values, dict)}
+        return {"id": run.id, "share_url": self.share_url(run.id),
+                "created_at": _iso(run.created_at), "model_version": run.model_version,
+                "preset": run.preset, "metrics": {g: m for g, m in metrics.items() if m}}
+
+    def series_csv(self, rid: str) -> Iterator[str]:
+        """The full-rate series of run ``rid`` as CSV text, in chunks.
+
+        A header row of series names, then one row per sample; numbers are written with
+        ``repr`` precision, so parsing them gives the stored floats back exactly. A series
+        shorter than the others leaves its cells empty.
+
+        Raises:
+            RunNotFoundError: no run has this id (raised here, before any text is made).
+        """
+        return _csv_chunks(self.get_run(rid).series)
 
     def design(self, request: LqrRequest) -> dict[str, Any]:
         """An LQR design of one axis; missing weights and plant fields take the defaults."""
@@ -95,3 +217,19 @@ class TunerService:
     def defaults() -> dict[str, Any]:
         """The full default scenario."""
         return default_scenario().model_dump(mode="json")
+
+
+def _csv_chunks(series: Mapping[str, np.ndarray], rows_per_chunk: int = 2000) -> Iterator[str]:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\r\n")
+    writer.writerow(series)
+    columns = [values.tolist() for values in series.values()]
+    rows = itertools.zip_longest(*columns, fillvalue="")
+    while True:
+        writer.writerows(itertools.islice(rows, rows_per_chunk))
+        text = buffer.getvalue()
+        if not text:
+            return
+        yield text
+        buffer.seek(0)
+        buffer.truncate()

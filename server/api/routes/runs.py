@@ -1,22 +1,58 @@
-"""Runs: a scenario in, designs, metrics and time series out."""
+"""Runs: a scenario in, designs, metrics and time series out; stored, listed, exported."""
 
 from __future__ import annotations
 
 import json
+from typing import Any
 
 from fastapi import APIRouter
-from fastapi.responses import Response
+from fastapi.responses import Response, StreamingResponse
 
 from kdmr_core.scenario import ScenarioIn
 from server.api.deps import ServiceDep
-from server.schemas import RunResponse
+from server.api.params import BeforeQuery, LimitQuery, OutputHzQuery, RunIdPath
+from server.schemas import ErrorOut, RunPage, RunResponse
 
 router = APIRouter(prefix="/api/v1", tags=["runs"])
 
+NOT_FOUND: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorOut, "description": "no run with this id"}}
 
-@router.post("/runs", response_model=RunResponse)
-def create_run(service: ServiceDep, scenario: ScenarioIn | None = None) -> Response:
-    """Run a scenario; every field is optional and missing ones take the defaults."""
-    body = service.run_payload(scenario or ScenarioIn())
+
+def _json(body: dict[str, Any]) -> Response:
     # the series are large: serialize once, without re-validating what the core produced
     return Response(json.dumps(body, allow_nan=False), media_type="application/json")
+
+
+@router.post("/runs", response_model=RunResponse)
+def create_run(service: ServiceDep, scenario: ScenarioIn | None = None,
+               output_hz: OutputHzQuery = None) -> Response:
+    """Run a scenario and store it; every field is optional and missing ones take the defaults.
+
+    Posting the same scenario again returns the stored run (same id, same ``created_at``).
+    """
+    return _json(service.run_payload(scenario or ScenarioIn(), output_hz))
+
+
+@router.get("/runs", response_model=RunPage, responses=NOT_FOUND)
+def list_runs(service: ServiceDep, limit: LimitQuery = 20,
+              before: BeforeQuery = None) -> dict[str, Any]:
+    """Stored runs, newest first; follow ``next_before`` for older pages."""
+    return service.recent_runs(limit, before)
+
+
+@router.get("/runs/{run_id}", response_model=RunResponse, responses=NOT_FOUND)
+def get_run(run_id: RunIdPath, service: ServiceDep, output_hz: OutputHzQuery = None) -> Response:
+    """A stored run: the same body as the POST that stored it."""
+    return _json(service.get_payload(run_id, output_hz))
+
+
+@router.get("/runs/{run_id}/series.csv", response_class=StreamingResponse,
+            responses={200: {"content": {"text/csv": {}},
+                             "description": "header row of series names, one row per sample"},
+                       **NOT_FOUND})
+def get_series_csv(run_id: RunIdPath, service: ServiceDep) -> StreamingResponse:
+    """The run's series at full rate as CSV; numbers round-trip exactly (repr precision)."""
+    chunks = service.series_csv(run_id)
+    return StreamingResponse(chunks, media_type="text/csv; charset=utf-8", headers={
+        "content-disposition": f'attachment; filename="kdmr-run-{run_id}.csv"'})

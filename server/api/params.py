@@ -1,0 +1,37 @@
+"""Path and query parameters the routes share, with their rules (shown in /docs)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Path, Query
+
+from kdmr_core import limits
+from kdmr_core.scenario import RUN_ID_LENGTH, RUN_ID_PATTERN
+from server.schemas import RUN_ID_DESCRIPTION, RUN_ID_EXAMPLE
+
+#: The finest sample rate a run can have [Hz]: 1 / the smallest dt_s.
+OUTPUT_HZ_MAX = 1.0 / limits.DT_MIN_S
+#: Most runs one listing page holds.
+PAGE_LIMIT_MAX = 100
+
+RunIdPath = Annotated[str, Path(
+    min_length=RUN_ID_LENGTH, max_length=RUN_ID_LENGTH, pattern=RUN_ID_PATTERN,
+    description=RUN_ID_DESCRIPTION, examples=[RUN_ID_EXAMPLE])]
+
+OutputHzQuery = Annotated[float | None, Query(
+    gt=0, le=OUTPUT_HZ_MAX, allow_inf_nan=False,
+    description=f"most samples per second of the JSON series [Hz], in (0, {OUTPUT_HZ_MAX:g}]:"
+                " every k-th sample is kept, k the smallest stride with 1 / (k dt_s) <= "
+                "output_hz (samples, not averages); leave out for the full rate. The metrics "
+                "and the CSV always use the full rate.",
+    examples=[100.0])]
+
+LimitQuery = Annotated[int, Query(
+    ge=1, le=PAGE_LIMIT_MAX, description=f"runs per page, 1 to {PAGE_LIMIT_MAX}")]
+
+BeforeQuery = Annotated[str | None, Query(
+    min_length=RUN_ID_LENGTH, max_length=RUN_ID_LENGTH, pattern=RUN_ID_PATTERN,
+    description="cursor: list the runs stored before this run id (the previous page's "
+                "next_before); leave out for the newest",
+    examples=[RUN_ID_EXAMPLE])]

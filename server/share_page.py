@@ -1,0 +1,98 @@
+"""The page a share link opens: one stored run's scenario, metrics and main curves as HTML.
+
+Until the dashboard takes over ``/r/{id}``, this is what a teammate sees. Everything that
+comes from the run is escaped; the page needs no script and no other file.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from html import escape
+from typing import Any
+
+import numpy as np
+
+from server.store import StoredRun
+
+#: Plots of the page: title, then the series drawn (those the run has).
+PLOTS = (
+    ("pitch velocity [m/s]: command and response", ("pitch.v_des_mps", "pitch.v_mps")),
+    ("pitch ZMP / half span [-]", ("pitch.zmp_norm",)),
+    ("roll velocity [m/s]: command and response", ("roll.v_des_mps", "roll.v_mps")),
+    ("roll ZMP / half span [-]", ("roll.zmp_norm",)),
+)
+_COLOURS = ("#999999", "#1f6fb4")
+_WIDTH, _HEIGHT, _POINTS_MAX = 640, 160, 640
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; margin: 2rem auto; max-width: 60rem; color: #222; }
+table { border-collapse: collapse; } td, th { padding: 0.2rem 0.8rem; text-align: right; }
+th:first-child, td:first-child { text-align: left; } tr:nth-child(even) { background: #f4f4f4; }
+pre { background: #f4f4f4; padding: 1rem; overflow-x: auto; }
+svg { background: #fafafa; border: 1px solid #ddd; }
+"""
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, float):
+        return escape(f"{value:.6g}")
+    return escape(json.dumps(value) if not isinstance(value, str) else value)
+
+
+def _metrics_table(metrics: dict[str, Any]) -> str:
+    groups = [g for g, v in metrics.items() if isinstance(v, dict)]
+    names = list(dict.fromkeys(
+        k for g in groups for k, v in metrics[g].items() if not isinstance(v, list | dict)))
+    head = "".join(f"<th>{escape(g)}</th>" for g in groups)
+    rows = "".join(
+        f"<tr><td>{escape(n)}</td>"
+        + "".join(f"<td>{_cell(metrics[g].get(n, ''))}</td>" for g in groups) + "</tr>"
+        for n in names)
+    return f"<table><tr><th>metric</th>{head}</tr>{rows}</table>"
+
+
+def _plot(title: str, t_s: np.ndarray, curves: Sequence[np.ndarray]) -> str:
+    stride = max(1, int(np.ceil(t_s.size / _POINTS_MAX)))
+    t = t_s[::stride]
+    ys = [c[::stride] for c in curves]
+    lo, hi = min(float(y.min()) for y in ys), max(float(y.max()) for y in ys)
+    span_t, span_y = float(t[-1] - t[0]) or 1.0, (hi - lo) or 1.0
+    lines = []
+    for colour, y in zip(_COLOURS[-len(ys):], ys, strict=True):
+        px = (t - t[0]) / span_t * (_WIDTH - 20) + 10
+        py = _HEIGHT - 10 - (y - lo) / span_y * (_HEIGHT - 20)
+        points = " ".join(f"{a:.1f},{b:.1f}" for a, b in zip(px, py, strict=True))
+        lines.append(f'<polyline fill="none" stroke="{colour}" points="{points}"/>')
+    return (f"<h3>{escape(title)}</h3><p>{lo:.4g} to {hi:.4g}, t = {t[0]:g} to {t[-1]:g} s</p>"
+            f'<svg width="{_WIDTH}" height="{_HEIGHT}" role="img" aria-label="{escape(title)}">'
+            f'{"".join(lines)}</svg>')
+
+
+def render_share_page(run: StoredRun) -> str:
+    """The HTML page of ``run``: header, links, metrics, curves and the full scenario."""
+    rid = escape(run.id)
+    plots = "".join(
+        _plot(title, run.series["t_s"], [run.series[n] for n in names])
+        for title, names in PLOTS
+        if "t_s" in run.series and run.series["t_s"].size and all(n in run.series for n in names))
+    scenario = escape(json.dumps(run.scenario, indent=2))
+    return f"""<!doctype html>
+<html lang="en"><head><meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>KDMR Tuner run {rid}</title><style>{_STYLE}</style></head>
+<body>
+<h1>KDMR Tuner run <code>{rid}</code></h1>
+<p>preset <b>{escape(run.preset or "none")}</b> &middot; model version
+{escape(run.model_version)} &middot; stored {escape(run.created_at.isoformat())}</p>
+<p><a href="/api/v1/runs/{rid}">JSON</a> &middot;
+<a href="/api/v1/runs/{rid}/series.csv">series as CSV</a> &middot;
+<a href="/docs">API docs</a></p>
+<h2>Metrics</h2>
+{_metrics_table(run.metrics)}
+<h2>Curves</h2>
+{plots}
+<h2>Scenario</h2>
+<pre>{scenario}</pre>
+</body></html>
+"""
