@@ -248,7 +248,8 @@ class RunStore:
             self._open()
         except sqlite3.Error as exc:
             self.close()
-            raise StoreError(self.path, f"cannot be used: {exc}") from exc
+            raise StoreError(self.path, f"is corrupt or cannot be opened ({exc}); refusing to "
+                                        "touch it") from exc
         except StoreError:
             self.close()
             raise

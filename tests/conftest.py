@@ -62,6 +62,11 @@ class LiveServer:
             time.sleep(0.1)
         raise TimeoutError("kdmr serve did not answer /healthz")
 
+    def kill(self) -> None:
+        """SIGKILL the process (no shutdown code runs) and wait for it."""
+        self.proc.kill()
+        self.proc.wait()
+
     def stop(self) -> None:
         """Terminate the process and wait for it."""
         self.proc.terminate()
