@@ -161,7 +161,7 @@ class ErrorOut(BaseModel):
     """Error answer (404, 422): a message a person can act on, and the details."""
 
     message: str = Field(description="every problem, '<field>: <rule>', joined by '; '")
-    detail: list[ErrorDetail]
+    detail: list[ErrorDetail] = Field(description="one entry per problem")
 
 
 class Preset(BaseModel):
