@@ -78,37 +78,48 @@ class ScenarioIn(BaseModel):
                                allow_inf_nan=False, description="sample time [s]")
 
 
+def _doc(description: str) -> Any:
+    return Field(description=description)
+
+
 class Plant(BaseModel):
     """Complete plant parameters (see :class:`kdmr_core.plant.PlantParams`)."""
 
     model_config = _STRICT
-    m_c_kg: float
-    m_p_kg: float
-    l_m: float
-    g_mps2: float
-    half_span_pitch_m: float
-    half_span_roll_m: float
+    m_c_kg: float = _doc(f"cart (platform) mass [kg], (0, {limits.MASS_MAX_KG:g}]")
+    m_p_kg: float = _doc(f"pendulum (arm + payload) mass [kg], (0, {limits.MASS_MAX_KG:g}]")
+    l_m: float = _doc(f"pendulum length, pivot to CoM [m], (0, {limits.LENGTH_MAX_M:g}]")
+    g_mps2: float = _doc(f"gravitational acceleration [m/s^2], (0, {limits.G_MAX_MPS2:g}]")
+    half_span_pitch_m: float = _doc("front-rear half span of the support polygon [m], "
+                                    f"(0, {limits.HALF_SPAN_MAX_M:g}]")
+    half_span_roll_m: float = _doc("left-right half span of the support polygon [m], "
+                                   f"(0, {limits.HALF_SPAN_MAX_M:g}]")
 
 
 class AxisScenario(BaseModel):
     """Complete weights and command of one axis."""
 
     model_config = _STRICT
-    Q: list[list[float]]
-    R: list[list[float]]
-    v_des: list[tuple[float, float]]
+    Q: list[list[float]] = _doc("3x3 state weight on [v_mps, phi_rad, phi_dot_radps], "
+                                "symmetric PSD")
+    R: list[list[float]] = _doc("2x2 input weight on [f_n, tau_nm], symmetric PD")
+    v_des: list[tuple[float, float]] = _doc(
+        "velocity command as breakpoints [[t_s, v_mps], ...]: zero before the first, each "
+        f"held until the next; at most {limits.BREAKPOINTS_MAX}, |v| <= "
+        f"{limits.SPEED_MAX_MPS:g} m/s")
 
 
 class Scenario(BaseModel):
     """A complete scenario: everything a run depends on."""
 
     model_config = _STRICT
-    preset: str | None = None
+    preset: str | None = Field(default=None, description="preset the fields were filled from "
+                                                         "(a label: not part of the run id)")
     plant: Plant
     pitch: AxisScenario
     roll: AxisScenario
-    duration_s: float
-    dt_s: float
+    duration_s: float = _doc(f"simulated time [s], (0, {limits.DURATION_MAX_S:g}]")
+    dt_s: float = _doc(f"sample time [s], [{limits.DT_MIN_S:g}, {limits.DT_MAX_S:g}]")
 
 
 MODEL1_Q = [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]

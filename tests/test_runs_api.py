@@ -245,7 +245,8 @@ def test_openapi_describes_every_field_and_parameter(api: httpx.Client) -> None:
     spec = api.get("/openapi.json").json()
     schemas = spec["components"]["schemas"]
     for name in ("RunResponse", "RunSummary", "RunPage", "AxisMetricsOut", "StepOut",
-                 "LqrResponse", "PlantOut", "ErrorOut", "ErrorDetail"):
+                 "LqrResponse", "PlantOut", "ErrorOut", "ErrorDetail", "Scenario", "Plant",
+                 "AxisScenario"):
         undocumented = [p for p, s in schemas[name]["properties"].items()
                         if "description" not in s and "$ref" not in s]
         assert undocumented == [], name
