@@ -62,7 +62,8 @@ class AxisIn(BaseModel):
     model_config = _STRICT
     Q: Matrix | None = Field(default=None, description="3x3 state weight, symmetric PSD")
     R: Matrix | None = Field(default=None, description="2x2 input weight, symmetric PD")
-    v_des: Command | None = None
+    v_des: Command | None = Field(default=None, description="velocity command as breakpoints "
+                                  "[[t_s, v_mps], ...]; see the array's own description")
 
 
 class ScenarioIn(BaseModel):
@@ -70,9 +71,11 @@ class ScenarioIn(BaseModel):
 
     model_config = _STRICT
     preset: str | None = Field(default=None, description="name from GET /api/v1/presets")
-    plant: PlantIn | None = None
-    pitch: AxisIn | None = None
-    roll: AxisIn | None = None
+    plant: PlantIn | None = Field(default=None, description="plant parameters to override")
+    pitch: AxisIn | None = Field(default=None, description="pitch (forward, x) axis: weights "
+                                                           "and velocity command")
+    roll: AxisIn | None = Field(default=None, description="roll (sideways, y) axis: weights "
+                                                          "and velocity command")
     duration_s: float | None = _positive(limits.DURATION_MAX_S, "simulated time [s]")
     dt_s: float | None = Field(default=None, ge=limits.DT_MIN_S, le=limits.DT_MAX_S,
                                allow_inf_nan=False, description="sample time [s]")

@@ -16,11 +16,12 @@ class LqrRequest(BaseModel):
     """An LQR design for one axis; weights and plant default like a run's."""
 
     model_config = ConfigDict(extra="forbid")
-    axis: Literal["pitch", "roll"]
+    axis: Literal["pitch", "roll"] = Field(description="pitch (forward, x) or roll "
+                                                       "(sideways, y)")
     preset: str | None = Field(default=None, description="take Q, R from this preset")
     Q: Matrix | None = Field(default=None, description="3x3 state weight, symmetric PSD")
     R: Matrix | None = Field(default=None, description="2x2 input weight, symmetric PD")
-    plant: PlantIn | None = None
+    plant: PlantIn | None = Field(default=None, description="plant parameters to override")
 
 
 class PlantOut(BaseModel):
@@ -167,14 +168,15 @@ class ErrorOut(BaseModel):
 class Preset(BaseModel):
     """A named set of scenario fields."""
 
-    name: str
-    description: str
-    fields: dict[str, Any]
+    name: str = Field(description="pass as `preset` in a run or LQR request")
+    description: str = Field(description="what the preset is, in words")
+    fields: dict[str, Any] = Field(description="the scenario fields it sets (over the "
+                                               "defaults, under the request)")
 
 
 class Health(BaseModel):
     """Liveness answer."""
 
-    status: Literal["ok"]
-    version: str
-    model_version: str
+    status: Literal["ok"] = Field(description="always ok while the server answers")
+    version: str = Field(description="KDMR Tuner package version")
+    model_version: str = Field(description="model version; part of every run id")

@@ -244,10 +244,9 @@ def test_server_refuses_a_foreign_store_and_leaves_it(tmp_path: Path) -> None:
 def test_openapi_describes_every_field_and_parameter(api: httpx.Client) -> None:
     spec = api.get("/openapi.json").json()
     schemas = spec["components"]["schemas"]
-    for name in ("RunResponse", "RunSummary", "RunPage", "AxisMetricsOut", "StepOut",
-                 "LqrResponse", "PlantOut", "ErrorOut", "ErrorDetail", "Scenario", "Plant",
-                 "AxisScenario"):
-        undocumented = [p for p, s in schemas[name]["properties"].items()
+    assert "HTTPValidationError" not in schemas  # 422 is documented as our ErrorOut
+    for name, schema in schemas.items():
+        undocumented = [p for p, s in schema.get("properties", {}).items()
                         if "description" not in s and "$ref" not in s]
         assert undocumented == [], name
     for path in ("/api/v1/runs", "/api/v1/runs/{run_id}", "/api/v1/runs/{run_id}/series.csv",

@@ -11,12 +11,10 @@ from fastapi.responses import Response, StreamingResponse
 from kdmr_core.scenario import ScenarioIn
 from server.api.deps import ServiceDep
 from server.api.params import BeforeQuery, LimitQuery, OutputHzQuery, RunIdPath
-from server.schemas import ErrorOut, RunPage, RunResponse
+from server.api.responses import BAD_INPUT, NOT_FOUND
+from server.schemas import RunPage, RunResponse
 
-router = APIRouter(prefix="/api/v1", tags=["runs"])
-
-NOT_FOUND: dict[int | str, dict[str, Any]] = {
-    404: {"model": ErrorOut, "description": "no run with this id"}}
+router = APIRouter(prefix="/api/v1", tags=["runs"], responses=BAD_INPUT)
 
 
 def _json(body: dict[str, Any]) -> Response:

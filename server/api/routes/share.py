@@ -7,10 +7,10 @@ from fastapi.responses import HTMLResponse
 
 from server.api.deps import ServiceDep
 from server.api.params import RunIdPath
-from server.api.routes.runs import NOT_FOUND
+from server.api.responses import BAD_INPUT, NOT_FOUND
 from server.share_page import render_share_page
 
-router = APIRouter(tags=["share"])
+router = APIRouter(tags=["share"], responses=BAD_INPUT)
 
 
 @router.get("/r/{run_id}", response_class=HTMLResponse, responses=NOT_FOUND)
