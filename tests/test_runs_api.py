@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from kdmr_core.scenario import RUN_ID_PATTERN
+from server.schemas import RunPage, RunResponse
 from server.store import FILENAME, RunStore
 from tests.conftest import LiveServer
 
@@ -54,6 +55,16 @@ def test_post_answers_id_link_and_get_gives_the_same_body(api: httpx.Client,
     got = api.get(f"/api/v1/runs/{posted['id']}")
     assert got.status_code == 200
     assert_same_run(got.json(), posted)
+
+
+def test_bodies_keep_the_declared_contract(api: httpx.Client) -> None:
+    """The routes skip response validation for speed; the bodies must still fit the models."""
+    posted = post(api, SHORT, output_hz=100)
+    assert RunResponse.model_validate(posted).series_hz == 100.0
+    RunResponse.model_validate(api.get(f"/api/v1/runs/{posted['id']}").json())
+    page = RunPage.model_validate(api.get("/api/v1/runs", params={"limit": 3}).json())
+    assert page.items[0].id == posted["id"]
+    assert page.items[0].created_at.isoformat().replace("+00:00", "Z") == posted["created_at"]
 
 
 def test_reposting_is_idempotent(api: httpx.Client) -> None:

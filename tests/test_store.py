@@ -242,6 +242,25 @@ def test_threads_writing_at_once_all_land(store: RunStore) -> None:
             assert_same(store, synthetic(w, i))
 
 
+def test_threads_saving_one_id_at_once_store_it_once(store: RunStore) -> None:
+    """The race of two identical POSTs: every saver gets the one stored row back."""
+    parts = synthetic(3, 3)
+    barrier = threading.Barrier(6)
+    results: list = []
+
+    def save() -> None:
+        barrier.wait()
+        results.append(store.save(**parts))
+
+    threads = [threading.Thread(target=save) for _ in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(results) == 6 and len({r.created_at for r in results}) == 1
+    assert [r.id for r in store.recent(10)] == [parts["run_id"]]
+
+
 WRITER = """
 import sys
 from pathlib import Path

@@ -18,7 +18,8 @@ router = APIRouter(prefix="/api/v1", tags=["runs"], responses=BAD_INPUT)
 
 
 def _json(body: dict[str, Any]) -> Response:
-    # the series are large: serialize once, without re-validating what the core produced
+    # the series are large: serialize once, without re-validating what the core produced;
+    # every run body (and listing) goes this way, so they spell values alike
     return Response(json.dumps(body, allow_nan=False), media_type="application/json")
 
 
@@ -34,9 +35,9 @@ def create_run(service: ServiceDep, scenario: ScenarioIn | None = None,
 
 @router.get("/runs", response_model=RunPage, responses=NOT_FOUND)
 def list_runs(service: ServiceDep, limit: LimitQuery = 20,
-              before: BeforeQuery = None) -> dict[str, Any]:
+              before: BeforeQuery = None) -> Response:
     """Stored runs, newest first; follow ``next_before`` for older pages."""
-    return service.recent_runs(limit, before)
+    return _json(service.recent_runs(limit, before))
 
 
 @router.get("/runs/{run_id}", response_model=RunResponse, responses=NOT_FOUND)
