@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from kdmr_core import limits
+from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import LqrDesign, design_axis
 from kdmr_core.plant import Axis, linear_model
 from kdmr_core.run import MODEL_VERSION, RunResult, plant_params, run_scenario
@@ -57,6 +59,12 @@ def _iso(moment: datetime) -> str:
     return moment.astimezone(UTC).isoformat(timespec="microseconds").replace("+00:00", "Z")
 
 
+#: Bounds of ``output_hz`` [Hz]: below the minimum every run is one sample anyway; above the
+#: maximum no run has samples (1 / the smallest dt_s).
+OUTPUT_HZ_MIN = 1e-3
+OUTPUT_HZ_MAX = 1.0 / limits.DT_MIN_S
+
+
 def decimation_stride(dt_s: float, output_hz: float | None) -> int:
     """The smallest stride k whose rate 1 / (k dt_s) does not exceed ``output_hz``.
 
@@ -66,10 +74,16 @@ def decimation_stride(dt_s: float, output_hz: float | None) -> int:
 
     Returns:
         k >= 1: keep every k-th sample (samples, not averages).
+
+    Raises:
+        ParameterError: ``output_hz`` outside [OUTPUT_HZ_MIN, OUTPUT_HZ_MAX].
     """
     if output_hz is None:
         return 1
-    return max(1, math.ceil(1.0 / (dt_s * output_hz) - 1e-9))
+    if not OUTPUT_HZ_MIN <= output_hz <= OUTPUT_HZ_MAX:
+        raise ParameterError("output_hz", f"must be in [{OUTPUT_HZ_MIN:g}, "
+                                          f"{OUTPUT_HZ_MAX:g}] Hz, got {output_hz!r}")
+    return max(1, math.ceil((1.0 / dt_s) / output_hz - 1e-9))
 
 
 def result_parts(result: RunResult) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any],

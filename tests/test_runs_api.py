@@ -94,7 +94,7 @@ def test_csv_round_trips_the_series(api: httpx.Client) -> None:
 
 def test_output_hz_decimates_json_but_not_csv(api: httpx.Client) -> None:
     full = post(api, SHORT)
-    for hz, stride in ((100, 10), (300, 4), (1000, 1), (5000, 1)):
+    for hz, stride in ((100, 10), (300, 4), (1000, 1), (10000, 1), (0.001, 1000000)):
         for body in (post(api, SHORT, output_hz=hz),
                      api.get(f"/api/v1/runs/{full['id']}", params={"output_hz": hz}).json()):
             assert body["id"] == full["id"] and body["metrics"] == full["metrics"]
@@ -106,7 +106,8 @@ def test_output_hz_decimates_json_but_not_csv(api: httpx.Client) -> None:
     assert text.count("\n") == 1 + len(full["series"]["t_s"])
 
 
-@pytest.mark.parametrize("value", ["0", "-5", "abc", "nan", "inf", "1e9", ""])
+@pytest.mark.parametrize("value", ["0", "-5", "abc", "nan", "inf", "1e9", "", "5e-324",
+                                   "0.0009", "10000.5"])
 def test_bad_output_hz_is_422(api: httpx.Client, value: str) -> None:
     rid = post(api, SHORT)["id"]
     for r in (api.post("/api/v1/runs", json=SHORT, params={"output_hz": value}),

@@ -6,12 +6,10 @@ from typing import Annotated
 
 from fastapi import Path, Query
 
-from kdmr_core import limits
 from kdmr_core.scenario import RUN_ID_LENGTH, RUN_ID_PATTERN
 from server.schemas import RUN_ID_DESCRIPTION, RUN_ID_EXAMPLE
+from server.service import OUTPUT_HZ_MAX, OUTPUT_HZ_MIN
 
-#: The finest sample rate a run can have [Hz]: 1 / the smallest dt_s.
-OUTPUT_HZ_MAX = 1.0 / limits.DT_MIN_S
 #: Most runs one listing page holds.
 PAGE_LIMIT_MAX = 100
 
@@ -20,8 +18,9 @@ RunIdPath = Annotated[str, Path(
     description=RUN_ID_DESCRIPTION, examples=[RUN_ID_EXAMPLE])]
 
 OutputHzQuery = Annotated[float | None, Query(
-    gt=0, le=OUTPUT_HZ_MAX, allow_inf_nan=False,
-    description=f"most samples per second of the JSON series [Hz], in (0, {OUTPUT_HZ_MAX:g}]:"
+    ge=OUTPUT_HZ_MIN, le=OUTPUT_HZ_MAX, allow_inf_nan=False,
+    description=f"most samples per second of the JSON series [Hz], in [{OUTPUT_HZ_MIN:g}, "
+                f"{OUTPUT_HZ_MAX:g}]:"
                 " every k-th sample is kept, k the smallest stride with 1 / (k dt_s) <= "
                 "output_hz (samples, not averages); leave out for the full rate. The metrics "
                 "and the CSV always use the full rate.",
