@@ -12,16 +12,17 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
-import re
 from functools import cache
 from importlib.resources import files
 
 import websockets
-from fastapi import APIRouter, HTTPException, WebSocket
+from fastapi import APIRouter, WebSocket
 from fastapi.responses import HTMLResponse
 from starlette.websockets import WebSocketDisconnect
 
-RUN_ID = re.compile(r"^[a-z2-7]{16}$")
+_NUMBER = r"-?[0-9]+(\.[0-9]+)?(e-?[0-9]+)?"
+#: A share link's view: camera position, look-at point [m] and playback time [s].
+VIEW_PATTERN = rf"^{_NUMBER}(,{_NUMBER}){{6}}$"
 
 
 @cache
@@ -30,28 +31,29 @@ def client_html() -> str:
     return (files("viser") / "client" / "build" / "index.html").read_text(encoding="utf-8")
 
 
-def page_for_run(rid: str) -> str:
-    """The client page, with a first script that names the run to open."""
-    script = f"<script>localStorage.setItem('viser-user:run', {json.dumps(rid)});</script>"
-    return client_html().replace("<head>", f"<head>{script}", 1)
+def page_for_run(rid: str, view: str | None = None) -> str:
+    """The client page, with a first script that names the run (and view) to open.
+
+    ``rid`` and ``view`` must already be validated (run id pattern, ``VIEW_PATTERN``).
+    """
+    items = {"run": rid, **({"view": view} if view else {})}
+    sets = "".join(f"localStorage.setItem({json.dumps('viser-user:' + k)}, {json.dumps(v)});"
+                   for k, v in items.items())
+    return client_html().replace("<head>", f"<head><script>{sets}</script>", 1)
 
 
 def dashboard_router() -> APIRouter:
-    """Routes serving the dashboard page and relaying its websocket to viser.
+    """Routes serving the dashboard page at ``/`` and relaying its websocket to viser.
 
-    viser's port is read from ``app.state.viser_port``, set when the app starts.
+    viser's port is read from ``app.state.viser_port``, set when the app starts. The share
+    route (``/r/{id}``, in ``api/routes/share.py``) serves :func:`page_for_run`; its websocket
+    is relayed here.
     """
     router = APIRouter(include_in_schema=False)
 
     @router.get("/")
     def index() -> HTMLResponse:
         return HTMLResponse(client_html())
-
-    @router.get("/r/{rid}")
-    def shared(rid: str) -> HTMLResponse:
-        if not RUN_ID.match(rid):
-            raise HTTPException(404, f"no run {rid!r}: ids are 16 characters a-z, 2-7")
-        return HTMLResponse(page_for_run(rid))
 
     @router.websocket("/")
     async def relay_root(ws: WebSocket) -> None:

@@ -1,4 +1,4 @@
-"""Composition root: builds the service, the FastAPI app and the dashboard around it."""
+"""Composition root: builds the run store, the service, the FastAPI app and the dashboard."""
 
 from __future__ import annotations
 
@@ -9,37 +9,45 @@ from fastapi import FastAPI
 from fastapi.responses import RedirectResponse
 from threadpoolctl import threadpool_limits
 
-from server.api.routes import health, lqr, runs, scenarios
+from server.api.routes import health, lqr, runs, scenarios, share
 from server.config import Settings
 from server.dashboard import dashboard_router
 from server.errors import install_error_handlers
 from server.service import TunerService
+from server.store import FILENAME, RunStore
 
 
 def create_app(settings: Settings | None = None, dashboard: bool = True) -> FastAPI:
-    """The KDMR Tuner app: REST API and (unless ``dashboard=False``) the viser dashboard."""
+    """The KDMR Tuner app: REST API, run store and (unless ``dashboard=False``) the dashboard.
+
+    Raises:
+        server.store.StoreError: the store file in ``settings.data_dir`` is unusable
+            (corrupt, another program's, a newer schema); it is left untouched.
+    """
     settings = settings or Settings()
     # 3x3 problems: a multithreaded BLAS only adds contention on two cores (~20x slower)
     threadpool_limits(limits=1)
     settings.data_dir.mkdir(parents=True, exist_ok=True)
-    service = TunerService()
+    store = RunStore(settings.data_dir / FILENAME)
+    service = TunerService(store, settings.base_url)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        if not dashboard:
-            yield
-            return
-        import viser
+        viser_server = None
+        if dashboard:
+            import viser
 
-        from web.app import Dashboard
+            from web.app import Dashboard
 
-        viser_server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-        app.state.viser_port = viser_server.get_port()
-        app.state.dashboard = Dashboard(viser_server, service)
+            viser_server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+            app.state.viser_port = viser_server.get_port()
+            app.state.dashboard = Dashboard(viser_server, service)
         try:
             yield
         finally:
-            viser_server.stop()
+            if viser_server is not None:
+                viser_server.stop()
+            store.close()
 
     app = FastAPI(
         title="KDMR Tuner",
@@ -48,9 +56,11 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
         lifespan=lifespan,
     )
     app.state.settings = settings
+    app.state.store = store
     app.state.service = service
+    app.state.dashboard_enabled = dashboard
     install_error_handlers(app)
-    for module in (health, scenarios, lqr, runs):
+    for module in (health, scenarios, lqr, runs, share):
         app.include_router(module.router)
     if dashboard:
         app.include_router(dashboard_router())

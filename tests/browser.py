@@ -51,6 +51,12 @@ def slider_input(page: Page, label: str, nth: int = 0):  # type: ignore[no-untyp
         "input:not([type=hidden])").first
 
 
+def slider_input_by_label(page: Page, label: str):  # type: ignore[no-untyped-def]
+    """The input in the row a label heads (viser's text boxes get their own ids)."""
+    row = page.locator("label", has_text=label).filter(has_text=label).first
+    return row.locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]//input").first
+
+
 def slider_thumb(page: Page, label: str, nth: int = 0):  # type: ignore[no-untyped-def]
     """The draggable thumb (ARIA role slider) of the ``nth`` slider labelled ``label``."""
     uid = page.get_by_text(label, exact=True).nth(nth).get_attribute("for")

@@ -6,7 +6,14 @@ from pathlib import Path
 
 import httpx
 import pytest
-from browser import browser_pages, metric, ready_run, set_slider
+from browser import (
+    browser_pages,
+    metric,
+    ready_run,
+    set_slider,
+    slider_input,
+    slider_input_by_label,
+)
 from conftest import LiveServer
 
 pytestmark = [pytest.mark.browser, pytest.mark.server]
@@ -29,3 +36,24 @@ def test_change_a_gain_and_see_the_metric_change(live_server: LiveServer,
         page.wait_for_function("t => document.body.innerText.includes(t)", arg=expected)
         assert metric(page, "peak |a| [g]") == expected
         page.screenshot(path=str(SHOTS / "dashboard.png"))
+
+
+def test_share_link_opens_the_same_run_with_its_gains_in_another_browser(
+        live_server: LiveServer) -> None:
+    with browser_pages(2) as (page, teammate):
+        page.goto(live_server.url + "/")
+        first = ready_run(page)
+        set_slider(page, "log10 R τ", 1.5, nth=0)  # pitch torque weight 100 -> 31.6
+        set_slider(page, "v target [m/s]", 2.5, nth=0)
+        tuned = ready_run(page, not_id=first)
+        page.get_by_role("button", name="Share link").click()
+        link_box = slider_input_by_label(page, "link")
+        page.wait_for_function("el => el.value.includes('/r/')", arg=link_box.element_handle())
+        link = link_box.input_value()
+        assert f"/r/{tuned}?view=" in link
+        teammate.goto(link)
+        assert ready_run(teammate, not_id=None) == tuned
+        assert slider_input(teammate, "log10 R τ", 0).input_value() == "1.5"
+        assert slider_input(teammate, "v target [m/s]", 0).input_value() == "2.5"
+        assert metric(teammate, "peak |a| [g]") == metric(page, "peak |a| [g]")
+        teammate.screenshot(path=str(SHOTS / "shared.png"))

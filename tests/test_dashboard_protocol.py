@@ -95,3 +95,15 @@ def test_pinned_reference_is_overlaid_then_cleared(dash: ViserTestClient) -> Non
     assert "ref" in dash.html()  # the metrics table shows the reference column
     dash.set_value(dash.find("Clear reference"), True)
     dash.wait_for(lambda: "ref v" not in uplot_series_labels(dash, title))
+
+
+def test_share_route_serves_the_dashboard_told_which_run_and_view(api: httpx.Client) -> None:
+    rid = api.post("/api/v1/runs", json={"duration_s": 1.0}).json()["id"]
+    page = api.get(f"/r/{rid}", params={"view": "-1.5,-1.8,1.1,0.15,0,0.3,0.5"})
+    assert page.status_code == 200
+    assert f'localStorage.setItem("viser-user:run", "{rid}")' in page.text
+    assert '"viser-user:view", "-1.5,-1.8,1.1,0.15,0,0.3,0.5"' in page.text
+    for bad in ("1,2,3", "1,2,3,4,5,6,x", '1,2,3,4,5,6,7");alert(1);("'):
+        r = api.get(f"/r/{rid}", params={"view": bad})
+        assert r.status_code == 422
+        assert r.json()["detail"][0]["field"] == "view"

@@ -12,6 +12,7 @@ from web.session import ClientSession
 
 #: localStorage key (under viser's prefix) through which a share page names its run.
 RUN_KEY = "run"
+VIEW_KEY = "view"
 
 
 class Dashboard:
@@ -33,11 +34,13 @@ class Dashboard:
             self.sessions[client.client_id] = session
         try:  # a share page (/r/{id}) leaves the run's id in this browser's localStorage
             rid = client.local_storage.get_item(RUN_KEY, timeout=15)
+            view = client.local_storage.get_item(VIEW_KEY, timeout=15) if rid else None
         except (RuntimeError, TimeoutError):
-            rid = None
+            rid = view = None
         if rid:
             client.local_storage.remove_item(RUN_KEY)
-            session.show_stored(rid)
+            client.local_storage.remove_item(VIEW_KEY)
+            session.show_stored(rid, view)
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:

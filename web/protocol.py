@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Protocol
 
 from kdmr_core.run import RunResult
-from kdmr_core.scenario import ScenarioIn
+from kdmr_core.scenario import Scenario, ScenarioIn
 
 
 class RunService(Protocol):
@@ -19,10 +19,10 @@ class RunService(Protocol):
         """Resolve and run ``request``; return its id and result."""
         ...
 
-    def share_url(self, rid: str, result: RunResult) -> str:
-        """Store the run and return the absolute link that reopens it."""
+    def share(self, request: ScenarioIn) -> str:
+        """Store the run of ``request`` and return the absolute link that reopens it."""
         ...
 
-    def load(self, rid: str) -> RunResult | None:
-        """The stored run ``rid`` re-created from its scenario, or None if unknown."""
+    def stored_scenario(self, rid: str) -> tuple[Scenario, str] | None:
+        """Full scenario and model version of stored run ``rid``; None if unknown."""
         ...

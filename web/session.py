@@ -40,6 +40,7 @@ class ClientSession:
         self.shown: Shown | None = None
         self.reference: RunResult | None = None
         self.last_error: str | None = None
+        self.notice = ""
         self.runs_done = 0
         self._lock = threading.Lock()
         gui = client.gui
@@ -103,7 +104,7 @@ class ClientSession:
         @self.share.on_click
         def _(_: viser.GuiEvent) -> None:
             if self.shown is not None:
-                self.link.value = self.service.share_url(self.shown.rid, self.shown.run)
+                self.link.value = self.share_link()
 
         @self.controls.reset.on_click
         def _(_: viser.GuiEvent) -> None:
@@ -141,17 +142,42 @@ class ClientSession:
         self.scene.set_run(Frames.from_run(run))
         self._redraw_result()
         if not self.worker.has_pending:
-            self.status.content = f"**ready** · run `{rid}` · {elapsed_ms:.0f} ms"
+            note = f" · {self.notice}" if self.notice else ""
+            self.status.content = f"**ready** · run `{rid}` · {elapsed_ms:.0f} ms{note}"
 
-    def show_stored(self, rid: str) -> bool:
-        """Open the stored run ``rid`` with its sliders set; False if it is unknown."""
-        run = self.service.load(rid)
-        if run is None:
+    def share_link(self) -> str:
+        """Store the run on screen; its link, with this client's camera and playback time."""
+        assert self.shown is not None
+        request = ScenarioIn.model_validate(self.shown.run.scenario.model_dump())
+        url = self.service.share(request)
+        cam = self.client.camera
+        numbers = [*cam.position, *cam.look_at, self._t]
+        return url + "?view=" + ",".join(f"{float(x):.4f}" for x in numbers)
+
+    def show_stored(self, rid: str, view: str | None = None) -> bool:
+        """Open stored run ``rid`` with its sliders (and ``view``) set; False if unknown."""
+        found = self.service.stored_scenario(rid)
+        if found is None:
             self.status.content = f"**⚠ no stored run `{rid}`**"
             return False
-        self.controls.load(run.scenario)
+        scenario, version = found
+        if view:
+            numbers = [float(x) for x in view.split(",")]
+            if len(numbers) == 7 and all(np.isfinite(numbers)):
+                self.client.camera.position = tuple(numbers[0:3])
+                self.client.camera.look_at = tuple(numbers[3:6])
+                self._t, self._playing = max(numbers[6], 0.0), False
+                self.play.label = "Play"
+        self.controls.load(scenario)
         self.request_run()
+        if version != self.service_model_version():
+            self.notice = (f"stored by model version {version}; re-run with version "
+                           f"{self.service_model_version()}")
         return True
+
+    def service_model_version(self) -> str:
+        """Model version of the running service."""
+        return str(getattr(self.service, "model_version", ""))
 
     def _redraw_result(self) -> None:
         shown = self.shown
