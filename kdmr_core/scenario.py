@@ -62,7 +62,8 @@ class AxisIn(BaseModel):
     model_config = _STRICT
     Q: Matrix | None = Field(default=None, description="3x3 state weight, symmetric PSD")
     R: Matrix | None = Field(default=None, description="2x2 input weight, symmetric PD")
-    v_des: Command | None = None
+    v_des: Command | None = Field(default=None, description="velocity command as breakpoints "
+                                  "[[t_s, v_mps], ...]; see the array's own description")
 
 
 def _bounded(lo: float, hi: float, description: str, strict_lo: bool = False) -> Any:
@@ -118,72 +119,88 @@ class ScenarioIn(BaseModel):
 
     model_config = _STRICT
     preset: str | None = Field(default=None, description="name from GET /api/v1/presets")
-    plant: PlantIn | None = None
-    pitch: AxisIn | None = None
-    roll: AxisIn | None = None
-    arm: ArmIn | None = None
+    plant: PlantIn | None = Field(default=None, description="plant parameters to override")
+    pitch: AxisIn | None = Field(default=None, description="pitch (forward, x) axis: weights "
+                                                           "and velocity command")
+    roll: AxisIn | None = Field(default=None, description="roll (sideways, y) axis: weights "
+                                                          "and velocity command")
+    arm: ArmIn | None = Field(default=None, description="the arm in the loop: CCT and wrist "
+                                                        "gains, model mismatch, motors, rate")
     duration_s: float | None = _positive(limits.DURATION_MAX_S, "simulated time [s]")
     dt_s: float | None = Field(default=None, ge=limits.DT_MIN_S, le=limits.DT_MAX_S,
                                allow_inf_nan=False, description="sample time [s]")
+
+
+def _doc(description: str) -> Any:
+    return Field(description=description)
 
 
 class Plant(BaseModel):
     """Complete plant parameters (see :class:`kdmr_core.plant.PlantParams`)."""
 
     model_config = _STRICT
-    m_c_kg: float
-    m_p_kg: float
-    l_m: float
-    g_mps2: float
-    half_span_pitch_m: float
-    half_span_roll_m: float
+    m_c_kg: float = _doc(f"cart (platform) mass [kg], (0, {limits.MASS_MAX_KG:g}]")
+    m_p_kg: float = _doc(f"pendulum (arm + payload) mass [kg], (0, {limits.MASS_MAX_KG:g}]")
+    l_m: float = _doc(f"pendulum length, pivot to CoM [m], (0, {limits.LENGTH_MAX_M:g}]")
+    g_mps2: float = _doc(f"gravitational acceleration [m/s^2], (0, {limits.G_MAX_MPS2:g}]")
+    half_span_pitch_m: float = _doc("front-rear half span of the support polygon [m], "
+                                    f"(0, {limits.HALF_SPAN_MAX_M:g}]")
+    half_span_roll_m: float = _doc("left-right half span of the support polygon [m], "
+                                   f"(0, {limits.HALF_SPAN_MAX_M:g}]")
 
 
 class AxisScenario(BaseModel):
     """Complete weights and command of one axis."""
 
     model_config = _STRICT
-    Q: list[list[float]]
-    R: list[list[float]]
-    v_des: list[tuple[float, float]]
+    Q: list[list[float]] = _doc("3x3 state weight on [v_mps, phi_rad, phi_dot_radps], "
+                                "symmetric PSD")
+    R: list[list[float]] = _doc("2x2 input weight on [f_n, tau_nm], symmetric PD")
+    v_des: list[tuple[float, float]] = _doc(
+        "velocity command as breakpoints [[t_s, v_mps], ...]: zero before the first, each "
+        f"held until the next; at most {limits.BREAKPOINTS_MAX}, |v| <= "
+        f"{limits.SPEED_MAX_MPS:g} m/s")
 
 
 class ArmScenario(BaseModel):
     """Complete arm settings (see :class:`ArmIn`)."""
 
     model_config = _STRICT
-    kp_x: float
-    kp_y: float
-    kp_z: float
-    kv_x: float
-    kv_y: float
-    kv_z: float
-    kp_wrist_pitch: float
-    kp_wrist_roll: float
-    kv_wrist_pitch: float
-    kv_wrist_roll: float
-    mismatch_m: float
-    mismatch_v: float
-    mismatch_g: float
-    mismatch_drive: float
-    motor_resistance_ohm: float
-    motor_torque_constant_nmpa: float
-    supply_v: float
-    saturate: bool
-    control_rate_hz: float
+    kp_x: float = _doc("CCT position gain, x [1/s^2], eq. (10)")
+    kp_y: float = _doc("CCT position gain, y [1/s^2], eq. (10)")
+    kp_z: float = _doc("CCT position gain, z [1/s^2], eq. (10)")
+    kv_x: float = _doc("CCT velocity gain, x [1/s], eq. (10)")
+    kv_y: float = _doc("CCT velocity gain, y [1/s], eq. (10)")
+    kv_z: float = _doc("CCT velocity gain, z [1/s], eq. (10)")
+    kp_wrist_pitch: float = _doc("tool-level PD position gain, joint 4 [1/s^2]")
+    kp_wrist_roll: float = _doc("tool-level PD position gain, joint 5 [1/s^2]")
+    kv_wrist_pitch: float = _doc("tool-level PD velocity gain, joint 4 [1/s]")
+    kv_wrist_roll: float = _doc("tool-level PD velocity gain, joint 5 [1/s]")
+    mismatch_m: float = _doc("controller's M^ = this x M, eq. (12) (1 = matched) [-]")
+    mismatch_v: float = _doc("controller's V^ = this x V [-]")
+    mismatch_g: float = _doc("controller's G^ = this x G [-]")
+    mismatch_drive: float = _doc("controller's Jm, Bm = this x Table 1's [-]")
+    motor_resistance_ohm: float = _doc("motor terminal resistance Rm, eq. (17) [ohm]")
+    motor_torque_constant_nmpa: float = _doc("motor torque constant K_T, eq. (17) [N m/A]")
+    supply_v: float = _doc("supply voltage limit, flagged in the metrics [V]")
+    saturate: bool = _doc("clip the voltages at the supply (else only flag them)")
+    control_rate_hz: float = _doc(
+        f"CCT loop rate [Hz], [{limits.CONTROL_RATE_MIN_HZ:g}, "
+        f"{limits.CONTROL_RATE_MAX_HZ:g}], a whole multiple of 1 / dt_s")
 
 
 class Scenario(BaseModel):
     """A complete scenario: everything a run depends on."""
 
     model_config = _STRICT
-    preset: str | None = None
+    preset: str | None = Field(default=None, description="preset the fields were filled from "
+                                                         "(a label: not part of the run id)")
     plant: Plant
     pitch: AxisScenario
     roll: AxisScenario
     arm: ArmScenario
-    duration_s: float
-    dt_s: float
+    duration_s: float = _doc(f"simulated time [s], (0, {limits.DURATION_MAX_S:g}]")
+    dt_s: float = _doc(f"sample time [s], [{limits.DT_MIN_S:g}, {limits.DT_MAX_S:g}]")
 
 
 MODEL1_Q = [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
@@ -193,6 +210,11 @@ MODEL2_R = [[1e-5, 0.0], [0.0, 1e-5]]  # eq. (23)
 
 #: name -> (what it is, the fields it sets). Applied over the defaults, under the request.
 PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
+    "paper-fig5": (
+        "Both panels of Fig. 5 at once (the default scenario): Model 1 on pitch with a "
+        "3.5 m/s step at 1 s, Model 2 on roll with a 1 m/s step at 1 s.",
+        {},
+    ),
     "fixed-zmp": (
         "Model 1 weights (eq. 22) on both axes: force cheap, torque dear; ZMP held at the "
         "pivot, velocity reverses first.",
@@ -289,7 +311,16 @@ def canonical_json(scenario: Scenario) -> str:
                       separators=(",", ":"))
 
 
+#: Every id :func:`run_id` makes: 16 characters of lowercase RFC 4648 base32 (80 bits).
+RUN_ID_LENGTH = 16
+RUN_ID_PATTERN = r"^[a-z2-7]{16}$"
+
+
 def run_id(scenario: Scenario, model_version: str) -> str:
-    """Short URL-safe id from the full scenario and the model version (same in, same id)."""
+    """Short URL-safe id from the full scenario and the model version (same in, same id).
+
+    The first 80 bits of SHA-256 over the model version and :func:`canonical_json`, in
+    lowercase base32 (matches :data:`RUN_ID_PATTERN`).
+    """
     digest = hashlib.sha256(f"{model_version}\n{canonical_json(scenario)}".encode()).digest()
     return base64.b32encode(digest[:10]).decode().lower()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from datetime import datetime
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -15,128 +16,209 @@ class LqrRequest(BaseModel):
     """An LQR design for one axis; weights and plant default like a run's."""
 
     model_config = ConfigDict(extra="forbid")
-    axis: Literal["pitch", "roll"]
+    axis: Literal["pitch", "roll"] = Field(description="pitch (forward, x) or roll "
+                                                       "(sideways, y)")
     preset: str | None = Field(default=None, description="take Q, R from this preset")
     Q: Matrix | None = Field(default=None, description="3x3 state weight, symmetric PSD")
     R: Matrix | None = Field(default=None, description="2x2 input weight, symmetric PD")
-    plant: PlantIn | None = None
+    plant: PlantIn | None = Field(default=None, description="plant parameters to override")
 
 
 class PlantOut(BaseModel):
     """The plant a result was computed with."""
 
-    m_c_kg: float
-    m_p_kg: float
-    l_m: float
-    g_mps2: float
-    half_span_pitch_m: float
-    half_span_roll_m: float
+    m_c_kg: float = Field(description="cart (platform) mass [kg]")
+    m_p_kg: float = Field(description="pendulum (arm + payload) mass [kg]")
+    l_m: float = Field(description="pendulum length, pivot to CoM [m]")
+    g_mps2: float = Field(description="gravitational acceleration [m/s^2]")
+    half_span_pitch_m: float = Field(description="front-rear half span of the support "
+                                                 "polygon [m]")
+    half_span_roll_m: float = Field(description="left-right half span of the support "
+                                                "polygon [m]")
 
 
 class LqrResponse(BaseModel):
     """Gain, Riccati solution, poles and zeros of one axis' design."""
 
-    axis: Literal["pitch", "roll"]
-    K: list[list[float]] = Field(description="2x3 gain of u = K (x_d - x), u = [f_n, tau_nm]")
+    axis: Literal["pitch", "roll"] = Field(description="the axis designed")
+    K: list[list[float]] = Field(description="2x3 gain of u = K (x_d - x), u = [f_n, tau_nm], "
+                                             "x = [v_mps, phi_rad, phi_dot_radps]")
     S: list[list[float]] = Field(description="3x3 Riccati solution, eq. (20)")
-    Q: list[list[float]]
-    R: list[list[float]]
-    closed_loop_poles: list[Complex] = Field(description="eigenvalues of A - B K, [re, im]")
-    zeros: list[Complex] = Field(description="zeros of v(s)/f(s), [re, im]: +-sqrt(g/l)")
-    A: list[list[float]]
-    B: list[list[float]]
+    Q: list[list[float]] = Field(description="3x3 state weight used, symmetric PSD")
+    R: list[list[float]] = Field(description="2x2 input weight used, symmetric PD")
+    closed_loop_poles: list[Complex] = Field(
+        description="eigenvalues of A - B K [1/s], as [re, im]")
+    zeros: list[Complex] = Field(description="zeros of v(s)/f(s) [1/s], as [re, im]: "
+                                             "+-sqrt(g/l)")
+    A: list[list[float]] = Field(description="3x3 state matrix of eq. (1), SI units")
+    B: list[list[float]] = Field(description="3x2 input matrix of eq. (1), SI units")
     plant: PlantOut
 
 
 class StepOut(BaseModel):
     """Metrics of one step of a velocity command."""
 
-    t_s: float
-    from_mps: float
-    to_mps: float
-    undershoot_mps: float
-    undershoot_duration_s: float
-    overshoot_mps: float
-    overshoot_pct: float
-    settling_time_s: float | None
+    t_s: float = Field(description="time of the step [s]")
+    from_mps: float = Field(description="command before the step [m/s]")
+    to_mps: float = Field(description="command after the step [m/s]")
+    undershoot_mps: float = Field(description="deepest reverse action against the step "
+                                               "direction, >= 0 [m/s]")
+    undershoot_duration_s: float = Field(description="how long v stays on the wrong side, "
+                                                      ">= 0 [s]")
+    overshoot_mps: float = Field(description="largest excursion beyond the new command, "
+                                              ">= 0 [m/s]")
+    overshoot_pct: float = Field(description="overshoot in % of the step size, >= 0 [%]")
+    settling_time_s: float | None = Field(
+        description="until |v - v_des| stays within 2 % of the step [s]; null if never")
 
 
 class AxisMetricsOut(BaseModel):
-    """Figures of merit of one axis (see kdmr_core.metrics)."""
+    """Figures of merit of one axis: the worst step, and the ZMP over the whole run."""
 
-    peak_accel_g: float
-    undershoot_mps: float
-    undershoot_duration_s: float
-    overshoot_mps: float
-    overshoot_pct: float
-    settling_time_s: float | None = Field(description="2 % settling; null if never settled")
-    steady_state_error_mps: float
-    zmp_peak_norm: float
-    zmp_margin_min_norm: float
-    zmp_margin_min_m: float
-    tipover: bool
-    tipover_time_s: float | None
-    steps: list[StepOut]
+    peak_accel_g: float = Field(description="max |dv/dt| / g, >= 0 [-]")
+    undershoot_mps: float = Field(description="deepest reverse action of any step, >= 0 [m/s]")
+    undershoot_duration_s: float = Field(description="its duration, >= 0 [s]")
+    overshoot_mps: float = Field(description="largest overshoot of any step, >= 0 [m/s]")
+    overshoot_pct: float = Field(description="that overshoot in % of its step, >= 0 [%]")
+    settling_time_s: float | None = Field(
+        description="longest 2 % settling time of the steps [s]; null if one never settled")
+    steady_state_error_mps: float = Field(description="v_des - v at the end of the run [m/s]")
+    zmp_peak_norm: float = Field(description="max |ZMP| / half span, >= 0; above 1 the ZMP "
+                                             "left the support polygon [-]")
+    zmp_margin_min_norm: float = Field(description="1 - zmp_peak_norm: closest approach to "
+                                                   "the edge, <= 1 [-]")
+    zmp_margin_min_m: float = Field(description="the same margin in metres [m]")
+    tipover: bool = Field(description="the ZMP left the support polygon (|ZMP| > half span)")
+    tipover_time_s: float | None = Field(description="first instant it did [s]; null if never")
+    steps: list[StepOut] = Field(description="per-step metrics, in time order")
+
+
+RUN_ID_DESCRIPTION = (
+    "run id: 16 characters of lowercase base32 (a-z, 2-7), content-addressed: the same "
+    "scenario (defaults filled in, preset label ignored) and model version give the same id")
+RUN_ID_EXAMPLE = "6cgqpjurwlqar4ld"  # paper-fig5-left, model version 2
+SERIES_DESCRIPTION = (
+    "named float series of equal length, one value per sample: t_s [s] and, per axis, "
+    "<axis>.v_mps, .v_des_mps [m/s], .accel_mps2 [m/s^2], .phi_rad [rad], .phi_dot_radps "
+    "[rad/s], .f_n [N], .tau_nm [N m], .zmp_m [m], .zmp_norm [-, edge at +-1] (the linear "
+    "model's ZMP); the arm's ee.x_m, ee.y_m, ee.z_m and ee.x_des_m, ee.y_des_m, ee.z_des_m "
+    "[m] (end-effector from the shoulder, platform frame), zmp.x_norm, zmp.y_norm [-] (whole "
+    "system), q.1_rad .. q.5_rad [rad], tau.1_nm .. tau.5_nm [N m] (link-side joint torque), "
+    "motor.1_v .. motor.5_v [V] (eq. (17)); decimated to series_hz when output_hz is given")
 
 
 class ArmMetricsOut(BaseModel):
     """Figures of merit of the arm in the loop (see kdmr_core.arm_run.ArmMetrics)."""
 
     status: str = Field(description='"ok" or "diverged at t = ... s: <why>"')
-    diverged_at_s: float | None
-    ee_error_peak_x_m: float
-    ee_error_peak_y_m: float
-    ee_error_peak_z_m: float
-    zmp_peak_x_norm: float
-    zmp_peak_y_norm: float
-    zmp_margin_min_norm: float
-    zmp_margin_min_m: float
-    tipover: bool
-    tipover_time_s: float | None
-    zmp_linear_diff_peak_x_norm: float
-    zmp_linear_diff_peak_y_norm: float
-    torque_peak_nm: list[float]
-    voltage_peak_v: float
-    voltage_peak_joint: int
-    supply_v: float
-    voltage_limit_exceeded: bool
-    voltage_limit_time_s: float | None
+    diverged_at_s: float | None = Field(description="when the arm loop diverged [s]; null if "
+                                                    "it did not")
+    ee_error_peak_x_m: float = Field(description="max |X_d - X| along x [m]")
+    ee_error_peak_y_m: float = Field(description="max |X_d - X| along y [m]")
+    ee_error_peak_z_m: float = Field(description="max |X_d - X| along z [m]")
+    zmp_peak_x_norm: float = Field(description="max |whole-system ZMP x| / half span [-]")
+    zmp_peak_y_norm: float = Field(description="max |whole-system ZMP y| / half span [-]")
+    zmp_margin_min_norm: float = Field(description="1 - the larger peak [-]")
+    zmp_margin_min_m: float = Field(description="smallest distance of the ZMP to an edge [m]")
+    tipover: bool = Field(description="the whole-system ZMP left the support polygon")
+    tipover_time_s: float | None = Field(description="first instant it did [s]; null if never")
+    zmp_linear_diff_peak_x_norm: float = Field(
+        description="max |whole-system - linear-model ZMP| along x [-]")
+    zmp_linear_diff_peak_y_norm: float = Field(
+        description="max |whole-system - linear-model ZMP| along y [-]")
+    torque_peak_nm: list[float] = Field(description="max |tau_i| per joint 1..5 [N m]")
+    voltage_peak_v: float = Field(description="largest |motor voltage| demanded [V]")
+    voltage_peak_joint: int = Field(description="the joint (1..5) with the largest voltage")
+    supply_v: float = Field(description="the supply voltage limit [V]")
+    voltage_limit_exceeded: bool = Field(description="a demanded voltage exceeded the supply")
+    voltage_limit_time_s: float | None = Field(description="first instant it did [s]; null "
+                                                           "if never")
 
 
 class RunMetricsOut(BaseModel):
     """Metrics of both axes and of the arm."""
 
-    pitch: AxisMetricsOut
-    roll: AxisMetricsOut
-    arm: ArmMetricsOut
+    pitch: AxisMetricsOut = Field(description="pitch (forward, x) axis")
+    roll: AxisMetricsOut = Field(description="roll (sideways, y) axis")
+    arm: ArmMetricsOut = Field(description="the arm in the loop (CCT, whole-system ZMP, "
+                                           "motor voltages)")
 
 
 class RunResponse(BaseModel):
-    """A run: its id, full scenario, designs, metrics and series."""
+    """A stored run: its id and link, full scenario, designs, metrics and series."""
 
-    id: str
-    model_version: str
-    scenario: Scenario
-    lqr: dict[str, LqrResponse]
-    metrics: RunMetricsOut
-    series: dict[str, list[float]] = Field(
-        description="t_s; <axis>.<name> for v_mps, v_des_mps, accel_mps2, phi_rad, "
-                    "phi_dot_radps, f_n, tau_nm, zmp_m, zmp_norm; ee.x_m, ee.y_m, ee.z_m, "
-                    "ee.x_des_m, ee.y_des_m, ee.z_des_m; zmp.x_norm, zmp.y_norm (whole "
-                    "system); q.1_rad..q.5_rad; tau.1_nm..tau.5_nm; motor.1_v..motor.5_v")
+    id: str = Field(description=RUN_ID_DESCRIPTION, examples=[RUN_ID_EXAMPLE])
+    share_url: str = Field(description="absolute link to the run's page, built from the "
+                                       "server's public URL; opens the same run anywhere",
+                           examples=[f"http://127.0.0.1:8000/r/{RUN_ID_EXAMPLE}"])
+    created_at: datetime = Field(description="when the run was first stored (UTC)")
+    model_version: str = Field(description="version of the model that computed the run; "
+                                           "part of the id")
+    scenario: Scenario = Field(description="the complete scenario, every default filled in "
+                                           "(units as in the request: kg, m, s, m/s)")
+    lqr: dict[str, LqrResponse] = Field(description="LQR design by axis (pitch, roll)")
+    metrics: RunMetricsOut = Field(description="figures of merit by axis and of the arm")
+    series_stride: int = Field(ge=1, description="the series hold every series_stride-th "
+                                                 "sample of the full-rate run (1: all)")
+    series_hz: float = Field(gt=0, description="sample rate of the series returned [Hz]: "
+                                               "1 / (dt_s * series_stride)")
+    series: dict[str, list[float]] = Field(description=SERIES_DESCRIPTION)
+
+
+class RunSummary(BaseModel):
+    """A run in a listing: no series, only the key metrics."""
+
+    id: str = Field(description=RUN_ID_DESCRIPTION, examples=[RUN_ID_EXAMPLE])
+    share_url: str = Field(description="absolute link to the run's page")
+    created_at: datetime = Field(description="when the run was first stored (UTC)")
+    model_version: str = Field(description="version of the model that computed the run")
+    preset: str | None = Field(description="preset the scenario started from; null if none")
+    metrics: dict[str, dict[str, float | bool | None]] = Field(
+        description="key metrics by axis: peak_accel_g [-], undershoot_mps [m/s], "
+                    "overshoot_pct [%], settling_time_s [s], zmp_peak_norm [-], tipover; and "
+                    "of the arm: ee_error_peak_x_m [m], zmp_peak_x_norm, zmp_peak_y_norm [-] "
+                    "(whole system), voltage_peak_v [V], tipover")
+
+
+class RunPage(BaseModel):
+    """One page of the run listing, newest first."""
+
+    items: list[RunSummary] = Field(description="at most `limit` runs, newest first")
+    next_before: str | None = Field(
+        description="pass as `before` to get the next (older) page; null on the last page",
+        examples=[RUN_ID_EXAMPLE])
+
+
+class ErrorDetail(BaseModel):
+    """One thing wrong with a request."""
+
+    field: str = Field(description="dotted path of the offending field, e.g. pitch.Q or "
+                                   "run_id")
+    loc: list[str | int] = Field(description="where it was: body, query or path, then the "
+                                             "path")
+    msg: str = Field(description="the rule it broke, in words")
+    type: str = Field(description="machine-readable kind of error")
+
+
+class ErrorOut(BaseModel):
+    """Error answer (404, 422): a message a person can act on, and the details."""
+
+    message: str = Field(description="every problem, '<field>: <rule>', joined by '; '")
+    detail: list[ErrorDetail] = Field(description="one entry per problem")
 
 
 class Preset(BaseModel):
     """A named set of scenario fields."""
 
-    name: str
-    description: str
-    fields: dict[str, Any]
+    name: str = Field(description="pass as `preset` in a run or LQR request")
+    description: str = Field(description="what the preset is, in words")
+    fields: dict[str, Any] = Field(description="the scenario fields it sets (over the "
+                                               "defaults, under the request)")
 
 
 class Health(BaseModel):
     """Liveness answer."""
 
-    status: Literal["ok"]
-    version: str
-    model_version: str
+    status: Literal["ok"] = Field(description="always ok while the server answers")
+    version: str = Field(description="KDMR Tuner package version")
+    model_version: str = Field(description="model version; part of every run id")

@@ -1,0 +1,42 @@
+"""Share links: ``/r/{id}`` opens a stored run in the dashboard (or as a summary page)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Query, Request
+from fastapi.responses import HTMLResponse
+
+from server.api.deps import ServiceDep
+from server.api.params import RunIdPath
+from server.api.responses import BAD_INPUT, NOT_FOUND
+from server.dashboard import VIEW_PATTERN, page_for_run
+from server.share_page import render_share_page
+
+router = APIRouter(tags=["share"], responses=BAD_INPUT)
+
+ViewQuery = Annotated[str | None, Query(
+    pattern=VIEW_PATTERN, max_length=200,
+    description="camera and playback instant to open the dashboard with: "
+                "`px,py,pz,lx,ly,lz,t_s` (camera position and look-at point [m], time [s]); "
+                "the dashboard's Share button writes it",
+    examples=["-1.5,-1.8,1.1,0.15,0,0.3,1.25"])]
+
+
+@router.get("/r/{run_id}", response_class=HTMLResponse, responses=NOT_FOUND)
+def share_page(run_id: RunIdPath, service: ServiceDep, request: Request,
+               view: ViewQuery = None) -> HTMLResponse:
+    """What ``share_url`` opens: the dashboard showing the stored run with its sliders set.
+
+    Without the dashboard (``dashboard=False``) it is the summary page.
+    """
+    run = service.get_run(run_id)  # 404 before any page is served
+    if getattr(request.app.state, "dashboard_enabled", False):
+        return HTMLResponse(page_for_run(run.id, view))
+    return HTMLResponse(render_share_page(run))
+
+
+@router.get("/r/{run_id}/summary", response_class=HTMLResponse, responses=NOT_FOUND)
+def summary_page(run_id: RunIdPath, service: ServiceDep) -> HTMLResponse:
+    """A stored run's scenario, metrics and main curves as a plain page (no WebGL needed)."""
+    return HTMLResponse(render_share_page(service.get_run(run_id)))

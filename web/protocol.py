@@ -1,0 +1,28 @@
+"""What the dashboard needs from the application: the shared service, as a protocol.
+
+``web/`` never imports ``server/``; the composition root hands an object with these methods
+to :class:`web.app.Dashboard`, and the REST routes call the very same ones.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+from kdmr_core.run import RunResult
+from kdmr_core.scenario import Scenario, ScenarioIn
+
+
+class RunService(Protocol):
+    """Runs scenarios (the one service function) and stores runs for sharing."""
+
+    def run(self, request: ScenarioIn) -> tuple[str, RunResult]:
+        """Resolve and run ``request``; return its id and result."""
+        ...
+
+    def share(self, request: ScenarioIn) -> str:
+        """Store the run of ``request`` and return the absolute link that reopens it."""
+        ...
+
+    def stored_scenario(self, rid: str) -> tuple[Scenario, str] | None:
+        """Full scenario and model version of stored run ``rid``; None if unknown."""
+        ...
