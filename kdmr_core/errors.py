@@ -20,6 +20,9 @@ class ParameterError(KdmrError, ValueError):
         rule: the rule it broke, in words, e.g. ``"must be symmetric positive semidefinite"``.
     """
 
+    #: Machine-readable kind, as the REST answer's ``detail[*].type``.
+    kind = "parameter_error"
+
     def __init__(self, field: str, rule: str) -> None:
         self.field = field
         self.rule = rule
@@ -27,4 +30,15 @@ class ParameterError(KdmrError, ValueError):
 
     def under(self, prefix: str) -> ParameterError:
         """Return the same error with ``prefix`` put in front of its field path."""
-        return ParameterError(f"{prefix}.{self.field}" if self.field else prefix, self.rule)
+        return type(self)(f"{prefix}.{self.field}" if self.field else prefix, self.rule)
+
+
+class NumericalError(ParameterError):
+    """Valid parameters whose combination the numerics cannot handle accurately.
+
+    E.g. weights so far apart that the Riccati solver returns no stabilizing solution, or a
+    response that overflows. Named like a :class:`ParameterError` (the fields to change), so
+    a user gets a reason, never a crash or a NaN.
+    """
+
+    kind = "numerical_error"

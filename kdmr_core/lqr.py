@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from kdmr_core.errors import KdmrError, ParameterError
+from kdmr_core.errors import NumericalError, ParameterError
 from kdmr_core.plant import Axis, PlantParams, linear_model
 
 #: Relative tolerance of the symmetry and definiteness checks.
@@ -94,13 +94,23 @@ def validate_weights(Q: object, R: object, n: int, m: int,
 
 
 def _uncontrollable_unstable(A: np.ndarray, B: np.ndarray) -> list[complex]:
-    """Eigenvalues with Re >= 0 that fail the PBH rank test rank [A - lam I, B] = n."""
+    """Eigenvalues with Re >= 0 that fail the PBH rank test rank [A - lam I, B] = n.
+
+    Each column of B is scaled to the norm of A - lam I first: scaling columns does not
+    change the rank, and without it a plant whose entries span many orders of magnitude (a
+    heavy cart under a light pendulum, a tiny weight in Q) would look uncontrollable
+    (undetectable) when it is not.
+    """
     n = A.shape[0]
     bad = []
+    norms = np.linalg.norm(B, axis=0)
+    B = B[:, norms > 0] / norms[norms > 0]
     for lam in np.linalg.eigvals(A):
         if lam.real < -1e-9:
             continue
-        sv = np.linalg.svd(np.hstack([A - lam * np.eye(n), B]), compute_uv=False)
+        shifted = A - lam * np.eye(n)
+        scale = max(float(np.linalg.norm(shifted, 2)), 1.0)
+        sv = np.linalg.svd(np.hstack([shifted, B * scale]), compute_uv=False)
         if sv[-1] <= 1e-9 * max(1.0, sv[0]):
             bad.append(complex(lam))
     return bad
@@ -114,6 +124,8 @@ def design_lqr(A: np.ndarray, B: np.ndarray, Q: object, R: object,
 
     Raises:
         ParameterError: bad weights, an unstabilizable (A, B) or an undetectable (Q, A).
+        NumericalError: valid weights for which the solver returns no finite, stabilizing
+            gain (weights too many orders of magnitude apart); named ``field_r``.
     """
     n, m = B.shape
     Qm, Rm = validate_weights(Q, R, n, m, field_q, field_r)
@@ -125,10 +137,20 @@ def design_lqr(A: np.ndarray, B: np.ndarray, Q: object, R: object,
             f"(Q, A) is not detectable: modes {bad} are unstable and unweighted, so no "
             "finite-cost design stabilizes them; weight a state that sees them",
         )
+    advice = (f"{field_q} and {field_r} span too many orders of magnitude for this plant; "
+              "bring their entries closer together")
     try:
         K, S, poles = ct.lqr(A, B, Qm, Rm)
     except Exception as exc:  # the solver's own errors carry no field: give them one
-        raise KdmrError(f"Riccati solver failed: {exc}") from exc
+        raise NumericalError(field_r, f"the Riccati solver failed ({exc}): {advice}") from exc
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(S))
+            and np.all(np.isfinite(poles))):
+        raise NumericalError(field_r, f"the Riccati solution is not finite: {advice}")
+    if not np.all(np.real(poles) < 0):
+        raise NumericalError(
+            field_r, f"the Riccati solver lost accuracy: its gain leaves closed-loop poles "
+                     f"{np.sort_complex(poles[np.real(poles) >= 0]).tolist()} in the right "
+                     f"half plane; {advice}")
     first = ct.ss(A, B[:, :1], np.eye(1, n), np.zeros((1, 1)))
     return LqrDesign(_frozen(K), _frozen(S), _frozen(poles), _frozen(first.zeros()))
 

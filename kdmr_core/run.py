@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kdmr_core.command import VelocityCommand
-from kdmr_core.errors import ParameterError
+from kdmr_core.errors import NumericalError, ParameterError
 from kdmr_core.lqr import LqrDesign, design_axis
 from kdmr_core.metrics import AxisMetrics, axis_metrics
 from kdmr_core.plant import AXES, Axis, PlantParams
@@ -73,6 +73,7 @@ def run_scenario(scenario: Scenario) -> RunResult:
 
     Raises:
         ParameterError: an invalid field, named by its path (e.g. ``pitch.Q``).
+        NumericalError: valid fields the numerics cannot handle (a ParameterError too).
     """
     plant = plant_params(scenario.plant)
     t = time_grid(scenario.duration_s, scenario.dt_s)
@@ -81,8 +82,26 @@ def run_scenario(scenario: Scenario) -> RunResult:
         spec = getattr(scenario, axis)
         design = design_axis(plant, axis, spec.Q, spec.R)
         command = VelocityCommand.from_breakpoints(spec.v_des, field=f"{axis}.v_des")
-        response = simulate_axis(plant, axis, design, command, t)
+        with np.errstate(over="ignore", invalid="ignore"):  # reported below, by name
+            response = simulate_axis(plant, axis, design, command, t)
+        check_finite(response)
         runs[axis] = AxisRun(design, response,
                              axis_metrics(response, command, plant.g_mps2,
                                           plant.half_span_m(axis)))
     return RunResult(scenario, runs["pitch"], runs["roll"])
+
+
+def check_finite(response: AxisResponse) -> None:
+    """Refuse a response with a NaN or an infinity (no JSON can carry it, no plot show it).
+
+    Raises:
+        NumericalError: naming the axis, the first series and the instant that overflowed.
+    """
+    for name in AXIS_SERIES:
+        values = getattr(response, name)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise NumericalError(
+                response.axis, f"the simulated {name} is not finite from t = "
+                               f"{response.t_s[bad[0]]:g} s (overflow): the gains or the "
+                               "command are too extreme for this plant")

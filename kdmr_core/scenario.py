@@ -13,19 +13,30 @@ import json
 from functools import lru_cache
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from kdmr_core import limits
 from kdmr_core.errors import ParameterError
 
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
-Weight = Annotated[float, Field(allow_inf_nan=False, ge=-limits.WEIGHT_ABS_MAX,
+#: A JSON number (not a string or a boolean), finite.
+FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Weight = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-limits.WEIGHT_ABS_MAX,
                                 le=limits.WEIGHT_ABS_MAX)]
 Matrix = list[list[Weight]]
+
+
+#: Q of eq. (19): 3x3 weight on [v_mps, phi_rad, phi_dot_radps]; symmetric PSD (checked).
+#: The shapes are in the schema; symmetry and definiteness are checked by kdmr_core.lqr.
+StateWeight = Annotated[list[Annotated[list[Weight], Field(min_length=3, max_length=3)]],
+                        Field(min_length=3, max_length=3)]
+#: R of eq. (19): 2x2 weight on [f_n, tau_nm]; symmetric PD (checked).
+InputWeight = Annotated[list[Annotated[list[Weight], Field(min_length=2, max_length=2)]],
+                        Field(min_length=2, max_length=2)]
 Breakpoint = tuple[
-    Annotated[float, Field(allow_inf_nan=False, ge=0, le=limits.BREAKPOINT_TIME_MAX_S,
+    Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0,
+                           le=limits.BREAKPOINT_TIME_MAX_S,
                            description="time the value takes effect [s]")],
-    Annotated[float, Field(allow_inf_nan=False, ge=-limits.SPEED_MAX_MPS,
+    Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-limits.SPEED_MAX_MPS,
                            le=limits.SPEED_MAX_MPS, description="commanded velocity [m/s]")],
 ]
 Command = Annotated[
@@ -35,33 +46,58 @@ Command = Annotated[
                       "first, each value held until the next; times strictly increasing"),
 ]
 
+
+def _known_preset(name: str) -> str:
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; one of {sorted(PRESETS)}")
+    return name
+
+
+def _preset_enum(schema: dict[str, Any]) -> None:
+    schema["enum"] = list(PRESETS)  # read when the schema is built: PRESETS is defined below
+
+
+#: The name of a preset in :data:`PRESETS` (an enum in the schema).
+PresetName = Annotated[str, Field(max_length=limits.PRESET_NAME_MAX,
+                                  json_schema_extra=_preset_enum),
+                       AfterValidator(_known_preset)]
+
 _STRICT = ConfigDict(extra="forbid")
 
 
-def _positive(maximum: float, description: str) -> Any:
-    return Field(default=None, gt=0, le=maximum, allow_inf_nan=False, description=description)
+def _positive(maximum: float, description: str, minimum: float = 0.0) -> Any:
+    """An optional finite number in (0, maximum], or in [minimum, maximum] if minimum > 0."""
+    low = {"ge": minimum} if minimum > 0 else {"gt": 0}
+    return Field(default=None, le=maximum, strict=True, allow_inf_nan=False,
+                 description=description, **low)
 
 
 class PlantIn(BaseModel):
     """Plant parameters; any left out take the defaults (docs/model.md)."""
 
     model_config = _STRICT
-    m_c_kg: float | None = _positive(limits.MASS_MAX_KG, "cart (platform) mass [kg]")
-    m_p_kg: float | None = _positive(limits.MASS_MAX_KG, "pendulum (arm + payload) mass [kg]")
-    l_m: float | None = _positive(limits.LENGTH_MAX_M, "pendulum length, pivot to CoM [m]")
-    g_mps2: float | None = _positive(limits.G_MAX_MPS2, "gravitational acceleration [m/s^2]")
+    m_c_kg: float | None = _positive(
+        limits.MASS_MAX_KG, "cart (platform) mass [kg]", limits.MASS_MIN_KG)
+    m_p_kg: float | None = _positive(
+        limits.MASS_MAX_KG, "pendulum (arm + payload) mass [kg]", limits.MASS_MIN_KG)
+    l_m: float | None = _positive(
+        limits.LENGTH_MAX_M, "pendulum length, pivot to CoM [m]", limits.LENGTH_MIN_M)
+    g_mps2: float | None = _positive(
+        limits.G_MAX_MPS2, "gravitational acceleration [m/s^2]", limits.G_MIN_MPS2)
     half_span_pitch_m: float | None = _positive(
-        limits.HALF_SPAN_MAX_M, "front-rear half span of the support polygon [m]")
+        limits.HALF_SPAN_MAX_M, "front-rear half span of the support polygon [m]",
+        limits.HALF_SPAN_MIN_M)
     half_span_roll_m: float | None = _positive(
-        limits.HALF_SPAN_MAX_M, "left-right half span of the support polygon [m]")
+        limits.HALF_SPAN_MAX_M, "left-right half span of the support polygon [m]",
+        limits.HALF_SPAN_MIN_M)
 
 
 class AxisIn(BaseModel):
     """One axis' LQR weights and velocity command; any left out take the defaults."""
 
     model_config = _STRICT
-    Q: Matrix | None = Field(default=None, description="3x3 state weight, symmetric PSD")
-    R: Matrix | None = Field(default=None, description="2x2 input weight, symmetric PD")
+    Q: StateWeight | None = Field(default=None, description="3x3 state weight, symmetric PSD")
+    R: InputWeight | None = Field(default=None, description="2x2 input weight, symmetric PD")
     v_des: Command | None = Field(default=None, description="velocity command as breakpoints "
                                   "[[t_s, v_mps], ...]; see the array's own description")
 
@@ -70,15 +106,17 @@ class ScenarioIn(BaseModel):
     """A run request: every field optional; missing ones come from ``preset``, then defaults."""
 
     model_config = _STRICT
-    preset: str | None = Field(default=None, description="name from GET /api/v1/presets")
+    preset: PresetName | None = Field(default=None, description="name from GET /api/v1/presets")
     plant: PlantIn | None = Field(default=None, description="plant parameters to override")
     pitch: AxisIn | None = Field(default=None, description="pitch (forward, x) axis: weights "
                                                            "and velocity command")
     roll: AxisIn | None = Field(default=None, description="roll (sideways, y) axis: weights "
                                                           "and velocity command")
-    duration_s: float | None = _positive(limits.DURATION_MAX_S, "simulated time [s]")
+    duration_s: float | None = _positive(
+        limits.DURATION_MAX_S, f"simulated time [s]: a whole number of dt_s steps, at most "
+                               f"{limits.SAMPLES_MAX} of them")
     dt_s: float | None = Field(default=None, ge=limits.DT_MIN_S, le=limits.DT_MAX_S,
-                               allow_inf_nan=False, description="sample time [s]")
+                               strict=True, allow_inf_nan=False, description="sample time [s]")
 
 
 def _doc(description: str) -> Any:
@@ -89,14 +127,18 @@ class Plant(BaseModel):
     """Complete plant parameters (see :class:`kdmr_core.plant.PlantParams`)."""
 
     model_config = _STRICT
-    m_c_kg: float = _doc(f"cart (platform) mass [kg], (0, {limits.MASS_MAX_KG:g}]")
-    m_p_kg: float = _doc(f"pendulum (arm + payload) mass [kg], (0, {limits.MASS_MAX_KG:g}]")
-    l_m: float = _doc(f"pendulum length, pivot to CoM [m], (0, {limits.LENGTH_MAX_M:g}]")
-    g_mps2: float = _doc(f"gravitational acceleration [m/s^2], (0, {limits.G_MAX_MPS2:g}]")
+    m_c_kg: float = _doc(f"cart (platform) mass [kg], [{limits.MASS_MIN_KG:g}, "
+                         f"{limits.MASS_MAX_KG:g}]")
+    m_p_kg: float = _doc(f"pendulum (arm + payload) mass [kg], [{limits.MASS_MIN_KG:g}, "
+                         f"{limits.MASS_MAX_KG:g}]")
+    l_m: float = _doc(f"pendulum length, pivot to CoM [m], [{limits.LENGTH_MIN_M:g}, "
+                      f"{limits.LENGTH_MAX_M:g}]")
+    g_mps2: float = _doc(f"gravitational acceleration [m/s^2], [{limits.G_MIN_MPS2:g}, "
+                         f"{limits.G_MAX_MPS2:g}]")
     half_span_pitch_m: float = _doc("front-rear half span of the support polygon [m], "
-                                    f"(0, {limits.HALF_SPAN_MAX_M:g}]")
+                                    f"[{limits.HALF_SPAN_MIN_M:g}, {limits.HALF_SPAN_MAX_M:g}]")
     half_span_roll_m: float = _doc("left-right half span of the support polygon [m], "
-                                   f"(0, {limits.HALF_SPAN_MAX_M:g}]")
+                                   f"[{limits.HALF_SPAN_MIN_M:g}, {limits.HALF_SPAN_MAX_M:g}]")
 
 
 class AxisScenario(BaseModel):
@@ -121,7 +163,8 @@ class Scenario(BaseModel):
     plant: Plant
     pitch: AxisScenario
     roll: AxisScenario
-    duration_s: float = _doc(f"simulated time [s], (0, {limits.DURATION_MAX_S:g}]")
+    duration_s: float = _doc(f"simulated time [s], (0, {limits.DURATION_MAX_S:g}], a whole "
+                             f"number of dt_s steps, at most {limits.SAMPLES_MAX} of them")
     dt_s: float = _doc(f"sample time [s], [{limits.DT_MIN_S:g}, {limits.DT_MAX_S:g}]")
 
 
@@ -209,7 +252,25 @@ def resolve(request: ScenarioIn) -> Scenario:
                 "preset", f"unknown preset {request.preset!r}; one of {sorted(PRESETS)}")
         full = _merge(full, PRESETS[request.preset][1])
     full = _merge(full, request.model_dump(exclude_none=True))
-    return Scenario.model_validate(full)
+    scenario = Scenario.model_validate(full)
+    check_cost(scenario)
+    return scenario
+
+
+def check_cost(scenario: Scenario) -> None:
+    """Refuse a scenario whose number of time steps exceeds :data:`limits.SAMPLES_MAX`.
+
+    Each bound alone (duration, dt) is in the schema; their ratio, which sets the cost, is
+    checked here, where both are known (either may come from a preset or the defaults).
+
+    Raises:
+        ParameterError: naming ``duration_s``.
+    """
+    steps = scenario.duration_s / scenario.dt_s
+    if steps > limits.SAMPLES_MAX + 0.5:
+        raise ParameterError(
+            "duration_s", f"duration_s / dt_s = {steps:.0f} time steps; at most "
+                          f"{limits.SAMPLES_MAX} (shorten the run or raise dt_s)")
 
 
 def canonical_json(scenario: Scenario) -> str:

@@ -16,7 +16,9 @@ def _serve(args: argparse.Namespace) -> None:
     from server.main import create_app
     from server.store import StoreError
 
-    given = {"public_url": args.public_url} if args.public_url is not None else {}
+    options = {"public_url": args.public_url, "cors_origins": args.cors_origin or None,
+               "max_running": args.max_running, "max_queued": args.max_queued}
+    given = {k: v for k, v in options.items() if v is not None}  # else env, else default
     try:
         settings = Settings(host=args.host, port=args.port, data_dir=args.data_dir, **given)
         app = create_app(settings)
@@ -42,6 +44,15 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--public-url", default=None,
                        help="base URL of share links, e.g. https://kdmr.example.org "
                             "(default $KDMR_PUBLIC_URL, else http://HOST:PORT)")
+    serve.add_argument("--cors-origin", action="append", metavar="ORIGIN",
+                       help="let pages of ORIGIN (e.g. https://tools.example.org) call the "
+                            "API from a browser; repeat for more; default none "
+                            "($KDMR_CORS_ORIGINS)")
+    serve.add_argument("--max-running", type=int, default=None,
+                       help="simulations at once (default one a core, $KDMR_MAX_RUNNING)")
+    serve.add_argument("--max-queued", type=int, default=None,
+                       help="requests that may wait for a slot before new runs are refused "
+                            "with 503 (default 4, $KDMR_MAX_QUEUED)")
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)

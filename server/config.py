@@ -12,7 +12,8 @@ class Settings(BaseSettings):
     """Where to listen, where to keep data, and how links to runs are spelled.
 
     Each field can be set by the environment: ``KDMR_HOST``, ``KDMR_PORT``,
-    ``KDMR_DATA_DIR``, ``KDMR_PUBLIC_URL``.
+    ``KDMR_DATA_DIR``, ``KDMR_PUBLIC_URL``, ``KDMR_CORS_ORIGINS`` (a JSON list),
+    ``KDMR_MAX_BODY_BYTES``, ``KDMR_MAX_RUNNING``, ``KDMR_MAX_QUEUED``.
     """
 
     model_config = SettingsConfigDict(env_prefix="KDMR_")
@@ -23,6 +24,26 @@ class Settings(BaseSettings):
     public_url: str | None = Field(
         default=None, description="base URL of share links; default http://HOST:PORT",
         examples=["https://kdmr.example.org"])
+    cors_origins: list[str] = Field(
+        default_factory=list, description="origins whose pages may call the API from a "
+                                          "browser (CORS); none by default",
+        examples=[["https://tools.example.org"]])
+    max_body_bytes: int = Field(default=1 << 20, ge=1024, le=1 << 30,
+                                description="largest request body accepted [bytes]; "
+                                            "larger ones are refused with 413")
+    max_running: int | None = Field(default=None, ge=1, le=256,
+                                    description="simulations run at once; default one a core")
+    max_queued: int = Field(default=4, ge=0, le=1024,
+                            description="requests that may wait for a simulation slot; "
+                                        "more are refused with 503 and Retry-After")
+
+    @field_validator("cors_origins")
+    @classmethod
+    def _origins(cls, value: list[str]) -> list[str]:
+        for origin in value:
+            if origin != "*" and not origin.startswith(("http://", "https://")):
+                raise ValueError(f"{origin!r}: an origin is http(s)://host[:port] or *")
+        return [origin.rstrip("/") for origin in value]
 
     @field_validator("public_url")
     @classmethod

@@ -1,17 +1,27 @@
 """One mapping from errors to HTTP answers: bad input is 422 naming the field and the rule.
 
-Unknown runs are 404 naming the id; a run store that fails (disk full, lock wait timed out)
-is 503. Every answer carries ``message`` and ``detail[*].field``.
+Unknown runs are 404 naming the id; a run store that fails (disk full, read-only, lock wait
+timed out) is 503, and so is a server whose simulation slots and queue are full (both with
+``Retry-After``). A body over the size limit is 413 (answered by
+:mod:`server.body_limit` before the app runs). Every answer carries ``message`` and
+``detail[*].field``; an unexpected failure is still 500, in the same shape.
 """
 
 from __future__ import annotations
 
+import logging
+
+import pydantic
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException
 
 from kdmr_core.errors import KdmrError, ParameterError
+from server.admission import ServerBusyError
 from server.store import RunConflictError, RunNotFoundError, StoreError
+
+log = logging.getLogger(__name__)
 
 #: The first element of a FastAPI error location: where the field was, not part of its name.
 _LOCATIONS = ("body", "query", "path")
@@ -30,10 +40,13 @@ def _answer(status: int, errors: list[dict[str, object]]) -> JSONResponse:
     return JSONResponse(status_code=status, content={"message": message, "detail": errors})
 
 
-async def _validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
+async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
+    """Request validation (FastAPI) and model validation inside the service (pydantic)."""
+    assert isinstance(exc, RequestValidationError | pydantic.ValidationError)
     errors = []
     for err in exc.errors():
-        field = _dotted(err.get("loc", ()))
+        # an unparsable body's location is (body, character offset): the field is the body
+        field = "body" if err["type"] == "json_invalid" else _dotted(err.get("loc", ()))
         errors.append({"field": field, "loc": list(err.get("loc", ())), "msg": err["msg"],
                        "type": err["type"]})
     return _answer(422, errors)
@@ -42,7 +55,7 @@ async def _validation_error(_: Request, exc: RequestValidationError) -> JSONResp
 async def _parameter_error(_: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ParameterError)
     return _answer(422, [{"field": exc.field, "loc": ["body", *exc.field.split(".")],
-                          "msg": exc.rule, "type": "parameter_error"}])
+                          "msg": exc.rule, "type": exc.kind}])
 
 
 async def _kdmr_error(_: Request, exc: Exception) -> JSONResponse:
@@ -69,9 +82,44 @@ async def _store_error(_: Request, exc: Exception) -> JSONResponse:
     return answer
 
 
+async def _busy(_: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, ServerBusyError)
+    answer = _answer(503, [{"field": "server", "loc": [], "msg": str(exc), "type": "busy"}])
+    answer.headers["Retry-After"] = str(exc.retry_after_s)
+    return answer
+
+
+async def _http_error(_: Request, exc: Exception) -> JSONResponse:
+    """Starlette's own answers: unknown path 404, wrong method 405, unparsable body.
+
+    A body FastAPI cannot parse (JSON nested too deeply, not UTF-8) is bad input like any
+    other, so 422.
+    """
+    assert isinstance(exc, HTTPException)
+    if exc.status_code == 400:
+        return _answer(422, [{"field": "body", "loc": ["body"], "msg": f"{exc.detail} (JSON "
+                              "nested too deeply, or not UTF-8)", "type": "body_unparsable"}])
+    answer = _answer(exc.status_code, [{"field": "path" if exc.status_code in (404, 405)
+                                        else "body", "loc": [], "msg": str(exc.detail),
+                                        "type": "http_error"}])
+    for name, value in (exc.headers or {}).items():
+        answer.headers[name] = value
+    return answer
+
+
+async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+    log.error("unexpected error on %s %s", request.method, request.url.path, exc_info=exc)
+    return _answer(500, [{"field": "server", "loc": [], "msg": "internal error (logged)",
+                          "type": "internal"}])
+
+
 def install_error_handlers(app: FastAPI) -> None:
     """Register the handlers; every answer carries ``message`` and ``detail[*].field``."""
-    app.add_exception_handler(RequestValidationError, _validation_error)  # type: ignore[arg-type]
+    app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(pydantic.ValidationError, _validation_error)
+    app.add_exception_handler(HTTPException, _http_error)
+    app.add_exception_handler(ServerBusyError, _busy)
+    app.add_exception_handler(Exception, _unexpected)
     app.add_exception_handler(ParameterError, _parameter_error)
     app.add_exception_handler(KdmrError, _kdmr_error)
     app.add_exception_handler(RunNotFoundError, _run_not_found)

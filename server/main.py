@@ -6,15 +6,18 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import RedirectResponse
 from threadpoolctl import threadpool_limits
 
+from server.admission import Admission, cores
 from server.api.routes import health, lqr, runs, scenarios, share
+from server.body_limit import BodySizeLimit
 from server.config import Settings
 from server.dashboard import dashboard_router
 from server.errors import install_error_handlers
 from server.service import TunerService
-from server.store import FILENAME, RunStore
+from server.store import FILENAME, RunStore, StoreError
 
 
 def create_app(settings: Settings | None = None, dashboard: bool = True) -> FastAPI:
@@ -22,14 +25,20 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
 
     Raises:
         server.store.StoreError: the store file in ``settings.data_dir`` is unusable
-            (corrupt, another program's, a newer schema); it is left untouched.
+            (corrupt, another program's, a newer schema) or cannot be created; it is left
+            untouched. A read-only folder with a store in it opens the store read-only.
     """
     settings = settings or Settings()
     # 3x3 problems: a multithreaded BLAS only adds contention on two cores (~20x slower)
     threadpool_limits(limits=1)
-    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StoreError(settings.data_dir / FILENAME,
+                         f"its folder cannot be created ({exc.strerror})") from exc
     store = RunStore(settings.data_dir / FILENAME)
-    service = TunerService(store, settings.base_url)
+    admission = Admission(settings.max_running or cores(), settings.max_queued)
+    service = TunerService(store, settings.base_url, admission)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -69,4 +78,9 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
         def index() -> RedirectResponse:
             return RedirectResponse("/docs")
 
+    # the last added is the outermost: CORS headers go on a 413 too
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    if settings.cors_origins:  # off unless configured
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
+                           allow_methods=["GET", "POST"], allow_headers=["content-type"])
     return app

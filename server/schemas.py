@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from kdmr_core.scenario import Matrix, PlantIn, Scenario
+from kdmr_core.scenario import InputWeight, PlantIn, PresetName, Scenario, StateWeight
 
 Complex = tuple[float, float]
 
@@ -18,9 +18,9 @@ class LqrRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
     axis: Literal["pitch", "roll"] = Field(description="pitch (forward, x) or roll "
                                                        "(sideways, y)")
-    preset: str | None = Field(default=None, description="take Q, R from this preset")
-    Q: Matrix | None = Field(default=None, description="3x3 state weight, symmetric PSD")
-    R: Matrix | None = Field(default=None, description="2x2 input weight, symmetric PD")
+    preset: PresetName | None = Field(default=None, description="take Q, R from this preset")
+    Q: StateWeight | None = Field(default=None, description="3x3 state weight, symmetric PSD")
+    R: InputWeight | None = Field(default=None, description="2x2 input weight, symmetric PD")
     plant: PlantIn | None = Field(default=None, description="plant parameters to override")
 
 
@@ -180,3 +180,11 @@ class Health(BaseModel):
     status: Literal["ok"] = Field(description="always ok while the server answers")
     version: str = Field(description="KDMR Tuner package version")
     model_version: str = Field(description="model version; part of every run id")
+    store: Literal["read-write", "read-only"] = Field(
+        description="read-only when the data folder cannot be written: runs can be read, "
+                    "not stored")
+    runs_running: int = Field(ge=0, description="simulations running now")
+    runs_queued: int = Field(ge=0, description="requests waiting for a simulation slot")
+    max_running: int = Field(ge=1, description="simulations that may run at once")
+    max_queued: int = Field(ge=0, description="requests that may wait; beyond them a new "
+                                              "run is refused with 503 and Retry-After")

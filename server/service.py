@@ -34,6 +34,7 @@ from kdmr_core.scenario import (
     resolve,
     run_id,
 )
+from server.admission import Admission, cores
 from server.schemas import LqrRequest
 from server.store import RunNotFoundError, RunStore, RunSummary, StoredRun
 
@@ -117,30 +118,47 @@ class TunerService:
     Args:
         store: where runs are kept (built by the composition root).
         public_url: base of share links, e.g. ``http://127.0.0.1:8000`` (no trailing /).
+        admission: the gate every simulation passes; default one slot a core, 4 waiting.
     """
 
     model_version = MODEL_VERSION
 
-    def __init__(self, store: RunStore, public_url: str) -> None:
+    def __init__(self, store: RunStore, public_url: str,
+                 admission: Admission | None = None) -> None:
         self.store = store
         self.public_url = public_url.rstrip("/")
+        self.admission = admission or Admission(cores(), 4)
 
     def run(self, request: ScenarioIn) -> tuple[str, RunResult]:
-        """Resolve ``request``, run it, and return its id with the result (stores nothing)."""
-        scenario = resolve(request)
-        return run_id(scenario, MODEL_VERSION), run_scenario(scenario)
+        """Resolve ``request``, run it, and return its id with the result (stores nothing).
 
-    def create_run(self, request: ScenarioIn) -> StoredRun:
+        Waits for a simulation slot however long it takes (the dashboard calls this with at
+        most one request of a client in flight).
+        """
+        scenario = resolve(request)
+        with self.admission.slot(bounded=False):
+            return run_id(scenario, MODEL_VERSION), run_scenario(scenario)
+
+    def create_run(self, request: ScenarioIn, bounded: bool = True) -> StoredRun:
         """Resolve ``request`` and return its stored run, running and storing it if new.
 
         The id is content-addressed, so a stored run with the same id is the same run; it is
         returned as stored (first ``created_at`` and preset label) without running again.
+        A new run waits for a simulation slot (see :class:`~server.admission.Admission`).
+
+        Raises:
+            ParameterError: a field broke a rule (also NumericalError).
+            ServerBusyError: ``bounded`` and every slot and queue place is taken.
+            StoreError: the store cannot be written (read-only, disk full) or read.
         """
         scenario = resolve(request)
         rid = run_id(scenario, MODEL_VERSION)
         stored = self.store.get(rid)
         if stored is None:
-            stored = self.store.save(rid, MODEL_VERSION, *result_parts(run_scenario(scenario)))
+            self.store.check_writable()  # before spending a slot on a run it cannot keep
+            with self.admission.slot(bounded):
+                parts = result_parts(run_scenario(scenario))
+            stored = self.store.save(rid, MODEL_VERSION, *parts)
         return stored
 
     def run_payload(self, request: ScenarioIn, output_hz: float | None = None) -> dict[str, Any]:
@@ -167,8 +185,11 @@ class TunerService:
         return f"{self.public_url}/r/{rid}"
 
     def share(self, request: ScenarioIn) -> str:
-        """Store the run of ``request`` (if new) and return its share link."""
-        return self.share_url(self.create_run(request).id)
+        """Store the run of ``request`` (if new) and return its share link.
+
+        Waits for a simulation slot: the dashboard's Share button calls it.
+        """
+        return self.share_url(self.create_run(request, bounded=False).id)
 
     def stored_scenario(self, rid: str) -> tuple[Scenario, str] | None:
         """The full scenario of stored run ``rid`` and the model version that made it.

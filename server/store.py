@@ -32,11 +32,17 @@ transactions and wait up to a busy timeout for other writers (threads or process
 
 A file that is not ours (another program's SQLite database, a corrupt file, a newer schema) is
 refused at start-up with :class:`StoreError` and never written to.
+
+A data folder that cannot be written (a read-only mount, a backup copy) opens the store read
+only: every read works, every save raises :class:`StoreError` saying so. A save that fails
+for lack of space (disk full) raises :class:`StoreError` too and leaves the stored runs as
+they were; reads go on working.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
 import threading
 import zlib
@@ -47,6 +53,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 
@@ -243,7 +250,12 @@ class RunStore:
         self._local = threading.local()
         self._lock = threading.Lock()
         self._connections: list[sqlite3.Connection] = []
+        #: True when the data folder or the file cannot be written: reads only.
+        self.read_only = not _writable(self.path)
         _check_header(self.path)
+        if self.read_only and not _nonempty(self.path):
+            raise StoreError(self.path, "does not exist and its folder cannot be written "
+                                        "(read-only); choose a writable --data-dir")
         try:
             self._open()
         except sqlite3.Error as exc:
@@ -270,11 +282,16 @@ class RunStore:
         if check != ["ok"]:
             raise StoreError(self.path, f"is corrupt (quick_check: {'; '.join(check[:5])})")
         if version < SCHEMA_VERSION:
+            if self.read_only:
+                raise StoreError(self.path, f"has schema version {version} and must be "
+                                            "migrated, but its folder is read-only")
             self._migrate(db)
         columns = tuple(r[1] for r in db.execute("PRAGMA table_info(runs)"))
         if columns != _RUN_COLUMNS:
             raise StoreError(self.path, f"table runs has columns {columns}, expected "
                                         f"{_RUN_COLUMNS}")
+        if self.read_only:
+            return
         mode = db.execute("PRAGMA journal_mode = WAL").fetchone()[0]
         if mode != "wal":
             raise StoreError(self.path, f"cannot switch to WAL journal (still {mode!r})")
@@ -298,9 +315,14 @@ class RunStore:
         """This thread's connection (opened on first use)."""
         db: sqlite3.Connection | None = getattr(self._local, "db", None)
         if db is None:
-            db = sqlite3.connect(self.path, timeout=self._busy_timeout_s,
-                                 isolation_level=None, check_same_thread=False)
-            db.execute("PRAGMA synchronous = FULL")
+            if self.read_only:
+                db = sqlite3.connect(_read_only_uri(self.path), uri=True,
+                                     timeout=self._busy_timeout_s, isolation_level=None,
+                                     check_same_thread=False)
+            else:
+                db = sqlite3.connect(self.path, timeout=self._busy_timeout_s,
+                                     isolation_level=None, check_same_thread=False)
+                db.execute("PRAGMA synchronous = FULL")
             self._local.db = db
             with self._lock:
                 self._connections.append(db)
@@ -315,11 +337,32 @@ class RunStore:
         self._local = threading.local()
 
     @contextmanager
-    def _errors(self) -> Iterator[None]:
+    def _errors(self, writing: bool = False) -> Iterator[None]:
         try:
             yield
         except sqlite3.Error as exc:
-            raise StoreError(self.path, str(exc)) from exc
+            problem = str(exc)
+            if writing:
+                code = getattr(exc, "sqlite_errorcode", 0) & 0xFF  # primary result code
+                if code == sqlite3.SQLITE_FULL:
+                    problem = (f"cannot store the run: the disk is full ({exc}); stored runs "
+                               "can still be read")
+                elif code == sqlite3.SQLITE_READONLY:
+                    problem = (f"cannot store the run: the store is read-only ({exc}); "
+                               "stored runs can still be read")
+                else:
+                    problem = f"cannot store the run ({exc}); stored runs are kept as they were"
+            raise StoreError(self.path, problem) from exc
+
+    def check_writable(self) -> None:
+        """Raise at once if saves cannot work (a read-only store), before a run is computed.
+
+        Raises:
+            StoreError: the store was opened read-only.
+        """
+        if self.read_only:
+            raise StoreError(self.path, "is read-only (its data folder cannot be written): "
+                                        "stored runs can be read, new ones cannot be stored")
 
     def save(self, run_id: str, model_version: str, scenario: dict[str, Any],
              designs: dict[str, Any], metrics: dict[str, Any],
@@ -333,14 +376,16 @@ class RunStore:
 
         Raises:
             RunConflictError: ``run_id`` is stored with another model version or scenario.
-            StoreError: the database failed (e.g. disk full, lock wait timed out).
+            StoreError: the database failed (e.g. disk full, lock wait timed out) or the
+                store is read-only.
         """
         created_at = datetime.now(UTC)
         names, lengths, blob = encode_series(series)
         row = (run_id, created_at.isoformat(), model_version, scenario.get("preset"),
                _dumps(scenario), _dumps(designs), _dumps(metrics), names, lengths,
                SERIES_CODEC, blob)
-        with self._errors():
+        self.check_writable()
+        with self._errors(writing=True):
             db = self._connection()
             with _transaction(db):
                 inserted = db.execute(
@@ -400,6 +445,32 @@ class RunStore:
                 "WHERE seq < ? ORDER BY seq DESC LIMIT ?", (seq, limit)).fetchall()
         return [RunSummary(r[0], r[1], datetime.fromisoformat(r[2]), r[3], json.loads(r[4]))
                 for r in rows]
+
+
+def _writable(path: Path) -> bool:
+    """Whether this process may create and write the store file (and its WAL beside it)."""
+    if not os.access(path.parent, os.W_OK):
+        return False
+    return not path.exists() or os.access(path, os.W_OK)
+
+
+def _nonempty(path: Path) -> bool:
+    try:
+        return path.stat().st_size > 0
+    except OSError:
+        return False
+
+
+def _read_only_uri(path: Path) -> str:
+    """The URI that opens a store read-only in a folder nobody can write.
+
+    With a ``-wal`` file beside it (left by a killed writer) SQLite reads the committed runs
+    in it through its ``-shm`` index; without one the file is complete, and ``immutable=1``
+    lets SQLite read it without the ``-shm`` file it could not create.
+    """
+    uri = f"file:{quote(str(path.resolve()))}?mode=ro"
+    wal = path.with_name(path.name + "-wal")
+    return uri if _nonempty(wal) else uri + "&immutable=1"
 
 
 def _physics(scenario: dict[str, Any]) -> dict[str, Any]:

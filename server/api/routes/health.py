@@ -1,18 +1,32 @@
-"""Liveness."""
+"""Liveness, with the load and the store's mode."""
 
 from __future__ import annotations
 
+from functools import cache
 from importlib.metadata import version
 
 from fastapi import APIRouter
 
 from kdmr_core.run import MODEL_VERSION
+from server.api.deps import ServiceDep
 from server.schemas import Health
 
 router = APIRouter()
 
 
+@cache
+def _version() -> str:
+    return version("kdmr-tuner")
+
+
 @router.get("/healthz", response_model=Health, tags=["health"])
-def healthz() -> Health:
-    """Answer 200 while the server is up."""
-    return Health(status="ok", version=version("kdmr-tuner"), model_version=MODEL_VERSION)
+async def healthz(service: ServiceDep) -> Health:
+    """Answer 200 while the server is up, at once even when every simulation slot is busy.
+
+    It runs on the event loop (``async``), never in the thread pool the simulations use.
+    """
+    load = service.admission.load()
+    return Health(status="ok", version=_version(), model_version=MODEL_VERSION,
+                  store="read-only" if service.store.read_only else "read-write",
+                  runs_running=load.running, runs_queued=load.queued,
+                  max_running=load.max_running, max_queued=load.max_queued)
