@@ -7,7 +7,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
 import httpx
@@ -34,17 +34,26 @@ def free_port() -> int:
 
 
 class LiveServer:
-    """A real ``kdmr serve`` subprocess."""
+    """A real ``kdmr serve`` subprocess.
 
-    def __init__(self, data_dir: Path, *extra: str) -> None:
+    Args:
+        data_dir: its ``--data-dir``.
+        extra: more ``kdmr serve`` options.
+        prefix: a command the server runs under, e.g. ``unshare`` with a mount step that
+            execs the rest (``"$@"``); the process is still ``kdmr`` itself.
+        env: variables to add to the environment.
+    """
+
+    def __init__(self, data_dir: Path, *extra: str, prefix: Sequence[str] = (),
+                 env: Mapping[str, str] | None = None) -> None:
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.data_dir = data_dir
         exe = Path(sys.executable).with_name("kdmr")
         self.proc = subprocess.Popen(
-            [str(exe), "serve", "--port", str(self.port), "--data-dir", str(data_dir),
+            [*prefix, str(exe), "serve", "--port", str(self.port), "--data-dir", str(data_dir),
              "--log-level", "warning", *extra],
-            env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},
+            env={**os.environ, "OPENBLAS_NUM_THREADS": "1", **(env or {})},
         )
         self.wait_ready()
 
