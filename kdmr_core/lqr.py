@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
+from scipy.linalg import matrix_balance
 
 from kdmr_core.errors import NumericalError, ParameterError
 from kdmr_core.plant import Axis, PlantParams, linear_model
@@ -96,13 +97,16 @@ def validate_weights(Q: object, R: object, n: int, m: int,
 def _uncontrollable_unstable(A: np.ndarray, B: np.ndarray) -> list[complex]:
     """Eigenvalues with Re >= 0 that fail the PBH rank test rank [A - lam I, B] = n.
 
-    Each column of B is scaled to the norm of A - lam I first: scaling columns does not
-    change the rank, and without it a plant whose entries span many orders of magnitude (a
-    heavy cart under a light pendulum, a tiny weight in Q) would look uncontrollable
-    (undetectable) when it is not.
+    The test is made scale-free first: A is balanced by a diagonal similarity (a change of
+    state units) and each column of B is scaled to the norm of A - lam I. Neither changes the
+    rank, and without them a plant whose entries span many orders of magnitude (a heavy
+    pendulum on a light cart, a tiny weight in Q) would look uncontrollable (undetectable)
+    when it is not.
     """
     n = A.shape[0]
     bad = []
+    A, T = matrix_balance(A, permute=False)
+    B = np.linalg.solve(T, B)
     norms = np.linalg.norm(B, axis=0)
     B = B[:, norms > 0] / norms[norms > 0]
     for lam in np.linalg.eigvals(A):
