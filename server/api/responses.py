@@ -12,3 +12,14 @@ BAD_INPUT: dict[int | str, dict[str, Any]] = {
 #: An unknown run id: 404 naming the id.
 NOT_FOUND: dict[int | str, dict[str, Any]] = {
     404: {"model": ErrorOut, "description": "no run with this id"}}
+#: A body over the server's size limit: 413, refused before it is parsed.
+TOO_LARGE: dict[int | str, dict[str, Any]] = {
+    413: {"model": ErrorOut, "description": "request body over the size limit"}}
+#: Saturated (every simulation slot and queue place taken) or the run store failed (read-only,
+#: disk full): 503 with ``Retry-After``.
+UNAVAILABLE: dict[int | str, dict[str, Any]] = {
+    503: {"model": ErrorOut, "description": "busy (every simulation slot taken) or the run "
+                                            "store cannot be used (read-only, disk full); "
+                                            "retry after Retry-After seconds",
+          "headers": {"Retry-After": {"description": "seconds to wait before retrying",
+                                      "schema": {"type": "integer"}}}}}

@@ -7,10 +7,10 @@ from typing import Any
 from fastapi import APIRouter
 
 from server.api.deps import ServiceDep
-from server.api.responses import BAD_INPUT
+from server.api.responses import BAD_INPUT, TOO_LARGE
 from server.schemas import LqrRequest, LqrResponse
 
-router = APIRouter(prefix="/api/v1", tags=["lqr"], responses=BAD_INPUT)
+router = APIRouter(prefix="/api/v1", tags=["lqr"], responses={**BAD_INPUT, **TOO_LARGE})
 
 
 @router.post("/lqr", response_model=LqrResponse)

@@ -11,10 +11,10 @@ from fastapi.responses import Response, StreamingResponse
 from kdmr_core.scenario import ScenarioIn
 from server.api.deps import ServiceDep
 from server.api.params import BeforeQuery, LimitQuery, OutputHzQuery, RunIdPath
-from server.api.responses import BAD_INPUT, NOT_FOUND
+from server.api.responses import BAD_INPUT, NOT_FOUND, TOO_LARGE, UNAVAILABLE
 from server.schemas import RunPage, RunResponse
 
-router = APIRouter(prefix="/api/v1", tags=["runs"], responses=BAD_INPUT)
+router = APIRouter(prefix="/api/v1", tags=["runs"], responses={**BAD_INPUT, **UNAVAILABLE})
 
 
 def _json(body: dict[str, Any]) -> Response:
@@ -23,7 +23,7 @@ def _json(body: dict[str, Any]) -> Response:
     return Response(json.dumps(body, allow_nan=False), media_type="application/json")
 
 
-@router.post("/runs", response_model=RunResponse)
+@router.post("/runs", response_model=RunResponse, responses=TOO_LARGE)
 def create_run(service: ServiceDep, scenario: ScenarioIn | None = None,
                output_hz: OutputHzQuery = None) -> Response:
     """Run a scenario and store it; every field is optional and missing ones take the defaults.

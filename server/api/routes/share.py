@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import HTMLResponse
 
 from server.api.deps import ServiceDep
 from server.api.params import RunIdPath
-from server.api.responses import BAD_INPUT, NOT_FOUND
+from server.api.responses import BAD_INPUT, NOT_FOUND, UNAVAILABLE
 from server.dashboard import VIEW_PATTERN, page_for_run
 from server.share_page import render_share_page
 
-router = APIRouter(tags=["share"], responses=BAD_INPUT)
+router = APIRouter(tags=["share"], responses={**BAD_INPUT, **UNAVAILABLE})
 
 ViewQuery = Annotated[str | None, Query(
     pattern=VIEW_PATTERN, max_length=200,
@@ -23,7 +23,12 @@ ViewQuery = Annotated[str | None, Query(
     examples=["-1.5,-1.8,1.1,0.15,0,0.3,1.25"])]
 
 
-@router.get("/r/{run_id}", response_class=HTMLResponse, responses=NOT_FOUND)
+#: The pages are HTML; their errors stay JSON like every other error (so documented apart).
+HTML_PAGE: dict[int | str, dict[str, Any]] = {
+    200: {"content": {"text/html": {}}, "description": "the page"}, **NOT_FOUND}
+
+
+@router.get("/r/{run_id}", responses=HTML_PAGE)
 def share_page(run_id: RunIdPath, service: ServiceDep, request: Request,
                view: ViewQuery = None) -> HTMLResponse:
     """What ``share_url`` opens: the dashboard showing the stored run with its sliders set.
@@ -36,7 +41,7 @@ def share_page(run_id: RunIdPath, service: ServiceDep, request: Request,
     return HTMLResponse(render_share_page(run))
 
 
-@router.get("/r/{run_id}/summary", response_class=HTMLResponse, responses=NOT_FOUND)
+@router.get("/r/{run_id}/summary", responses=HTML_PAGE)
 def summary_page(run_id: RunIdPath, service: ServiceDep) -> HTMLResponse:
     """A stored run's scenario, metrics and main curves as a plain page (no WebGL needed)."""
     return HTMLResponse(render_share_page(service.get_run(run_id)))
