@@ -29,6 +29,9 @@ def _serve(args: argparse.Namespace) -> None:
         sys.exit(f"kdmr serve: {exc}")
     # warm the defaults (m_c calibration) before the first request pays for it
     app.state.service.defaults()
+    # simulations hold the GIL in short numpy steps; handing it over every 1 ms instead of
+    # 5 ms halves /healthz's latency under load at no cost in throughput (bench_load.py)
+    sys.setswitchinterval(0.001)
     uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level)
 
 
