@@ -172,3 +172,31 @@ def test_no_path_escapes_to_the_file_system(api: httpx.Client, path: str) -> Non
     assert r.status_code in (404, 422), (path, r.status_code)
     assert "root:" not in r.text
     ErrorOut.model_validate(r.json())
+
+
+def test_the_limits_are_written_in_the_schema(api: httpx.Client) -> None:
+    """What /docs shows: bounds, shapes and the preset names, from the same constants."""
+    schemas = api.get("/openapi.json").json()["components"]["schemas"]
+
+    def bounds(model: str, field: str) -> dict:
+        prop = schemas[model]["properties"][field]
+        return next(s for s in prop.get("anyOf", [prop]) if s.get("type") != "null")
+
+    assert bounds("PlantIn", "m_c_kg")["minimum"] == limits.MASS_MIN_KG
+    assert bounds("PlantIn", "m_c_kg")["maximum"] == limits.MASS_MAX_KG
+    assert bounds("PlantIn", "l_m")["minimum"] == limits.LENGTH_MIN_M
+    assert bounds("ScenarioIn", "dt_s")["minimum"] == limits.DT_MIN_S
+    assert bounds("ScenarioIn", "duration_s")["maximum"] == limits.DURATION_MAX_S
+    assert str(limits.SAMPLES_MAX) in schemas["ScenarioIn"]["properties"]["duration_s"][
+        "description"]
+    q = bounds("AxisIn", "Q")
+    assert (q["minItems"], q["maxItems"], q["items"]["minItems"]) == (3, 3, 3)
+    assert q["items"]["items"]["maximum"] == limits.WEIGHT_ABS_MAX
+    r = bounds("AxisIn", "R")
+    assert (r["minItems"], r["maxItems"], r["items"]["maxItems"]) == (2, 2, 2)
+    assert bounds("AxisIn", "v_des")["maxItems"] == limits.BREAKPOINTS_MAX
+    names = {p["name"] for p in api.get("/api/v1/presets").json()}
+    assert set(bounds("ScenarioIn", "preset")["enum"]) == names
+    assert set(bounds("LqrRequest", "preset")["enum"]) == names
+    for model in ("ScenarioIn", "PlantIn", "AxisIn", "LqrRequest"):
+        assert schemas[model]["additionalProperties"] is False, model

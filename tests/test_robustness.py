@@ -4,19 +4,21 @@ field. Hypothesis draws plants, weights and commands over the whole schema range
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import asdict
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from kdmr_core import limits
 from kdmr_core.errors import NumericalError, ParameterError
-from kdmr_core.lqr import design_lqr
+from kdmr_core.lqr import _uncontrollable_unstable, design_lqr
 from kdmr_core.plant import PlantParams, linear_model
-from kdmr_core.run import run_scenario
+from kdmr_core.run import check_finite, run_scenario
 from kdmr_core.scenario import ScenarioIn, resolve
 
 
@@ -76,19 +78,14 @@ def test_any_valid_scenario_runs_finite_or_is_refused_by_name(plant: dict, pitch
 def test_solver_failure_is_a_named_numerical_error(plant: PlantParams) -> None:
     """Weights 24 decades apart: the Riccati solver fails; the error names R and says why."""
     A, B = linear_model(plant, "pitch")
-    try:
+    with pytest.raises(NumericalError, match="orders of magnitude") as info:
         design_lqr(A, B, np.eye(3) * 1e12, np.eye(2) * 1e-12, "pitch.Q", "pitch.R")
-    except NumericalError as exc:
-        assert exc.field == "pitch.R" and "orders of magnitude" in exc.rule
-    else:
-        raise AssertionError("expected a NumericalError")
+    assert info.value.field == "pitch.R"
 
 
 def test_plants_over_the_whole_range_are_stabilizable() -> None:
     """The cart + pendulum with force and torque is controllable for every plant the schema
     accepts; the PBH test must not call a badly scaled one unstabilizable."""
-    from kdmr_core.lqr import _uncontrollable_unstable
-
     corners = [limits.MASS_MIN_KG, limits.MASS_MAX_KG]
     for m_c in corners:
         for m_p in corners:
@@ -97,3 +94,15 @@ def test_plants_over_the_whole_range_are_stabilizable() -> None:
                     for axis in ("pitch", "roll"):
                         A, B = linear_model(PlantParams(m_c, m_p, length, g), axis)
                         assert _uncontrollable_unstable(A, B) == [], (m_c, m_p, length, g)
+
+
+def test_a_non_finite_response_is_refused_by_axis_and_series() -> None:
+    """The last guard before JSON: a series with an infinity names the axis, series, instant."""
+    result = run_scenario(resolve(ScenarioIn(duration_s=0.5)))
+    response = result.roll.response
+    check_finite(response)  # a real response passes
+    broken = np.array(response.f_n)
+    broken[123] = np.inf
+    with pytest.raises(NumericalError, match=r"f_n is not finite from t = 0.123 s") as info:
+        check_finite(dataclasses.replace(response, f_n=broken))
+    assert info.value.field == "roll"
