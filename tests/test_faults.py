@@ -62,6 +62,7 @@ def test_sigkill_during_concurrent_writes_keeps_every_acknowledged_run(tmp_path:
     bit for bit, and the file passes integrity_check."""
     servers = [LiveServer(tmp_path), LiveServer(tmp_path)]
     acked: list[dict] = []
+    unexpected: list[str] = []
     lock = threading.Lock()
     counter = itertools.count()
     enough = threading.Event()
@@ -74,8 +75,10 @@ def test_sigkill_during_concurrent_writes_keeps_every_acknowledged_run(tmp_path:
                     r = api.post("/api/v1/runs", json=short(next(counter)))
                 except httpx.HTTPError:
                     return  # the server died under us: that request was not acknowledged
-                assert r.status_code == 200, r.text
                 with lock:
+                    if r.status_code != 200:
+                        unexpected.append(r.text)
+                        return
                     acked.append(r.json())
                     if len(acked) >= 12:
                         enough.set()
@@ -84,7 +87,7 @@ def test_sigkill_during_concurrent_writes_keeps_every_acknowledged_run(tmp_path:
     try:
         for t in threads:
             t.start()
-        assert enough.wait(timeout=120), "the servers acknowledged too few runs"
+        assert enough.wait(timeout=120), f"too few runs acknowledged: {unexpected}"
         for s in servers:  # mid-flight: six clients are posting
             s.kill()
     finally:
@@ -93,6 +96,7 @@ def test_sigkill_during_concurrent_writes_keeps_every_acknowledged_run(tmp_path:
             s.stop()
         for t in threads:
             t.join()
+    assert unexpected == []
     db = sqlite3.connect(tmp_path / FILENAME)
     assert db.execute("PRAGMA integrity_check").fetchall() == [("ok",)]
     db.close()
