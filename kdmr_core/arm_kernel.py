@@ -25,8 +25,10 @@ from kdmr_core.arm import ArmModel
 #: Reassociation and fused multiply-add, but no "no NaN / no infinity" assumptions: the
 #: blow-up check relies on isfinite.
 _FAST = {"contract", "reassoc", "nsz", "arcp", "afn"}
-#: Blow-up bound: any |theta_dot| above this, or a non-finite number, ends the run [rad/s].
+#: Blow-up bounds: any |theta_dot| or |theta_ddot| above these, or a non-finite number, ends
+#: the run [rad/s], [rad/s^2].
 QD_MAX = 1e3
+QDD_MAX = 1e6
 #: |det| of eq. (11)'s 3x3 system below which the arm counts as singular [m^3].
 SINGULAR_DET = 1e-9
 #: Why a run stopped early (kernel status codes).
@@ -339,15 +341,16 @@ def cct_control(tool, jm, bm, volts_per_nm, ctl, theta, qd, M, bias_hat, jdqd, R
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, stride,
+def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, stride, hold,
              a_base, xd, xd_dot, xd_ddot, theta0, qd0, out_theta, out_qd, out_tau, out_volt,
              out_x, out_zmp, stats):  # noqa: ANN001, ANN201
     """The arm under CCT on the moving base, as :func:`kdmr_core.arm_sim.simulate_reference`.
 
-    Args are the model arrays, the controller array, g [m/s^2], m_c [kg], the control period
-    [s], the output stride, per-control-step base acceleration and desired end-effector
-    trajectory (n+1, 3), the initial state, and the outputs (channels x samples, every
-    ``stride``-th step).
+    Args are the model arrays, the controller array, g [m/s^2], m_c [kg], the integration
+    step [s], the output stride and the control hold (integration steps per output sample and
+    per control update; one of them is 1), per-step base acceleration and desired
+    end-effector trajectory (n+1, 3), the initial state, and the outputs (channels x samples,
+    every ``stride``-th step).
     ``stats`` receives [peak |demanded V|, first step over the supply (or -1)].
 
     Returns:
@@ -366,6 +369,10 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
     a0, a_cp = np.empty(3), np.empty(3)
     Jc, rhs3, qa, qdd_des = np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(5)
     stats[0], stats[1] = 0.0, -1.0
+    peak = 0.0
+    for a in range(5):
+        tau[a] = 0.0
+        volt[a] = 0.0
     limit = ctl[16]
     k_volt = np.empty(5)  # Rm / (n K_T) of eq. (17)
     for a in range(5):
@@ -390,15 +397,13 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
         else:
             for a in range(5):
                 bias_hat[a] = s_v * (h[a] - G[a]) + s_g * G[a]
-        det, peak = cct_control(tool, jm, bm, k_volt, ctl, theta, qd, M, bias_hat, jdqd, R, o,
-                                z, a_cp, xd[k], xd_dot[k], xd_ddot[k], J, Jc, rhs3, qa,
-                                qdd_des, tau, volt)
-        if abs(det) < SINGULAR_DET:
-            return STATUS_SINGULAR, k
-        if peak > stats[0]:
-            stats[0] = peak
-        if peak > limit and stats[1] < 0:
-            stats[1] = k
+        control_now = k % hold == 0  # else the last command is held (zero-order hold)
+        if control_now:
+            det, peak = cct_control(tool, jm, bm, k_volt, ctl, theta, qd, M, bias_hat, jdqd, R,
+                                    o, z, a_cp, xd[k], xd_dot[k], xd_ddot[k], J, Jc, rhs3, qa,
+                                    qdd_des, tau, volt)
+            if abs(det) < SINGULAR_DET:
+                return STATUS_SINGULAR, k
         for a in range(5):  # the plant: (M + Jm) qdd = tau_m - Bm qd - (V + G)
             for b in range(5):
                 D[a, b] = M[a, b]
@@ -408,10 +413,14 @@ def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, s
         ok = True
         for a in range(5):
             if not (math.isfinite(qdd[a]) and math.isfinite(theta[a])
-                    and abs(qd[a]) <= QD_MAX):
+                    and abs(qd[a]) <= QD_MAX and abs(qdd[a]) <= QDD_MAX):
                 ok = False
-        if not ok:
+        if not (ok and math.isfinite(peak)):
             return STATUS_BLOWUP, k
+        if control_now and peak > stats[0]:  # only steps that are kept count
+            stats[0] = peak
+        if control_now and peak > limit and stats[1] < 0:
+            stats[1] = k
         if k % stride == 0:
             row = k // stride
             for a in range(5):

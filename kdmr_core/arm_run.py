@@ -10,11 +10,13 @@ from kdmr_core import arm_sim
 from kdmr_core.arm import ArmModel
 from kdmr_core.cct import CctParams
 from kdmr_core.errors import ParameterError
+from kdmr_core.limits import CONTROL_STEPS_MAX
 from kdmr_core.plant import PlantParams, linear_model
 from kdmr_core.scenario import ArmScenario
 from kdmr_core.simulate import AxisResponse
 
-_REASONS = {1: "the state blew up (non-finite or |joint rate| > 1000 rad/s)",
+_REASONS = {1: "the state blew up (non-finite, |joint rate| > 1000 rad/s or |joint "
+               "acceleration| > 10^6 rad/s^2)",
             2: "the CCT Jacobian J_c became singular"}
 
 
@@ -36,19 +38,43 @@ def cct_params(arm: ArmScenario) -> CctParams:
         saturate=arm.saturate, control_dt_s=1.0 / arm.control_rate_hz)
 
 
-def control_stride(control_rate_hz: float, dt_s: float) -> int:
-    """Control steps per output sample; the rate must be a whole multiple of 1 / dt_s.
+@dataclass(frozen=True)
+class LoopSteps:
+    """How the arm loop's grid relates to the output and the control rate.
 
-    (The schema's bounds already cap a run at 60 s x 10 kHz = 600 000 control steps.)
+    Attributes:
+        dt_s: integration step, the shorter of the control period and the output step [s].
+        stride: integration steps per output sample.
+        hold: integration steps per control update (the command is held in between).
+    """
+
+    dt_s: float
+    stride: int
+    hold: int
+
+
+def loop_steps(control_rate_hz: float, dt_s: float, duration_s: float) -> LoopSteps:
+    """The loop's grid from the control rate and the output step.
+
+    One of the two rates must be a whole multiple of the other, and the run's integration
+    steps are capped like its samples (cost and memory).
 
     Raises:
         ParameterError: naming ``arm.control_rate_hz``.
     """
-    stride = round(control_rate_hz * dt_s)
-    if stride < 1 or abs(stride - control_rate_hz * dt_s) > 1e-9 * max(1.0, stride):
-        raise ParameterError("arm.control_rate_hz",
-                             f"must be a whole multiple of 1 / dt_s = {1 / dt_s:g} Hz")
-    return stride
+    ratio = control_rate_hz * dt_s  # control updates per output sample
+    whole = round(ratio) if ratio >= 1 else round(1 / ratio)
+    if whole < 1 or abs(whole - (ratio if ratio >= 1 else 1 / ratio)) > 1e-9 * whole:
+        raise ParameterError(
+            "arm.control_rate_hz",
+            f"must be a whole multiple or a whole fraction of 1 / dt_s = {1 / dt_s:g} Hz")
+    steps = LoopSteps(dt_s / whole, whole, 1) if ratio >= 1 else LoopSteps(dt_s, 1, whole)
+    if duration_s / steps.dt_s > CONTROL_STEPS_MAX * (1 + 1e-12):
+        raise ParameterError(
+            "arm.control_rate_hz",
+            f"duration_s x max(control_rate_hz, 1 / dt_s) must not exceed {CONTROL_STEPS_MAX} "
+            "integration steps")
+    return steps
 
 
 def pendulum_motion(plant: PlantParams, response: AxisResponse) -> tuple[np.ndarray, ...]:
@@ -134,8 +160,13 @@ class ArmRun:
 
 def arm_metrics(t_s: np.ndarray, run: arm_sim.ArmTrace, x_des: np.ndarray,
                 zmp_norm: np.ndarray, zmp_linear_norm: np.ndarray, half_spans_m: np.ndarray,
-                params: CctParams) -> ArmMetrics:
-    """Compute :class:`ArmMetrics` from the valid output rows."""
+                params: CctParams, step_s: float | None = None) -> ArmMetrics:
+    """Compute :class:`ArmMetrics` from the valid output rows.
+
+    ``step_s`` is the loop's integration step (default: the control period), which turns the
+    loop's step counts into times.
+    """
+    step_s = params.control_dt_s if step_s is None else step_s
     v = max(run.valid, 1)
     err = np.abs(x_des[:, :v] - run.x_m[:, :v]).max(axis=1)
     zabs = np.abs(zmp_norm[:, :v])
@@ -145,7 +176,7 @@ def arm_metrics(t_s: np.ndarray, run: arm_sim.ArmTrace, x_des: np.ndarray,
     diverged = None
     status = "ok"
     if run.status:
-        diverged = run.fail_step * params.control_dt_s
+        diverged = run.fail_step * step_s
         status = f"diverged at t = {diverged:.3f} s: {_REASONS[run.status]}"
     over = run.over_limit_step
     return ArmMetrics(
@@ -162,7 +193,7 @@ def arm_metrics(t_s: np.ndarray, run: arm_sim.ArmTrace, x_des: np.ndarray,
         voltage_peak_v=float(max(run.peak_demand_v, volt.max())),
         voltage_peak_joint=int(np.argmax(volt)) + 1,
         supply_v=params.supply_v, voltage_limit_exceeded=over >= 0,
-        voltage_limit_time_s=over * params.control_dt_s if over >= 0 else None,
+        voltage_limit_time_s=over * step_s if over >= 0 else None,
     )
 
 
@@ -172,15 +203,16 @@ def run_arm(model: ArmModel, plant: PlantParams, arm: ArmScenario, t_s: np.ndarr
     """Drive the arm by the axes' motion (``control``: the axes on the control grid)."""
     params = cct_params(arm)
     dt_out = float(t_s[1] - t_s[0])
-    stride = control_stride(arm.control_rate_hz, dt_out)
-    inputs = arm_inputs(model, plant, control[0], control[1], params.control_dt_s)
+    steps = loop_steps(arm.control_rate_hz, dt_out, float(t_s[-1]))
+    stride = steps.stride
+    inputs = arm_inputs(model, plant, control[0], control[1], steps.dt_s)
     sim = arm_sim.simulate_compiled if compiled else arm_sim.simulate_reference
-    trace = sim(model, params, plant.g_mps2, plant.m_c_kg, inputs, stride)
+    trace = sim(model, params, plant.g_mps2, plant.m_c_kg, inputs, stride, steps.hold)
     half = np.array([plant.half_span_pitch_m, plant.half_span_roll_m])
     x_des = np.ascontiguousarray(inputs.x_d_m[::stride].T)
     zmp_norm = trace.zmp_m / half[:, None]
     linear = np.stack([pitch.zmp_norm, roll.zmp_norm])
-    metrics = arm_metrics(t_s, trace, x_des, zmp_norm, linear, half, params)
+    metrics = arm_metrics(t_s, trace, x_des, zmp_norm, linear, half, params, steps.dt_s)
     return ArmRun(_frozen(trace.x_m), _frozen(x_des), _frozen(zmp_norm),
                   _frozen(trace.theta_rad), _frozen(trace.tau_nm), _frozen(trace.voltage_v),
                   metrics)

@@ -30,10 +30,10 @@ from kdmr_core.zmp import zmp_m
 
 @dataclass(frozen=True)
 class ArmInputs:
-    """What the arm loop is driven by, on the control grid (n + 1 samples).
+    """What the arm loop is driven by, on its integration grid (n + 1 samples).
 
     Attributes:
-        dt_s: control period [s].
+        dt_s: integration step: the shorter of the control period and the output step [s].
         a_base_mps2: (n+1, 3) platform acceleration (a_x, a_y, 0).
         x_d_m, x_d_dot_mps, x_d_ddot_mps2: (n+1, 3) desired end-effector trajectory in B.
         theta0_rad: (5,) initial joint angles (at rest).
@@ -152,8 +152,19 @@ def _hold_tail(trace: dict[str, np.ndarray], valid: int) -> None:
 
 
 def simulate_reference(model: ArmModel, params: CctParams, g_mps2: float,
-                       cart_mass_kg: float, inputs: ArmInputs, stride: int = 1) -> ArmTrace:
-    """The arm loop in plain numpy, step by step (slow; the readable reference)."""
+                       cart_mass_kg: float, inputs: ArmInputs, stride: int = 1,
+                       hold: int = 1) -> ArmTrace:
+    """The arm loop in plain numpy, step by step (slow; the readable reference).
+
+    Args:
+        model: the arm.
+        params: its controller.
+        g_mps2: gravitational acceleration [m/s^2].
+        cart_mass_kg: m_c, for the whole-system ZMP [kg].
+        inputs: base motion and desired trajectory on the integration grid (``dt_s``).
+        stride: integration steps per output sample.
+        hold: integration steps per control update (the command is held in between).
+    """
     n = len(inputs.a_base_mps2) - 1
     m = n // stride + 1
     out = {k: np.zeros((s, m)) for k, s in (("theta", 5), ("qd", 5), ("tau", 5), ("volt", 5),
@@ -162,21 +173,24 @@ def simulate_reference(model: ArmModel, params: CctParams, g_mps2: float,
     dt, a = inputs.dt_s, inputs.a_base_mps2
     status, fail, peak, over, valid = 0, n + 1, 0.0, -1, m
     for k in range(n + 1):
-        ctl = control(model, params, g_mps2, theta, qd, a[k], inputs.x_d_m[k],
-                      inputs.x_d_dot_mps[k], inputs.x_d_ddot_mps2[k])
-        if ctl.singular:
-            status, fail = arm_kernel.STATUS_SINGULAR, k
-            break
+        if k % hold == 0:
+            ctl = control(model, params, g_mps2, theta, qd, a[k], inputs.x_d_m[k],
+                          inputs.x_d_dot_mps[k], inputs.x_d_ddot_mps2[k])
+            if ctl.singular:
+                status, fail = arm_kernel.STATUS_SINGULAR, k
+                break
         demand = ctl.peak_demand_v
-        peak = max(peak, demand)
-        if demand > params.supply_v and over < 0:
-            over = k
         tau = ctl.tau_motor_nm
         qdd = joint_acceleration(model, g_mps2, theta, qd, tau, a[k])
         if not (np.all(np.isfinite(qdd)) and np.all(np.isfinite(theta))
-                and np.all(np.abs(qd) <= arm_kernel.QD_MAX)):
+                and np.all(np.abs(qd) <= arm_kernel.QD_MAX)
+                and np.all(np.abs(qdd) <= arm_kernel.QDD_MAX) and np.isfinite(demand)):
             status, fail = arm_kernel.STATUS_BLOWUP, k
             break
+        if k % hold == 0:  # only control updates that are kept count
+            peak = max(peak, demand)
+            if demand > params.supply_v and over < 0:
+                over = k
         if k % stride == 0:
             row = k // stride
             out["theta"][:, row], out["qd"][:, row] = theta, qd
@@ -208,7 +222,8 @@ def _kernel_arrays(model: ArmModel) -> tuple[np.ndarray, ...]:
 
 
 def simulate_compiled(model: ArmModel, params: CctParams, g_mps2: float,
-                      cart_mass_kg: float, inputs: ArmInputs, stride: int = 1) -> ArmTrace:
+                      cart_mass_kg: float, inputs: ArmInputs, stride: int = 1,
+                      hold: int = 1) -> ArmTrace:
     """The same loop through the numba kernel."""
     n = len(inputs.a_base_mps2) - 1
     m = n // stride + 1
@@ -218,7 +233,7 @@ def simulate_compiled(model: ArmModel, params: CctParams, g_mps2: float,
     c = np.ascontiguousarray
     status, fail = arm_kernel.simulate(  # type: ignore[call-arg]
         *_kernel_arrays(model), params.as_array(), float(g_mps2), float(cart_mass_kg),
-        float(inputs.dt_s), int(stride), c(inputs.a_base_mps2), c(inputs.x_d_m),
+        float(inputs.dt_s), int(stride), int(hold), c(inputs.a_base_mps2), c(inputs.x_d_m),
         c(inputs.x_d_dot_mps), c(inputs.x_d_ddot_mps2), c(inputs.theta0_rad, dtype=float),
         np.zeros(5), out["theta"], out["qd"], out["tau"], out["volt"], out["x"], out["zmp"],
         stats)

@@ -8,9 +8,9 @@ from functools import lru_cache
 import numpy as np
 
 from kdmr_core.arm import ArmModel
-from kdmr_core.arm_run import ArmRun, control_stride, run_arm
+from kdmr_core.arm_run import ArmRun, loop_steps, run_arm
 from kdmr_core.command import VelocityCommand
-from kdmr_core.errors import ParameterError
+from kdmr_core.errors import NumericalError, ParameterError
 from kdmr_core.lqr import LqrDesign, design_axis
 from kdmr_core.metrics import AxisMetrics, axis_metrics
 from kdmr_core.plant import AXES, Axis, PlantParams
@@ -103,23 +103,62 @@ def run_scenario(scenario: Scenario, compiled: bool = True) -> RunResult:
 
     Raises:
         ParameterError: an invalid field, named by its path (e.g. ``pitch.Q``).
+        NumericalError: valid fields the numerics cannot handle (a ParameterError too).
     """
     plant = plant_params(scenario.plant)
     t = time_grid(scenario.duration_s, scenario.dt_s)
-    stride = control_stride(scenario.arm.control_rate_hz, scenario.dt_s)
+    stride = loop_steps(scenario.arm.control_rate_hz, scenario.dt_s, scenario.duration_s).stride
     t_control = t if stride == 1 else time_grid(scenario.duration_s, scenario.dt_s / stride)
     runs, on_control_grid = {}, {}
     for axis in AXES:
         spec = getattr(scenario, axis)
         design = design_axis(plant, axis, spec.Q, spec.R)
         command = VelocityCommand.from_breakpoints(spec.v_des, field=f"{axis}.v_des")
-        response = simulate_axis(plant, axis, design, command, t)
+        with np.errstate(over="ignore", invalid="ignore"):  # reported below, by name
+            response = simulate_axis(plant, axis, design, command, t)
+        check_finite(response)
         runs[axis] = AxisRun(design, response,
                              axis_metrics(response, command, plant.g_mps2,
                                           plant.half_span_m(axis)))
-        on_control_grid[axis] = (response if stride == 1 else
-                                 simulate_axis(plant, axis, design, command, t_control))
+        if stride == 1:
+            on_control_grid[axis] = response
+        else:
+            with np.errstate(over="ignore", invalid="ignore"):
+                on_control_grid[axis] = simulate_axis(plant, axis, design, command, t_control)
+            check_finite(on_control_grid[axis])
     arm = run_arm(arm_model(), plant, scenario.arm, t, runs["pitch"].response,
                   runs["roll"].response, (on_control_grid["pitch"], on_control_grid["roll"]),
                   compiled=compiled)
+    check_finite_arm(arm)
     return RunResult(scenario, runs["pitch"], runs["roll"], arm)
+
+
+def check_finite(response: AxisResponse) -> None:
+    """Refuse a response with a NaN or an infinity (no JSON can carry it, no plot show it).
+
+    Raises:
+        NumericalError: naming the axis, the first series and the instant that overflowed.
+    """
+    for name in AXIS_SERIES:
+        values = getattr(response, name)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise NumericalError(
+                response.axis, f"the simulated {name} is not finite from t = "
+                               f"{response.t_s[bad[0]]:g} s (overflow): the gains or the "
+                               "command are too extreme for this plant")
+
+
+def check_finite_arm(arm: ArmRun) -> None:
+    """Refuse arm series with a NaN or an infinity.
+
+    The loop stops at the first non-finite or runaway state and holds the last good sample,
+    so this only fires if a desired trajectory itself overflowed.
+
+    Raises:
+        NumericalError: naming ``arm`` and the series.
+    """
+    for name in ("x_m", "x_des_m", "zmp_norm", "theta_rad", "tau_nm", "voltage_v"):
+        if not np.all(np.isfinite(getattr(arm, name))):
+            raise NumericalError("arm", f"the arm's {name} is not finite: the pendulum motion "
+                                        "is too extreme to map to the end-effector")

@@ -36,7 +36,9 @@ def _serve(args: argparse.Namespace) -> None:
     from server.main import create_app
     from server.store import StoreError
 
-    given = {"public_url": args.public_url} if args.public_url is not None else {}
+    options = {"public_url": args.public_url, "cors_origins": args.cors_origin or None,
+               "max_running": args.max_running, "max_queued": args.max_queued}
+    given = {k: v for k, v in options.items() if v is not None}  # else env, else default
     try:
         settings = Settings(host=args.host, port=args.port, data_dir=args.data_dir, **given)
         app = create_app(settings)
@@ -47,6 +49,9 @@ def _serve(args: argparse.Namespace) -> None:
         sys.exit(f"kdmr serve: {exc}")
     # calibrate m_c and load the compiled kernels before the first request pays for them
     app.state.service.warm_up()
+    # simulations hold the GIL in short numpy steps; handing it over every 1 ms instead of
+    # 5 ms halves /healthz's latency under load at no cost in throughput (bench_load.py)
+    sys.setswitchinterval(0.001)
     uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level)
 
 
@@ -62,6 +67,15 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--public-url", default=None,
                        help="base URL of share links, e.g. https://kdmr.example.org "
                             "(default $KDMR_PUBLIC_URL, else http://HOST:PORT)")
+    serve.add_argument("--cors-origin", action="append", metavar="ORIGIN",
+                       help="let pages of ORIGIN (e.g. https://tools.example.org) call the "
+                            "API from a browser; repeat for more; default none "
+                            "($KDMR_CORS_ORIGINS)")
+    serve.add_argument("--max-running", type=int, default=None,
+                       help="simulations at once (default one a core, $KDMR_MAX_RUNNING)")
+    serve.add_argument("--max-queued", type=int, default=None,
+                       help="requests that may wait for a slot before new runs are refused "
+                            "with 503 (default 4, $KDMR_MAX_QUEUED)")
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)

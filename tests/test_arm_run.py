@@ -75,8 +75,27 @@ def test_a_faster_loop_tracks_at_least_as_well() -> None:
     assert fast.arm.metrics.ee_error_peak_x_m <= base.arm.metrics.ee_error_peak_x_m * 1.05
 
 
-@pytest.mark.parametrize("rate_hz", [1500.0, 999.0, 250.0])
-def test_control_rate_must_be_a_multiple_of_the_sample_rate(rate_hz: float) -> None:
-    with pytest.raises(ParameterError, match="whole multiple") as info:
+@pytest.mark.parametrize("rate_hz", [1500.0, 999.0, 300.0])
+def test_control_rate_must_be_commensurate_with_the_sample_rate(rate_hz: float) -> None:
+    with pytest.raises(ParameterError, match="whole multiple or a whole fraction") as info:
         run_scenario(resolve(ScenarioIn(arm={"control_rate_hz": rate_hz})))
     assert info.value.field == "arm.control_rate_hz"
+
+
+def test_a_slower_loop_holds_its_command_between_updates() -> None:
+    """250 Hz control, 1 kHz output: the voltages change only every 4th sample."""
+    run = run_scenario(resolve(ScenarioIn(duration_s=2.0, arm={"control_rate_hz": 250})))
+    assert run.arm.metrics.status == "ok"
+    volts = run.series()["motor.1_v"]
+    blocks = volts[:2000].reshape(-1, 4)
+    assert np.all(blocks == blocks[:, :1])  # held within each 4 ms period
+    assert np.ptp(blocks[:, 0]) > 0  # and updated between them
+    fast = run_scenario(resolve(ScenarioIn(duration_s=2.0))).series()["motor.1_v"]
+    assert np.abs(volts - fast).max() > 1e-3  # a different loop, not a relabelled one
+
+
+def test_runs_at_a_finer_output_step_than_the_control_period() -> None:
+    """dt_s = 0.1 ms with the default 1 kHz loop: the loop integrates at 0.1 ms."""
+    run = run_scenario(resolve(ScenarioIn(duration_s=1.5, dt_s=1e-4)))
+    assert run.arm.metrics.status == "ok"
+    assert len(run.series()["ee.x_m"]) == 15001

@@ -40,8 +40,9 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
-def test_arm_loop_compiled_equals_reference(case: str) -> None:
+@pytest.mark.parametrize("case,stride,hold", [(c, 2, 1) for c in sorted(CASES)]
+                         + [("matched", 1, 4)])
+def test_arm_loop_compiled_equals_reference(case: str, stride: int, hold: int) -> None:
     """0.4 s of the default scenario around its first step (base and arm moving)."""
     scenario = resolve(ScenarioIn(duration_s=1.4,
                                   pitch={"v_des": [[1.0, 3.5]]}, roll={"v_des": [[1.0, 1.0]]}))
@@ -53,10 +54,10 @@ def test_arm_loop_compiled_equals_reference(case: str) -> None:
     inputs = dataclasses.replace(
         inputs, a_base_mps2=inputs.a_base_mps2[window], x_d_m=inputs.x_d_m[window],
         x_d_dot_mps=inputs.x_d_dot_mps[window], x_d_ddot_mps2=inputs.x_d_ddot_mps2[window])
-    fast = simulate_compiled(arm_model(), params, 9.81, 93.05, inputs, stride=2)
-    slow = simulate_reference(arm_model(), params, 9.81, 93.05, inputs, stride=2)
+    fast = simulate_compiled(arm_model(), params, 9.81, 93.05, inputs, stride, hold)
+    slow = simulate_reference(arm_model(), params, 9.81, 93.05, inputs, stride, hold)
     assert fast.status == slow.status == 0
-    assert np.abs(fast.x_m - inputs.x_d_m[::2].T).max() > 1e-6  # the arm really worked
+    assert np.abs(fast.x_m - inputs.x_d_m[::stride].T).max() > 1e-6  # the arm really worked
     for name in FIELDS:
         np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=0, atol=1e-9)
     assert fast.peak_demand_v == pytest.approx(slow.peak_demand_v, abs=1e-9)
