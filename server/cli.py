@@ -1,28 +1,58 @@
-"""The ``kdmr`` command line."""
+"""The ``kdmr`` command line: serve, run a scenario file, design gains."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
-from collections.abc import Sequence
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
+
+#: Metrics rows of ``kdmr run``'s table: label, key, format.
+TABLE = (
+    ("peak |a| [g]", "peak_accel_g", "{:.3f}"),
+    ("undershoot [m/s]", "undershoot_mps", "{:.3f}"),
+    ("reverse for [s]", "undershoot_duration_s", "{:.3f}"),
+    ("overshoot [%]", "overshoot_pct", "{:.1f}"),
+    ("settling 2 % [s]", "settling_time_s", "{:.2f}"),
+    ("steady-state error [m/s]", "steady_state_error_mps", "{:.2g}"),
+    ("peak |ZMP| [-]", "zmp_peak_norm", "{:.3f}"),
+    ("ZMP margin [m]", "zmp_margin_min_m", "{:.3f}"),
+    ("tip-over", "tipover", "bool"),
+)
+
+
+def _settings(args: argparse.Namespace) -> Any:
+    """Settings from the options given, the rest from KDMR_* variables and defaults."""
+    from pydantic import ValidationError
+
+    from server.config import Settings
+
+    given = {k: v for k, v in (("host", getattr(args, "host", None)),
+                               ("port", getattr(args, "port", None)),
+                               ("data_dir", getattr(args, "data_dir", None)),
+                               ("public_url", getattr(args, "public_url", None)))
+             if v is not None}
+    try:
+        return Settings(**given)
+    except ValidationError as exc:
+        problems = "; ".join(f"{e['loc'][0]}: {e['msg']}" for e in exc.errors())
+        sys.exit(f"kdmr {args.command}: {problems}")
 
 
 def _serve(args: argparse.Namespace) -> None:
     import uvicorn
-    from pydantic import ValidationError
 
-    from server.config import Settings
     from server.main import create_app
     from server.store import StoreError
 
-    given = {"public_url": args.public_url} if args.public_url is not None else {}
+    settings = _settings(args)
     try:
-        settings = Settings(host=args.host, port=args.port, data_dir=args.data_dir, **given)
         app = create_app(settings)
-    except ValidationError as exc:
-        problems = "; ".join(f"{e['loc'][0]}: {e['msg']}" for e in exc.errors())
-        sys.exit(f"kdmr serve: {problems}")
     except StoreError as exc:
         sys.exit(f"kdmr serve: {exc}")
     # warm the defaults (m_c calibration) before the first request pays for it
@@ -30,21 +60,140 @@ def _serve(args: argparse.Namespace) -> None:
     uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level)
 
 
+@contextmanager
+def _progress(label: str, after_s: float = 1.0) -> Iterator[None]:
+    """Show elapsed time on stderr while a long step runs (nothing for short ones)."""
+    done = threading.Event()
+    start = time.monotonic()
+
+    def tick() -> None:
+        if done.wait(after_s) or not sys.stderr.isatty():
+            return
+        while not done.wait(0.2):
+            print(f"\r{label}… {time.monotonic() - start:.1f} s", end="", file=sys.stderr)
+        print("\r" + " " * (len(label) + 12) + "\r", end="", file=sys.stderr)
+
+    thread = threading.Thread(target=tick, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
+
+
+def metrics_table(metrics: dict[str, dict[str, Any]]) -> str:
+    """The axes' metrics as an aligned text table."""
+    axes = [a for a in ("pitch", "roll") if a in metrics]
+    rows = [["", *axes]]
+    for label, key, fmt in TABLE:
+        cells = []
+        for axis in axes:
+            value = metrics[axis].get(key)
+            if fmt == "bool":
+                cells.append("yes" if value else "no")
+            else:
+                cells.append("—" if value is None else fmt.format(value))
+        rows.append([label, *cells])
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(c.ljust(w) if i == 0 else c.rjust(w)
+                               for i, (c, w) in enumerate(zip(r, widths, strict=True)))
+                     for r in rows)
+
+
+def _run(args: argparse.Namespace) -> None:
+    from kdmr_core.errors import KdmrError
+    from server.scenario_files import read_scenario
+    from server.service import TunerService
+    from server.store import FILENAME, RunStore, StoreError
+
+    settings = _settings(args)
+    try:
+        request = read_scenario(args.scenario)
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        store = RunStore(settings.data_dir / FILENAME)
+    except (KdmrError, StoreError, OSError) as exc:
+        sys.exit(f"kdmr run: {exc}")
+    try:
+        service = TunerService(store, settings.base_url)
+        with _progress("running"):
+            stored = service.create_run(request)
+        out: Path | None = args.output
+        if out is not None:
+            if out.suffix.lower() == ".csv":
+                with out.open("w", newline="", encoding="utf-8") as f:
+                    for chunk in service.series_csv(stored.id):
+                        f.write(chunk)
+            else:
+                out.write_text(json.dumps(service.stored_payload(stored), allow_nan=False))
+    except KdmrError as exc:
+        sys.exit(f"kdmr run: {exc}")
+    finally:
+        store.close()
+    print(metrics_table(stored.metrics))
+    print(f"\nrun {stored.id}  {service.share_url(stored.id)}"
+          + (f"\nwrote {args.output}" if args.output else ""))
+
+
+def _lqr(args: argparse.Namespace) -> None:
+    from kdmr_core.errors import KdmrError
+    from server.schemas import LqrRequest
+    from server.service import TunerService
+
+    try:
+        body = TunerService(None, "").design(LqrRequest(axis=args.axis, preset=args.preset))
+    except KdmrError as exc:
+        sys.exit(f"kdmr lqr: {exc}")
+    if args.json:
+        print(json.dumps(body, indent=1))
+        return
+
+    def fmt(rows: list[list[float]]) -> str:
+        return "\n".join("  [" + ", ".join(f"{x: .6g}" for x in r) + "]" for r in rows)
+
+    def pairs(zs: list[list[float]]) -> str:
+        return ", ".join(f"{re:.4g}{im:+.4g}j" if im else f"{re:.4g}" for re, im in zs)
+
+    print(f"{args.axis} axis, preset {args.preset or '(defaults)'}: u = K (x_d - x), "
+          "x = [v, phi, phi_dot], u = [f, tau]")
+    print(f"K =\n{fmt(body['K'])}")
+    print(f"closed-loop poles: {pairs(body['closed_loop_poles'])}")
+    print(f"zeros of v/f:      {pairs(body['zeros'])}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Argument parser of ``kdmr``."""
     parser = argparse.ArgumentParser(prog="kdmr", description="KDMR Tuner")
     sub = parser.add_subparsers(dest="command", required=True)
-    serve = sub.add_parser("serve", help="start the REST API (and, later, the dashboard)")
-    serve.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1)")
-    serve.add_argument("--port", type=int, default=8000, help="port (default 8000)")
-    serve.add_argument("--data-dir", type=Path, default=Path("data"),
-                       help="folder of the run store (default ./data)")
+
+    serve = sub.add_parser("serve", help="start the REST API and the dashboard")
+    serve.add_argument("--host", default=None,
+                       help="interface (default $KDMR_HOST, else 127.0.0.1)")
+    serve.add_argument("--port", type=int, default=None,
+                       help="port (default $KDMR_PORT, else 8000)")
+    serve.add_argument("--data-dir", type=Path, default=None,
+                       help="folder of the run store (default $KDMR_DATA_DIR, else ./data)")
     serve.add_argument("--public-url", default=None,
                        help="base URL of share links, e.g. https://kdmr.example.org "
                             "(default $KDMR_PUBLIC_URL, else http://HOST:PORT)")
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)
+
+    run = sub.add_parser("run", help="run a scenario file (YAML or JSON, the REST schema)")
+    run.add_argument("scenario", type=Path, help="scenario.yaml | scenario.json")
+    run.add_argument("-o", "--output", type=Path, default=None,
+                     help="write the run: out.csv (series) or out.json (the REST body)")
+    run.add_argument("--data-dir", type=Path, default=None,
+                     help="run store to keep it in (default $KDMR_DATA_DIR, else ./data)")
+    run.add_argument("--public-url", default=None, help="base URL of the printed share link")
+    run.set_defaults(func=_run)
+
+    lqr = sub.add_parser("lqr", help="LQR gains, poles and zeros of one axis")
+    lqr.add_argument("--axis", choices=["pitch", "roll"], default="pitch")
+    lqr.add_argument("--preset", default=None, help="take Q, R from this preset")
+    lqr.add_argument("--json", action="store_true", help="print the REST body")
+    lqr.set_defaults(func=_lqr)
     return parser
 
 

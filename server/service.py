@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from kdmr_core import limits
-from kdmr_core.errors import ParameterError
+from kdmr_core.errors import KdmrError, ParameterError
 from kdmr_core.lqr import LqrDesign, design_axis
 from kdmr_core.plant import Axis, linear_model
 from kdmr_core.run import MODEL_VERSION, RunResult, plant_params, run_scenario
@@ -34,6 +34,7 @@ from kdmr_core.scenario import (
     resolve,
     run_id,
 )
+from server.scenario_files import scenario_yaml
 from server.schemas import LqrRequest
 from server.store import RunNotFoundError, RunStore, RunSummary, StoredRun
 
@@ -115,15 +116,23 @@ class TunerService:
     """Runs scenarios, stores them and designs gains; holds no per-request state.
 
     Args:
-        store: where runs are kept (built by the composition root).
+        store: where runs are kept (built by the composition root); None for a service
+            that only runs and designs (``kdmr lqr``).
         public_url: base of share links, e.g. ``http://127.0.0.1:8000`` (no trailing /).
     """
 
     model_version = MODEL_VERSION
 
-    def __init__(self, store: RunStore, public_url: str) -> None:
+    def __init__(self, store: RunStore | None, public_url: str) -> None:
         self.store = store
         self.public_url = public_url.rstrip("/")
+
+    @property
+    def runs(self) -> RunStore:
+        """The run store (a service built without one can run and design, not store)."""
+        if self.store is None:
+            raise KdmrError("this service has no run store")
+        return self.store
 
     def run(self, request: ScenarioIn) -> tuple[str, RunResult]:
         """Resolve ``request``, run it, and return its id with the result (stores nothing)."""
@@ -138,9 +147,9 @@ class TunerService:
         """
         scenario = resolve(request)
         rid = run_id(scenario, MODEL_VERSION)
-        stored = self.store.get(rid)
+        stored = self.runs.get(rid)
         if stored is None:
-            stored = self.store.save(rid, MODEL_VERSION, *result_parts(run_scenario(scenario)))
+            stored = self.runs.save(rid, MODEL_VERSION, *result_parts(run_scenario(scenario)))
         return stored
 
     def run_payload(self, request: ScenarioIn, output_hz: float | None = None) -> dict[str, Any]:
@@ -153,7 +162,7 @@ class TunerService:
         Raises:
             RunNotFoundError: no run has this id.
         """
-        stored = self.store.get(rid)
+        stored = self.runs.get(rid)
         if stored is None:
             raise RunNotFoundError(rid)
         return stored
@@ -177,7 +186,7 @@ class TunerService:
         """
         if not re.fullmatch(RUN_ID_PATTERN, rid):
             return None
-        stored = self.store.get(rid)
+        stored = self.runs.get(rid)
         if stored is None:
             return None
         return Scenario.model_validate(stored.scenario), stored.model_version
@@ -212,7 +221,7 @@ class TunerService:
         Raises:
             RunNotFoundError: ``before`` is not a stored run.
         """
-        runs = self.store.recent(limit + 1, before)
+        runs = self.runs.recent(limit + 1, before)
         items = [self.summary_payload(r) for r in runs[:limit]]
         return {"items": items, "next_before": items[-1]["id"] if len(runs) > limit else None}
 
@@ -235,6 +244,19 @@ class TunerService:
             RunNotFoundError: no run has this id (raised here, before any text is made).
         """
         return _csv_chunks(self.get_run(rid).series)
+
+    def scenario_yaml(self, rid: str) -> str:
+        """The full scenario of run ``rid`` as YAML that ``kdmr run`` reads back.
+
+        Raises:
+            RunNotFoundError: no run has this id.
+        """
+        stored = self.get_run(rid)
+        return scenario_yaml(
+            Scenario.model_validate(stored.scenario),
+            f"KDMR Tuner run {rid} (model version {stored.model_version})\n"
+            f"re-run with: kdmr run kdmr-{rid}.yaml",
+        )
 
     def design(self, request: LqrRequest) -> dict[str, Any]:
         """An LQR design of one axis; missing weights and plant fields take the defaults."""

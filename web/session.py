@@ -60,6 +60,8 @@ class ClientSession:
             self.unpin = gui.add_button("Clear reference")
             self.share = gui.add_button("Share link")
             self.link = gui.add_text("link", "", disabled=True)
+            self.yaml_link = gui.add_text("YAML", "", disabled=True,
+                                          hint="the run's scenario for `kdmr run`")
         with gui.add_folder("Tuning"):
             self.controls = Controls(gui, scenario, self.request_run)
         self.plots = Plots(gui)
@@ -105,6 +107,8 @@ class ClientSession:
         def _(_: viser.GuiEvent) -> None:
             if self.shown is not None:
                 self.link.value = self.share_link()
+                base = self.link.value.split("/r/")[0]
+                self.yaml_link.value = f"{base}/api/v1/runs/{self.shown.rid}/scenario.yaml"
 
         @self.controls.reset.on_click
         def _(_: viser.GuiEvent) -> None:

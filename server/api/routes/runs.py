@@ -55,3 +55,13 @@ def get_series_csv(run_id: RunIdPath, service: ServiceDep) -> StreamingResponse:
     chunks = service.series_csv(run_id)
     return StreamingResponse(chunks, media_type="text/csv; charset=utf-8", headers={
         "content-disposition": f'attachment; filename="kdmr-run-{run_id}.csv"'})
+
+
+@router.get("/runs/{run_id}/scenario.yaml", response_class=Response,
+            responses={200: {"content": {"application/yaml": {}},
+                             "description": "the run's full scenario, for `kdmr run`"},
+                       **NOT_FOUND})
+def get_scenario_yaml(run_id: RunIdPath, service: ServiceDep) -> Response:
+    """The run's complete scenario (tuned gains included) as YAML that `kdmr run` reads back."""
+    return Response(service.scenario_yaml(run_id), media_type="application/yaml", headers={
+        "content-disposition": f'attachment; filename="kdmr-{run_id}.yaml"'})
