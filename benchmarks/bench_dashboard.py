@@ -35,7 +35,7 @@ PAUSE = "--pause" in sys.argv
 def simulation_ms(n: int) -> list[float]:
     """Median cost of the service function alone, for the same kind of change."""
     threadpool_limits(1)
-    service = TunerService()
+    service = TunerService(None, "")
     out = []
     for i in range(n):
         r = 10.0 ** (-4.0 + 0.05 * i)
