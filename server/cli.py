@@ -26,7 +26,7 @@ TABLE = (
 )
 
 
-def _settings(args: argparse.Namespace) -> Any:
+def settings_from_args(args: argparse.Namespace) -> Any:
     """Settings from the options given, the rest from KDMR_* variables and defaults."""
     from pydantic import ValidationError
 
@@ -48,7 +48,7 @@ def _serve(args: argparse.Namespace) -> None:
     from server.main import create_app
     from server.store import StoreError
 
-    settings = _settings(args)
+    settings = settings_from_args(args)
     try:
         app = create_app(settings)
     except StoreError as exc:
@@ -108,7 +108,7 @@ def _run(args: argparse.Namespace) -> None:
     from server.service import TunerService
     from server.store import FILENAME, RunStore, StoreError
 
-    settings = _settings(args)
+    settings = settings_from_args(args)
     try:
         request = read_scenario(args.scenario)
         settings.data_dir.mkdir(parents=True, exist_ok=True)

@@ -9,7 +9,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from server.cli import build_parser
+from server.cli import build_parser, settings_from_args
 from server.config import Settings
 from server.schemas import ErrorOut
 from tests.conftest import LiveServer
@@ -35,8 +35,11 @@ def listening_addresses(port: int) -> set[str]:
     return found
 
 
-def test_serve_binds_loopback_unless_told(live_server: LiveServer) -> None:
-    assert build_parser().parse_args(["serve"]).host == "127.0.0.1"
+def test_serve_binds_loopback_unless_told(live_server: LiveServer,
+                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("KDMR_HOST", raising=False)
+    # no --host and no KDMR_HOST: the settings `kdmr serve` builds bind loopback
+    assert settings_from_args(build_parser().parse_args(["serve"])).host == "127.0.0.1"
     assert Settings().host == "127.0.0.1"
     assert Settings().cors_origins == []
     assert listening_addresses(live_server.port) == {"0100007F"}  # 127.0.0.1, nothing else
