@@ -1,12 +1,11 @@
 """Slider release -> new curves and scene, measured in a real browser (goal <= 100 ms).
 
 Starts ``kdmr serve``, opens the dashboard in headless Debian Chromium, and moves a slider one
-step at a time with the arrow keys (each press commits one value, like a release); it times
-from the key press to the
-status line naming the new run (set after the charts, the metrics and the scene frame were
-sent), timed from Python around Playwright's key press and its wait (so it includes a few ms of
-browser-driver round trip: conservative). The baseline, measured in the same process, is the
-simulation alone (the shared service function), so the ratio shows what the web path adds.
+step at a time with the arrow keys (each press commits one value, like a release). The page
+itself times it: from the keydown to the DOM update of the status line naming the new run
+(which the server sets after the charts, the metrics and the scene frame were sent). The
+baseline, measured in the same process, is the simulation alone (the shared service
+function), so the ratio shows what the web path adds.
 
     .venv/bin/python benchmarks/bench_dashboard.py [--n 15]
 """
@@ -22,7 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from browser import browser_pages, ready_run, slider_thumb  # noqa: E402
+from browser import READY, browser_pages, ready_run, slider_thumb  # noqa: E402
 from conftest import LiveServer  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
@@ -47,8 +46,25 @@ def simulation_ms(n: int) -> list[float]:
     return out
 
 
+#: In-page probe: the key press and the DOM update naming a new run, both timed by the page.
+_PROBE = """([pattern, old]) => {
+    window.__latency = null;
+    const t = {};
+    document.addEventListener("keydown", () => { t.down = performance.now(); },
+                              {capture: true, once: true});
+    const obs = new MutationObserver(() => {
+        const m = document.body.innerText.match(new RegExp(pattern));
+        if (m && m[1] !== old && t.down !== undefined) {
+            window.__latency = performance.now() - t.down;
+            obs.disconnect();
+        }
+    });
+    obs.observe(document.body, {subtree: true, childList: true, characterData: true});
+}"""
+
+
 def browser_ms(url: str, n: int) -> list[float]:
-    """One arrow-key step of a slider (one committed value) -> new ready status."""
+    """One arrow-key step of a slider (one committed value) -> the page shows the new run."""
     out = []
     with browser_pages(1) as (page,):
         page.goto(url)
@@ -58,11 +74,11 @@ def browser_ms(url: str, n: int) -> list[float]:
         thumb = slider_thumb(page, "log10 R f", 0)
         thumb.focus()
         for i in range(n):
-            key = "ArrowRight" if i % 2 == 0 else "ArrowLeft"  # one slider step per press
-            t0 = time.perf_counter()
-            thumb.press(key)
+            page.evaluate(_PROBE, [READY.pattern, rid])
+            thumb.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")  # one step per press
+            page.wait_for_function("window.__latency !== null", timeout=60_000)
+            out.append(float(page.evaluate("window.__latency")))
             rid = ready_run(page, not_id=rid)
-            out.append(1000 * (time.perf_counter() - t0))
     return out
 
 
