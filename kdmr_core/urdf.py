@@ -23,6 +23,11 @@ WHEEL_RADIUS_M = 0.1
 WHEEL_BASE_M = 0.3
 TRACK_M = 0.5
 LINK_RADIUS_M = 0.035
+CASTER_RADIUS_M = 0.05
+#: Drawn depth of the body under the deck top [m].
+BODY_DEPTH_M = 0.06
+#: Height of S above the ground in the picture: deck, body, then the driven wheels [m].
+PIVOT_HEIGHT_M = DECK_DEPTH_M + BODY_DEPTH_M + WHEEL_RADIUS_M
 
 
 def _v(values: np.ndarray | list[float]) -> str:
@@ -50,10 +55,18 @@ def _link_visual(offset: np.ndarray) -> str:
                    offset / 2, rpy)
 
 
-def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float = 93.05) -> str:
+#: Size of the drawn body (length, width, depth) and its centre below S [m].
+BODY_SIZE_M = (WHEEL_BASE_M + 0.1, TRACK_M - 0.08, BODY_DEPTH_M)
+BODY_CENTRE_M = (0.0, 0.0, -DECK_DEPTH_M - BODY_DEPTH_M / 2)
+
+
+def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float = 93.05,
+               draw_body: bool = True) -> str:
     """The URDF text of the robot.
 
     Args:
+        draw_body: include the platform's body box among the visuals (the dashboard draws
+            its own, see-through, so that the ZMP on the ground below stays visible).
         model: the arm (default: Table 1 and the nominal layout).
         cart_mass_kg: m_c, the platform *including* link 1 (docs/model.md): the platform link
             gets ``m_c - m_1`` with its CoM placed so that platform + link 1 balance at S.
@@ -74,14 +87,18 @@ def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float = 93.05) -> st
         '<material name="payload"><color rgba="0.2 0.5 0.85 1"/></material>',
         '<link name="platform">',
         _inertial(platform_mass, platform_com, platform_inertia),
-        _visual(f'<box size="{WHEEL_BASE_M + 0.1} {TRACK_M - 0.08} 0.06"/>',
-                [0, 0, -DECK_DEPTH_M - 0.03], material="deck"),
     ]
-    wheel_z = -DECK_DEPTH_M - 0.06 - WHEEL_RADIUS_M + 0.03
-    for x in (-WHEEL_BASE_M / 2, WHEEL_BASE_M / 2):
-        for y in (-TRACK_M / 2, TRACK_M / 2):
-            parts.append(_visual(f'<cylinder radius="{WHEEL_RADIUS_M}" length="0.05"/>',
-                                 [x, y, wheel_z], "1.57079632679 0 0", "wheel"))
+    if draw_body:
+        parts.append(_visual(f"<box size=\"{_v(list(BODY_SIZE_M))}\"/>", list(BODY_CENTRE_M),
+                             material="deck"))
+    # driven wheels at the rear, casters at the front (Section II.B); all touch the ground
+    wheel_z = -PIVOT_HEIGHT_M + WHEEL_RADIUS_M
+    caster_z = -PIVOT_HEIGHT_M + CASTER_RADIUS_M
+    for y in (-TRACK_M / 2, TRACK_M / 2):
+        parts.append(_visual(f'<cylinder radius="{WHEEL_RADIUS_M}" length="0.05"/>',
+                             [-WHEEL_BASE_M / 2, y, wheel_z], "1.57079632679 0 0", "wheel"))
+        parts.append(_visual(f'<sphere radius="{CASTER_RADIUS_M}"/>',
+                             [WHEEL_BASE_M / 2, y, caster_z], material="wheel"))
     parts.append("</link>")
     parent = "platform"
     for i in range(5):

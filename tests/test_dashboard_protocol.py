@@ -107,3 +107,24 @@ def test_share_route_serves_the_dashboard_told_which_run_and_view(api: httpx.Cli
         r = api.get(f"/r/{rid}", params={"view": bad})
         assert r.status_code == 422
         assert r.json()["detail"][0]["field"] == "view"
+
+
+def test_cct_gain_slider_runs_the_arm_like_rest(dash: ViserTestClient,
+                                                api: httpx.Client) -> None:
+    first = ready_id(dash)
+    dash.set_value(dash.find("log10 Kp X [1/s²]"), 2.0)  # Kp X 200 -> 100
+    dash.wait_for(lambda: ready_id(dash) not in (None, first))
+    body = api.post("/api/v1/runs", json={"arm": {"kp_x": 100.0}}).json()
+    assert body["id"] == ready_id(dash)
+    error_mm = 1000 * body["metrics"]["arm"]["ee_error_peak_x_m"]
+    assert f"{error_mm:.2f} /" in dash.html()
+
+
+def test_a_diverged_arm_is_shown_as_such(dash: ViserTestClient) -> None:
+    """CCT gains far too stiff for the 1 kHz loop: the run ends early and says so."""
+    dash.set_value(dash.find("log10 Kp X [1/s²]"), 5.0)
+    dash.pump(0.3)
+    dash.set_value(dash.find("log10 Kv X [1/s]"), 3.5)
+    dash.wait_for(lambda: dash.markdown_with("diverged at t =") is not None)
+    assert "⚠ arm diverged" in (dash.markdown_with("diverged at t =") or "")
+    assert "diverged at t =" in dash.html()

@@ -27,8 +27,8 @@ class Dashboard:
         server.on_client_disconnect(self._disconnect)
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        client.camera.position = (-1.5, -1.8, 1.1)
-        client.camera.look_at = (0.15, 0.0, 0.3)
+        client.camera.position = (-1.4, -1.7, 1.4)
+        client.camera.look_at = (0.1, 0.0, 0.3)
         session = ClientSession(client, self.service, resolve(ScenarioIn(preset="paper-fig5")))
         with self._lock:
             self.sessions[client.client_id] = session

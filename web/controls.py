@@ -80,15 +80,45 @@ class Controls:
         for axis in AXES:
             with gui.add_folder(f"{axis.capitalize()} LQR and command"):
                 self.axes[axis] = self._axis_controls(axis)
+        #: (section, field) -> slider, for every plain number the scenario holds
+        self.scalars: dict[tuple[str, str], viser.GuiSliderHandle] = {}
+        self.log_scalars: set[tuple[str, str]] = set()
+        with gui.add_folder("Arm: CCT gains (eq. 10), log10"):
+            for c in "xyz":
+                self._scalar(f"log10 Kp {c.upper()} [1/s²]", ("arm", f"kp_{c}"), 0.0, 5.0,
+                             LOG_STEP, log=True)
+                self._scalar(f"log10 Kv {c.upper()} [1/s]", ("arm", f"kv_{c}"), -1.0, 4.0,
+                             LOG_STEP, log=True)
         with gui.add_folder("Plant", expand_by_default=False):
-            self.plant = {
-                "m_c_kg": gui.add_slider("m_c [kg]", 5.0, 400.0, 0.01, 93.0),
-                "m_p_kg": gui.add_slider("m_p [kg]", 1.0, 150.0, 0.01, 35.8),
-                "l_m": gui.add_slider("l [m]", 0.05, 2.0, 0.001, 0.39),
-            }
-            for name, handle in self.plant.items():
-                handle.on_update(self._edit(lambda v, n=name: self._set(("plant", n), float(v))))
+            self._scalar("m_c [kg]", ("plant", "m_c_kg"), 5.0, 400.0, 0.01)
+            self._scalar("m_p [kg]", ("plant", "m_p_kg"), 1.0, 150.0, 0.01)
+            self._scalar("l [m]", ("plant", "l_m"), 0.05, 2.0, 0.001)
+        with gui.add_folder("Motors, wrist and model", expand_by_default=False):
+            self._scalar("Rm [Ω]", ("arm", "motor_resistance_ohm"), 0.05, 20.0, 0.01)
+            self._scalar("K_T [N·m/A]", ("arm", "motor_torque_constant_nmpa"), 0.005, 1.0,
+                         0.0001)
+            self._scalar("supply [V]", ("arm", "supply_v"), 1.0, 200.0, 0.5)
+            for joint in ("pitch", "roll"):
+                self._scalar(f"wrist {joint} Kp [1/s²]", ("arm", f"kp_wrist_{joint}"), 0.0,
+                             2000.0, 1.0)
+                self._scalar(f"wrist {joint} Kv [1/s]", ("arm", f"kv_wrist_{joint}"), 0.0,
+                             200.0, 0.5)
+            self._scalar("M^ / M [-]", ("arm", "mismatch_m"), 0.05, 3.0, 0.01)
+            self._scalar("V^ / V [-]", ("arm", "mismatch_v"), 0.0, 3.0, 0.01)
+            self._scalar("G^ / G [-]", ("arm", "mismatch_g"), 0.0, 3.0, 0.01)
         self.load(scenario)
+
+    def _scalar(self, label: str, path: tuple[str, str], low: float, high: float,
+                step: float, log: bool = False) -> None:
+        """A slider over one number of the scenario (over its log10 when ``log``)."""
+        handle = self._gui.add_slider(label, low, high, step, low)
+        if log:
+            handle.on_update(self._edit(
+                lambda v, p=path: self._set(p, weight_from_slider(v, low, False))))
+            self.log_scalars.add(path)
+        else:
+            handle.on_update(self._edit(lambda v, p=path: self._set(p, float(v))))
+        self.scalars[path] = handle
 
     def _axis_controls(self, axis: str) -> dict[str, Any]:
         gui = self._gui
@@ -175,8 +205,10 @@ class Controls:
                     c["start"].value = min(max(shape[1], 0.0), 20.0)
                     c["stop"].value = min(max(shape[2], 0.0), 20.0)
                     c["shape"].content = ""
-            for name, h in self.plant.items():
-                lo, hi = h.min, h.max
-                h.value = min(max(getattr(scenario.plant, name), lo), hi)
+            for (section, name), h in self.scalars.items():
+                value = getattr(getattr(scenario, section), name)
+                if (section, name) in self.log_scalars:
+                    value = log_slider_value(value, h.min, h.max)
+                h.value = min(max(value, h.min), h.max)
         finally:
             self._loading = False

@@ -14,7 +14,7 @@ from kdmr_core.run import RunResult
 #: kept (the 0.7 g jolt of Model 1 lasts one sample at the step, and a plot that drops it
 #: would lie).
 MAX_POINTS = 500
-COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd")
+COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2")
 REF_COLOR = "#999999"
 
 Extract = Callable[[RunResult], np.ndarray]
@@ -27,6 +27,7 @@ class Curve:
     label: str
     extract: Extract
     dash: bool = False
+    color: str | None = None  # default: by position in the chart
 
 
 @dataclass(frozen=True)
@@ -70,18 +71,55 @@ def _axis_charts(axis: str) -> tuple[Chart, ...]:
 
 
 def zmp_charts() -> tuple[Chart, ...]:
-    """ZMP of each axis in the support polygon's normalized units, with the ±1 edges."""
+    """ZMP in the support polygon's normalized units, whole system and linear model, ±1 edges.
+
+    The whole-system ZMP comes from every body's motion (platform, links, payload); the
+    linear model's from eq. (3). They differ where the arm spins about its own CoM.
+    """
+    def s(name: str) -> Extract:
+        return lambda r: _series(r, name)
+
     return (
-        Chart("ZMP x (pitch), normalized", "-", (Curve("linear model", lambda r: _series(
-            r, "pitch.zmp_norm")),), bounds=(-1.0, 1.0)),
-        Chart("ZMP y (roll), normalized", "-", (Curve("linear model", lambda r: _series(
-            r, "roll.zmp_norm")),), bounds=(-1.0, 1.0)),
+        Chart("ZMP x, normalized", "-", (Curve("whole system", s("zmp.x_norm")),
+                                         Curve("linear model", s("pitch.zmp_norm"), dash=True)),
+              bounds=(-1.0, 1.0)),
+        Chart("ZMP y, normalized", "-", (Curve("whole system", s("zmp.y_norm")),
+                                         Curve("linear model", s("roll.zmp_norm"), dash=True)),
+              bounds=(-1.0, 1.0)),
     )
+
+
+def arm_charts() -> tuple[Chart, ...]:
+    """End-effector tracking per Cartesian axis and the motor voltages of eq. (17)."""
+    def s(name: str, scale: float = 1.0) -> Extract:
+        return lambda r: _series(r, name) * scale
+
+    def supply(sign: float) -> Extract:
+        return lambda r: np.full(len(r.t_s), sign * r.scenario.arm.supply_v)
+
+    def moved(name: str) -> Extract:  # displacement from the nominal posture [mm]
+        return lambda r: 1000.0 * (_series(r, name) - _series(r, name)[0])
+
+    def error(c: str) -> Extract:
+        return lambda r: 1000.0 * (_series(r, f"ee.{c}_des_m") - _series(r, f"ee.{c}_m"))
+
+    position = Chart("end-effector: desired (dashed) and actual, from nominal", "mm", (
+        *(Curve(c, moved(f"ee.{c}_m")) for c in "xyz"),
+        *(Curve(f"{c} desired", moved(f"ee.{c}_des_m"), dash=True, color=COLORS[i])
+          for i, c in enumerate("xyz"))))
+    tracking = (position, Chart("end-effector tracking error X_d - X", "mm",
+                                tuple(Curve(c, error(c)) for c in "xyz")))
+    volts = Chart("motor voltages, eq. (17)", "V",
+                  (*(Curve(f"V{j}", s(f"motor.{j}_v")) for j in range(1, 6)),
+                   Curve("+supply", supply(1.0), dash=True, color="#e8590c"),
+                   Curve("-supply", supply(-1.0), dash=True, color="#e8590c")))
+    return (*tracking, volts)
 
 
 def charts_by_tab() -> dict[str, tuple[Chart, ...]]:
     """Every chart of the dashboard, grouped by tab."""
-    return {"Pitch": _axis_charts("pitch"), "Roll": _axis_charts("roll"), "ZMP": zmp_charts()}
+    return {"Pitch": _axis_charts("pitch"), "Roll": _axis_charts("roll"), "ZMP": zmp_charts(),
+            "Arm": arm_charts()}
 
 
 class Plots:
@@ -102,7 +140,8 @@ class Plots:
     def _series_config(chart: Chart, with_reference: bool = False) -> tuple[dict, ...]:
         cfg: list[dict] = [{"label": "t [s]"}]
         for i, curve in enumerate(chart.curves):
-            cfg.append({"label": curve.label, "stroke": COLORS[i % len(COLORS)], "width": 1.5,
+            color = curve.color or COLORS[i % len(COLORS)]
+            cfg.append({"label": curve.label, "stroke": color, "width": 1.5,
                         **({"dash": (6, 4)} if curve.dash else {})})
         for b in chart.bounds:
             cfg.append({"label": f"edge {b:+g}", "stroke": "#e8590c", "width": 1.0,

@@ -65,7 +65,7 @@ class ClientSession:
         with gui.add_folder("Tuning"):
             self.controls = Controls(gui, scenario, self.request_run)
         self.plots = Plots(gui)
-        self.scene = RobotScene(client.scene)
+        self.scene = RobotScene(client)
         self.worker: LatestWins[ScenarioIn] = LatestWins(
             self._simulate, name=f"sim-{client.client_id}")
         self._playing = True
@@ -147,6 +147,8 @@ class ClientSession:
         self._redraw_result()
         if not self.worker.has_pending:
             note = f" · {self.notice}" if self.notice else ""
+            if run.arm.metrics.status != "ok":  # shown as such, not as a good result
+                note += f" · **⚠ arm {run.arm.metrics.status}**"
             self.status.content = f"**ready** · run `{rid}` · {elapsed_ms:.0f} ms{note}"
 
     def share_link(self) -> str:
@@ -172,6 +174,7 @@ class ClientSession:
                 self.client.camera.look_at = tuple(numbers[3:6])
                 self._t, self._playing = max(numbers[6], 0.0), False
                 self.play.label = "Play"
+                self.time.value = min(round(self._t, 2), self.time.max)
         self.controls.load(scenario)
         self.request_run()
         if version != self.service_model_version():
