@@ -29,6 +29,7 @@ from kdmr_core.scenario import ScenarioIn, resolve  # noqa: E402
 from server.service import TunerService  # noqa: E402
 
 PAUSE = "--pause" in sys.argv
+QUERY = next((a.split("=", 1)[1] for a in sys.argv if a.startswith("--query=")), "")
 
 
 def simulation_ms(n: int) -> list[float]:
@@ -87,13 +88,14 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--n", type=int, default=15)
     parser.add_argument("--pause", action="store_true", help="pause the playback first")
+    parser.add_argument("--query", default="", help="page URL query, e.g. ?fixedDpr=0.5")
     args = parser.parse_args()
     import tempfile
 
     with tempfile.TemporaryDirectory() as data:
         server = LiveServer(Path(data))
         try:
-            e2e = browser_ms(server.url + "/", args.n)
+            e2e = browser_ms(server.url + "/" + QUERY, args.n)
         finally:
             server.stop()
     sim = simulation_ms(args.n)

@@ -82,6 +82,10 @@ class RobotScene:
                  half_y_m: float = 0.25, cart_mass_kg: float = 93.05) -> None:
         scene = client.scene
         scene.set_up_direction("+z")
+        # no shadow maps: on a software-rendered browser they cost most of every frame
+        scene.configure_default_lights(cast_shadow=False)
+        scene.configure_environment_map(None)  # image-based lighting: same reason
+        scene.add_light_ambient("/ambient", intensity=1.2)
         self.world = scene.add_frame("/world", show_axes=False)
         scene.add_grid("/world/ground", width=200.0, height=200.0, plane="xy",
                        cell_size=0.25, section_size=1.0, infinite_grid=True)
