@@ -47,7 +47,9 @@ def simulation_ms(n: int) -> list[float]:
     return out
 
 
-#: In-page probe: the key press and the DOM update naming a new run, both timed by the page.
+#: In-page probe, timed by the page: key press -> DOM update naming the new run (charts,
+#: metrics and status arrive in one atomic window) -> the next frame drawn after it (the 3D
+#: scene; a second requestAnimationFrame callback runs once that frame is rendered).
 _PROBE = """([pattern, old]) => {
     window.__latency = null;
     const t = {};
@@ -56,15 +58,18 @@ _PROBE = """([pattern, old]) => {
     const obs = new MutationObserver(() => {
         const m = document.body.innerText.match(new RegExp(pattern));
         if (m && m[1] !== old && t.down !== undefined) {
-            window.__latency = performance.now() - t.down;
             obs.disconnect();
+            const dom = performance.now() - t.down;
+            requestAnimationFrame(() => requestAnimationFrame(() => {
+                window.__latency = [dom, performance.now() - t.down];
+            }));
         }
     });
     obs.observe(document.body, {subtree: true, childList: true, characterData: true});
 }"""
 
 
-def browser_ms(url: str, n: int) -> list[float]:
+def browser_ms(url: str, n: int) -> list[tuple[float, float]]:
     """One arrow-key step of a slider (one committed value) -> the page shows the new run."""
     out = []
     with browser_pages(1) as (page,):
@@ -78,7 +83,8 @@ def browser_ms(url: str, n: int) -> list[float]:
             page.evaluate(_PROBE, [READY.pattern, rid])
             thumb.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")  # one step per press
             page.wait_for_function("window.__latency !== null", timeout=60_000)
-            out.append(float(page.evaluate("window.__latency")))
+            dom, frame = page.evaluate("window.__latency")
+            out.append((float(dom), float(frame)))
             rid = ready_run(page, not_id=rid)
     return out
 
@@ -95,17 +101,21 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as data:
         server = LiveServer(Path(data))
         try:
-            e2e = browser_ms(server.url + "/" + QUERY, args.n)
+            samples = browser_ms(server.url + "/" + QUERY, args.n)
         finally:
             server.stop()
     sim = simulation_ms(args.n)
+    panels = [d for d, _ in samples]
+    e2e = [f for _, f in samples]
     e2e_med, sim_med = statistics.median(e2e), statistics.median(sim)
-    print(f"browser samples (ms): {', '.join(f'{x:.0f}' for x in e2e)}")
+    print(f"browser samples, panels / scene frame (ms): "
+          f"{', '.join(f'{d:.0f}/{f:.0f}' for d, f in samples)}")
     print(f"simulation_ms (baseline, service function alone): {sim_med:.1f}")
+    print(f"slider_to_panels_median_ms (charts, metrics, status): {statistics.median(panels):.1f}")
     print(f"slider_to_update_p90_ms: {sorted(e2e)[int(0.9 * (len(e2e) - 1))]:.1f}")
     print(f"web_overhead_ms: {e2e_med - sim_med:.1f}")
     print(f"ratio_vs_simulation: {e2e_med / sim_med:.1f}x")
-    print(f"slider_to_update_median_ms: {e2e_med:.1f} (goal <= 100)")
+    print(f"slider_to_update_median_ms (panels and scene frame): {e2e_med:.1f} (goal <= 100)")
 
 
 if __name__ == "__main__":

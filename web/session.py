@@ -143,13 +143,20 @@ class ClientSession:
         with self._lock:
             self.shown = Shown(rid, run)
             self.runs_done += 1
-        self.scene.set_run(Frames.from_run(run))
-        self._redraw_result()
+        status = None
         if not self.worker.has_pending:
             note = f" · {self.notice}" if self.notice else ""
             if run.arm.metrics.status != "ok":  # shown as such, not as a good result
                 note += f" · **⚠ arm {run.arm.metrics.status}**"
-            self.status.content = f"**ready** · run `{rid}` · {elapsed_ms:.0f} ms{note}"
+            status = f"**ready** · run `{rid}` · {elapsed_ms:.0f} ms{note}"
+        frames = Frames.from_run(run)
+        # one atomic window: charts, metrics, status and the scene arrive together, so the
+        # browser updates the panels before it spends a frame on the 3D view
+        with self.client.atomic():
+            self.scene.set_run(frames)
+            self._redraw_result()
+            if status is not None:
+                self.status.content = status
 
     def share_link(self) -> str:
         """Store the run on screen; its link, with this client's camera and playback time."""
