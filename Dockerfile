@@ -23,7 +23,12 @@ COPY --from=build /opt/kdmr /opt/kdmr
 ENV PATH=/opt/kdmr/bin:$PATH \
     OPENBLAS_NUM_THREADS=1 \
     OMP_NUM_THREADS=1 \
+    NUMBA_CACHE_DIR=/opt/kdmr/numba-cache \
     KDMR_DATA_DIR=/data
+# compile the numba kernels now, so a container's first request does not pay ~20 s of JIT;
+# the cache must stay writable by the user that runs the server, or numba ignores it
+RUN kdmr warm-up \
+ && chown -R 10001:10001 /opt/kdmr/numba-cache
 USER 10001:10001
 VOLUME ["/data"]
 EXPOSE 8000

@@ -127,6 +127,22 @@ def metrics_table(metrics: dict[str, dict[str, Any]]) -> str:
                      for r in rows)
 
 
+def arm_lines(arm: dict[str, Any]) -> str:
+    """The arm's metrics as a few aligned lines."""
+    err = " / ".join(f"{1000 * arm[f'ee_error_peak_{c}_m']:.2f}" for c in "xyz")
+    rows = [
+        ("arm status", str(arm["status"])),
+        ("EE error x / y / z [mm]", err),
+        ("whole-system ZMP x / y [-]",
+         f"{arm['zmp_peak_x_norm']:.3f} / {arm['zmp_peak_y_norm']:.3f}"),
+        ("whole-system tip-over", "yes" if arm["tipover"] else "no"),
+        ("peak voltage [V]", f"{arm['voltage_peak_v']:.1f} of {arm['supply_v']:g}"
+                             + (" (exceeded)" if arm["voltage_limit_exceeded"] else "")),
+    ]
+    width = max(len(label) for label, _ in rows)
+    return "\n".join(f"{label.ljust(width)}  {value}" for label, value in rows)
+
+
 def _run(args: argparse.Namespace) -> None:
     settings = settings_from_args(args)
     _use_numba_cache(settings.data_dir)
@@ -159,6 +175,8 @@ def _run(args: argparse.Namespace) -> None:
     finally:
         store.close()
     print(metrics_table(stored.metrics))
+    if "arm" in stored.metrics:
+        print("\n" + arm_lines(stored.metrics["arm"]))
     print(f"\nrun {stored.id}  {service.share_url(stored.id)}"
           + (f"\nwrote {args.output}" if args.output else ""))
 
@@ -187,6 +205,23 @@ def _lqr(args: argparse.Namespace) -> None:
     print(f"K =\n{fmt(body['K'])}")
     print(f"closed-loop poles: {pairs(body['closed_loop_poles'])}")
     print(f"zeros of v/f:      {pairs(body['zeros'])}")
+
+
+def _urdf(_: argparse.Namespace) -> None:
+    from server.service import TunerService
+
+    sys.stdout.write(TunerService.robot_urdf())  # the same text GET /api/v1/robot.urdf serves
+
+
+def _warm_up(args: argparse.Namespace) -> None:
+    settings = settings_from_args(args)
+    _use_numba_cache(settings.data_dir)
+    from server.service import TunerService
+
+    start = time.monotonic()
+    TunerService(None, "").warm_up()
+    print(f"kernels ready in {time.monotonic() - start:.1f} s "
+          f"(numba cache: {os.environ.get('NUMBA_CACHE_DIR') or 'beside the sources'})")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -231,6 +266,15 @@ def build_parser() -> argparse.ArgumentParser:
     lqr.add_argument("--preset", default=None, help="take Q, R from this preset")
     lqr.add_argument("--json", action="store_true", help="print the REST body")
     lqr.set_defaults(func=_lqr)
+
+    urdf = sub.add_parser("urdf", help="print the URDF of KDMR-1 (kdmr urdf > kdmr1.urdf)")
+    urdf.set_defaults(func=_urdf)
+
+    warm = sub.add_parser("warm-up", help="compile (or load) the numba kernels and calibrate, "
+                                          "e.g. while building an image")
+    warm.add_argument("--data-dir", type=Path, default=None,
+                      help="fallback numba cache under DATA_DIR when the install is read-only")
+    warm.set_defaults(func=_warm_up)
     return parser
 
 

@@ -78,3 +78,24 @@ def test_data_dir_from_the_environment(tmp_path: Path, live_server: LiveServer) 
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "envdir" / "runs.sqlite3").exists()
     assert "https://k.example/r/" in done.stdout
+
+
+def test_urdf_command_prints_what_the_api_serves(tmp_path: Path, api: httpx.Client) -> None:
+    done = kdmr("urdf", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == api.get("/api/v1/robot.urdf").text
+    assert done.stdout.startswith("<?xml") and "<robot" in done.stdout
+
+
+def test_run_prints_the_arm_too(tmp_path: Path) -> None:
+    (tmp_path / "s.yaml").write_text("duration_s: 2\n")
+    done = kdmr("run", "s.yaml", "--data-dir", "d", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "EE error x / y / z [mm]" in done.stdout and "arm status" in done.stdout
+
+
+def test_warm_up_fills_the_numba_cache_it_is_given(tmp_path: Path) -> None:
+    cache = tmp_path / "cache"
+    done = kdmr("warm-up", cwd=tmp_path, env={"NUMBA_CACHE_DIR": str(cache)})
+    assert done.returncode == 0, done.stderr
+    assert any(p.suffix == ".nbi" for p in cache.rglob("*"))  # numba's cache index files

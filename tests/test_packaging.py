@@ -8,6 +8,7 @@ from another folder, then the HEALTHCHECK command itself.
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -46,6 +47,26 @@ def copied_paths() -> list[str]:
     return out
 
 
+def final_stage_env() -> dict[str, str]:
+    """The ENV of the final stage (``KEY=value`` pairs, continued lines joined)."""
+    final = DOCKERFILE.split("FROM ")[-1].replace("\\\n", " ")
+    env: dict[str, str] = {}
+    for line in final.splitlines():
+        if line.startswith("ENV "):
+            env.update(pair.split("=", 1) for pair in line[4:].split())
+    return env
+
+
+def final_stage_kdmr_runs() -> list[list[str]]:
+    """The ``kdmr ...`` commands the final stage RUNs (each ``&&`` part)."""
+    final = DOCKERFILE.split("FROM ")[-1].replace("\\\n", " ")
+    out = []
+    for line in final.splitlines():
+        if line.startswith("RUN "):
+            out += [part.split() for part in line[4:].split("&&") if part.split()[:1] == ["kdmr"]]
+    return out
+
+
 def healthcheck_argv() -> list[str]:
     """The HEALTHCHECK's exec-form command."""
     match = re.search(r"CMD (\[.*\])\s*$", DOCKERFILE.split("HEALTHCHECK")[1].split("\nCMD")[0],
@@ -68,11 +89,21 @@ def test_image_steps_install_and_pass_the_healthcheck(tmp_path: Path) -> None:
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet"]
     subprocess.run([*pip, "."], cwd=src, check=True)
+    # the final stage's environment, with its paths moved under tmp_path
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}
+    docker_env = final_stage_env()
+    assert "NUMBA_CACHE_DIR" in docker_env and docker_env["OPENBLAS_NUM_THREADS"] == "1"
+    runs = final_stage_kdmr_runs()
+    assert runs == [["kdmr", "warm-up"]]
+    for argv in runs:
+        subprocess.run([str(venv / "bin" / argv[0]), *argv[1:]], cwd=tmp_path, env=env,
+                       check=True)
+    assert any(p.suffix == ".nbi" for p in (tmp_path / "numba-cache").rglob("*"))
     port = free_port()
     data = tmp_path / "data"
     server = subprocess.Popen(
         [str(venv / "bin" / "kdmr"), "serve", "--host", "127.0.0.1", "--port", str(port),
-         "--data-dir", str(data), "--log-level", "warning"], cwd=tmp_path)
+         "--data-dir", str(data), "--log-level", "warning"], cwd=tmp_path, env=env)
     try:
         check = [str(venv / "bin" / a) if a == "python" else a for a in healthcheck_argv()]
         check = [a.replace("127.0.0.1:8000", f"127.0.0.1:{port}") for a in check]
