@@ -96,5 +96,5 @@ def metrics_html(run: RunResult, reference: RunResult | None = None) -> str:
         + ('<th style="text-align:right;color:#adb5bd;padding:1px 3px">ref</th>'
            if reference is not None else "")
         for a in axes)
-    return ('<table style="font-size:0.8em;border-collapse:collapse;width:100%">'
+    return ('<table style="font-size:0.75em;border-collapse:collapse;width:96%">'
             f'<tr><th></th>{head}</tr>{"".join(rows)}</table>')
