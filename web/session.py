@@ -150,13 +150,16 @@ class ClientSession:
                 note += f" · **⚠ arm {run.arm.metrics.status}**"
             status = f"**ready** · run `{rid}` · {elapsed_ms:.0f} ms{note}"
         frames = Frames.from_run(run)
-        # one atomic window: charts, metrics, status and the scene arrive together, so the
-        # browser updates the panels before it spends a frame on the 3D view
+        # panels first, in one window and flushed: the browser commits charts, metrics and
+        # status before it processes the scene's updates and spends a frame on the 3D view
         with self.client.atomic():
-            self.scene.set_run(frames)
-            self._redraw_result()
+            self._redraw_panels()
             if status is not None:
                 self.status.content = status
+        self.client.flush()
+        with self.client.atomic():
+            self.scene.set_run(frames)
+            self._draw_frame()
 
     def share_link(self) -> str:
         """Store the run on screen; its link, with this client's camera and playback time."""
@@ -193,7 +196,8 @@ class ClientSession:
         """Model version of the running service."""
         return str(getattr(self.service, "model_version", ""))
 
-    def _redraw_result(self) -> None:
+    def _redraw_panels(self) -> None:
+        """Charts and metrics of the run on screen (and of the pinned reference)."""
         shown = self.shown
         if shown is None:
             return
@@ -201,6 +205,9 @@ class ClientSession:
             self.plots.show(shown.run, self.reference)
             self.metrics.content = metrics_html(shown.run, self.reference)
             self.time.max = float(shown.run.t_s[-1])
+
+    def _redraw_result(self) -> None:
+        self._redraw_panels()
         self._draw_frame()
 
     # -- playback --------------------------------------------------------------------------
