@@ -105,7 +105,7 @@ def _uncontrollable_unstable(A: np.ndarray, B: np.ndarray) -> list[complex]:
     when it is not.
     """
     n = A.shape[0]
-    bad = []
+    bad: list[complex] = []
     # scipy's matrix_balance(A, permute=False) through LAPACK directly (30x less overhead)
     A, _, _, scale, _ = dgebal(np.asarray(A, dtype=float), scale=1, permute=0)
     B = B / scale[:, None]

@@ -27,6 +27,6 @@ async def healthz(service: ServiceDep) -> Health:
     """
     load = service.admission.load()
     return Health(status="ok", version=_version(), model_version=MODEL_VERSION,
-                  store="read-only" if service.store.read_only else "read-write",
+                  store="read-only" if service.runs.read_only else "read-write",
                   runs_running=load.running, runs_queued=load.queued,
                   max_running=load.max_running, max_queued=load.max_queued)
