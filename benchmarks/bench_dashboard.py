@@ -29,6 +29,7 @@ from kdmr_core.scenario import ScenarioIn, resolve  # noqa: E402
 from server.service import TunerService  # noqa: E402
 
 PAUSE = "--pause" in sys.argv
+IDLE_S = next((float(a.split("=", 1)[1]) for a in sys.argv if a.startswith("--idle=")), 0.0)
 QUERY = next((a.split("=", 1)[1] for a in sys.argv if a.startswith("--query=")), "")
 
 
@@ -80,6 +81,8 @@ def browser_ms(url: str, n: int) -> list[tuple[float, float]]:
         thumb = slider_thumb(page, "log10 R f", 0)
         thumb.focus()
         for i in range(n):
+            if IDLE_S:  # let the previous update's render tail (viser's settle frames) end
+                time.sleep(IDLE_S)
             page.evaluate(_PROBE, [READY.pattern, rid])
             thumb.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")  # one step per press
             page.wait_for_function("window.__latency !== null", timeout=60_000)
@@ -95,6 +98,9 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=15)
     parser.add_argument("--pause", action="store_true", help="pause the playback first")
     parser.add_argument("--query", default="", help="page URL query, e.g. ?fixedDpr=0.5")
+    parser.add_argument("--idle", type=float, default=0.0,
+                        help="seconds to wait before each step (a release after a pause, "
+                             "not a drag: the previous update's frames have ended)")
     args = parser.parse_args()
     import tempfile
 
