@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import re
 import shutil
 import sqlite3
 import subprocess
@@ -21,6 +22,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
+from unusable_stores import UNUSABLE
 
 from server.schemas import ErrorOut, Health
 from server.store import FILENAME, RunStore
@@ -181,29 +183,7 @@ def test_full_disk_is_a_clear_503_and_reads_keep_working(tmp_path: Path) -> None
         server.stop()
 
 
-def _garbage(path: Path) -> None:
-    path.write_bytes(b"\x00\x01 not a database" * 400)
-
-
-def _other_program(path: Path) -> None:
-    db = sqlite3.connect(path)
-    db.execute("CREATE TABLE invoices (n INTEGER)")
-    db.commit()
-    db.close()
-
-
-def _damaged(path: Path) -> None:
-    store = RunStore(path)
-    store.save("r1", "1", {"preset": None}, {}, {}, {"t_s": np.arange(50_000.0)})
-    store.close()
-    data = bytearray(path.read_bytes())
-    data[4096 * 2:4096 * 4] = b"\xa5" * 8192  # inside the table's pages
-    path.write_bytes(bytes(data))
-
-
-@pytest.mark.parametrize("make,words", [(_garbage, "not a SQLite database"),
-                                        (_other_program, "another program"),
-                                        (_damaged, "corrupt")])
+@pytest.mark.parametrize("make,words", UNUSABLE)
 def test_unusable_store_stops_start_up_and_is_never_written(tmp_path: Path, make,
                                                             words: str) -> None:
     path = tmp_path / FILENAME
@@ -213,7 +193,7 @@ def test_unusable_store_stops_start_up_and_is_never_written(tmp_path: Path, make
     done = subprocess.run([str(exe), "serve", "--port", "0", "--data-dir", str(tmp_path)],
                           capture_output=True, text=True, timeout=60)
     assert done.returncode != 0
-    assert str(path) in done.stderr and words in done.stderr, done.stderr
+    assert str(path) in done.stderr and re.search(words, done.stderr), done.stderr
     assert "Traceback" not in done.stderr
     assert hashlib.sha256(path.read_bytes()).hexdigest() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == [FILENAME]

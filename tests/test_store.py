@@ -16,6 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+from unusable_stores import UNUSABLE
 
 from server.store import (
     APPLICATION_ID,
@@ -157,59 +158,7 @@ def test_new_store_is_wal_full_sync_and_versioned(tmp_path: Path) -> None:
     reopened.close()
 
 
-def _garbage(path: Path) -> None:
-    path.write_bytes(b"not a database, but someone's notes\n" * 50)
-
-
-def _other_program(path: Path) -> None:
-    db = sqlite3.connect(path)
-    db.execute("CREATE TABLE invoices (n INTEGER)")
-    db.commit()
-    db.close()
-
-
-def _other_application_id(path: Path) -> None:
-    db = sqlite3.connect(path)
-    db.execute("PRAGMA application_id = 1234")
-    db.commit()
-    db.close()
-
-
-def _newer_schema(path: Path) -> None:
-    RunStore(path).close()
-    db = sqlite3.connect(path)
-    db.execute("PRAGMA user_version = 99")
-    db.commit()
-    db.close()
-
-
-def _damaged_table(path: Path) -> None:
-    store = RunStore(path)
-    for i in range(3):
-        store.save(**synthetic(0, i))
-    store.close()  # checkpoints the WAL into the file
-    db = sqlite3.connect(path)
-    page_size = db.execute("PRAGMA page_size").fetchone()[0]
-    root = db.execute("SELECT rootpage FROM sqlite_master WHERE name = 'runs'").fetchone()[0]
-    db.close()
-    with path.open("r+b") as f:
-        f.seek((root - 1) * page_size)
-        f.write(b"\xa5" * page_size)
-
-
-def _truncated(path: Path) -> None:
-    _other_application_id(path)
-    path.write_bytes(path.read_bytes()[:60])
-
-
-@pytest.mark.parametrize("make,message", [
-    (_garbage, "not a SQLite database"),
-    (_other_program, "another program"),
-    (_other_application_id, "another program"),
-    (_newer_schema, "newer"),
-    (_damaged_table, "corrupt|malformed"),
-    (_truncated, "not a SQLite database"),
-])
+@pytest.mark.parametrize("make,message", UNUSABLE)
 def test_unusable_file_is_refused_and_left_untouched(tmp_path: Path, make, message: str) -> None:
     path = tmp_path / "runs.sqlite3"
     make(path)

@@ -39,10 +39,7 @@ class ClientSession:
         self.service = service
         self.shown: Shown | None = None
         self.reference: RunResult | None = None
-        self.last_error: str | None = None
         self.notice = ""
-        self.runs_done = 0
-        self._lock = threading.Lock()
         gui = client.gui
         gui.configure_theme(control_width="medium", show_share_button=False,
                             brand_color=(47, 84, 150))
@@ -134,15 +131,11 @@ class ClientSession:
         try:
             rid, run = self.service.run(request)
         except (KdmrError, ValueError) as exc:  # ParameterError and pydantic errors alike
-            self.last_error = str(exc)
             kept = " — showing the last good result" if self.shown else ""
-            self.status.content = f"**⚠ {self.last_error}**{kept}"
+            self.status.content = f"**⚠ {exc}**{kept}"
             return
         elapsed_ms = 1000 * (time.perf_counter() - start)
-        self.last_error = None
-        with self._lock:
-            self.shown = Shown(rid, run)
-            self.runs_done += 1
+        self.shown = Shown(rid, run)  # one reference swap: the playback thread reads it
         status = None
         if not self.worker.has_pending:
             note = f" · {self.notice}" if self.notice else ""
