@@ -83,7 +83,10 @@ def _serve(args: argparse.Namespace) -> None:
     # simulations hold the GIL in short numpy steps; handing it over every 1 ms instead of
     # 5 ms halves /healthz's latency under load at no cost in throughput (bench_load.py)
     sys.setswitchinterval(0.001)
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level)
+    # the only websocket is the dashboard's relay, whose frames viser already compressed
+    # (zstd) or that are raw float buffers: deflating them again costs the GIL for nothing
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level,
+                ws_per_message_deflate=False)
 
 
 @contextmanager

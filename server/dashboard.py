@@ -25,10 +25,45 @@ _NUMBER = r"-?[0-9]+(\.[0-9]+)?(e-?[0-9]+)?"
 VIEW_PATTERN = rf"^{_NUMBER}(,{_NUMBER}){{6}}$"
 
 
+#: Device pixel ratio of the 3D view when the browser renders WebGL in software.
+SOFTWARE_GL_DPR = 0.5
+
+#: First script of every dashboard page. Without a GPU (SwiftShader, llvmpipe) each 3D frame
+#: blocks the page's main thread for its whole software render and read-back (~65 ms for a
+#: 600 x 900 canvas with 4x MSAA on this 2-core machine, ~35 ms at half resolution without
+#: MSAA), and the charts wait behind it. There, the view renders at ``SOFTWARE_GL_DPR``
+#: without MSAA, through viser's own ``fixedDpr`` URL option (read once when its client
+#: starts) and the WebGL context attributes. A ``fixedDpr`` already in the URL is the user's
+#: choice and wins. The renderer kind goes to the server through localStorage (viser's
+#: ``viser-user:`` namespace), like a share page's run id.
+RENDER_PROFILE_JS = """(() => {
+  let renderer = "";
+  try {
+    const gl = document.createElement("canvas").getContext("webgl2");
+    const info = gl && gl.getExtension("WEBGL_debug_renderer_info");
+    renderer = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
+    const lose = gl && gl.getExtension("WEBGL_lose_context");
+    if (lose) lose.loseContext();
+  } catch (e) { renderer = ""; }
+  const software = /swiftshader|llvmpipe|softpipe|software/i.test(renderer);
+  localStorage.setItem("viser-user:render", software ? "software" : "gpu");
+  const url = new URL(window.location.href);
+  if (!software || url.searchParams.has("fixedDpr")) return;
+  url.searchParams.set("fixedDpr", "%DPR%");
+  window.history.replaceState(window.history.state, "", url);
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  HTMLCanvasElement.prototype.getContext = function (kind, attrs) {
+    if (kind === "webgl2" || kind === "webgl") attrs = Object.assign({}, attrs, {antialias: false});
+    return getContext.call(this, kind, attrs);
+  };
+})();""".replace("%DPR%", str(SOFTWARE_GL_DPR))
+
+
 @cache
 def client_html() -> str:
-    """The built client page of viser."""
-    return (files("viser") / "client" / "build" / "index.html").read_text(encoding="utf-8")
+    """The built client page of viser, with :data:`RENDER_PROFILE_JS` as its first script."""
+    page = (files("viser") / "client" / "build" / "index.html").read_text(encoding="utf-8")
+    return page.replace("<head>", f"<head><script>{RENDER_PROFILE_JS}</script>", 1)
 
 
 def page_for_run(rid: str, view: str | None = None) -> str:

@@ -74,3 +74,13 @@ def metric(page: Page, row: str, column: int = 0) -> str:
     """Text of a metrics-table cell: ``row`` label, ``column`` 0 = pitch, 1 = roll."""
     cells = page.locator("tr", has=page.get_by_text(row, exact=True)).first.locator("td")
     return cells.nth(1 + column).inner_text()
+
+
+def view_canvas(page: Page) -> dict:
+    """The 3D view's canvas: CSS and drawing-buffer widths, MSAA, renderer kind, page URL."""
+    return page.evaluate("""() => {
+        const c = document.querySelector("canvas[data-engine^='three.js']");
+        const attrs = c.getContext("webgl2").getContextAttributes();
+        return {cssWidth: c.clientWidth, width: c.width, antialias: attrs.antialias,
+                render: localStorage.getItem("viser-user:render"), url: location.href};
+    }""")

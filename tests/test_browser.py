@@ -13,6 +13,7 @@ from browser import (
     set_slider,
     slider_input,
     slider_input_by_label,
+    view_canvas,
 )
 from conftest import LiveServer
 
@@ -36,6 +37,23 @@ def test_change_a_gain_and_see_the_metric_change(live_server: LiveServer,
         page.wait_for_function("t => document.body.innerText.includes(t)", arg=expected)
         assert metric(page, "peak |a| [g]") == expected
         page.screenshot(path=str(SHOTS / "dashboard.png"))
+
+
+def test_software_webgl_renders_the_view_at_half_resolution_unless_the_url_says(
+        live_server: LiveServer) -> None:
+    with browser_pages(1) as (page,):
+        page.goto(live_server.url + "/")
+        ready_run(page)
+        view = view_canvas(page)  # this machine has no GPU: SwiftShader
+        assert view["render"] == "software"
+        assert "fixedDpr=0.5" in view["url"]
+        assert view["width"] == round(0.5 * view["cssWidth"])
+        assert view["antialias"] is False
+        page.goto(live_server.url + "/?fixedDpr=1")  # the user's choice wins
+        ready_run(page)
+        view = view_canvas(page)
+        assert view["width"] == view["cssWidth"]
+        assert view["antialias"] is True
 
 
 def test_share_link_opens_the_same_run_with_its_gains_in_another_browser(

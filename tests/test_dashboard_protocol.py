@@ -10,6 +10,8 @@ import pytest
 from conftest import LiveServer
 from viser_protocol import ViserTestClient
 
+from web.session import PLAYBACK_QUIET_S
+
 pytestmark = pytest.mark.server
 
 READY = re.compile(r"\*\*ready\*\* · run `([a-z2-7]{16})`")
@@ -44,6 +46,22 @@ def test_slider_reruns_the_shared_service_and_updates_plots_and_scene(
     html = dash.html()
     assert f"{body['metrics']['pitch']['peak_accel_g']:.3f}" in html
     assert f"{body['metrics']['pitch']['undershoot_mps']:.3f}" in html
+
+
+def test_playback_holds_while_a_run_is_pending_and_just_after_its_result(
+        dash: ViserTestClient) -> None:
+    """The browser's next frames go to the new result, not to queued animation frames."""
+    clock = dash.find("t [s]")
+    dash.pump(0.5)
+    assert len(dash.value_arrivals.get(clock, [])) >= 5  # it plays: ~30 frames a second
+    first = ready_id(dash)
+    dash.set_value(dash.find("log10 R f", 0), -3.0)
+    dash.wait_for(lambda: ready_id(dash) not in (None, first))
+    shown = next(t for t, text in dash.text_arrivals if f"run `{ready_id(dash)}`" in text)
+    dash.pump(1.0)
+    after = [t - shown for t in dash.value_arrivals[clock] if t > shown]
+    assert after, "the playback resumes"
+    assert min(after) > 0.8 * PLAYBACK_QUIET_S  # held for (most of) the quiet time
 
 
 def test_clients_have_their_own_sliders(live_server: LiveServer) -> None:

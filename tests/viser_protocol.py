@@ -28,6 +28,8 @@ class ViserTestClient:
         self.gui: dict[str, dict[str, Any]] = {}  # uuid -> {"type", "label", "props", ...}
         self.scene_updates = 0
         self.uplot_updates = 0
+        self.value_arrivals: dict[str, list[float]] = {}  # uuid -> monotonic arrival times
+        self.text_arrivals: list[tuple[float, str]] = []  # (arrival, new text of an element)
         self._zstd = zstandard.ZstdDecompressor()
         camera = _messages.ViewerCameraMessage(
             wxyz=(1.0, 0.0, 0.0, 0.0), position=(-2.0, -2.0, 1.0), fov=1.0, near=0.01,
@@ -55,8 +57,11 @@ class ViserTestClient:
             for key, value in msg["updates"].items():
                 if key == "value":
                     entry["value"] = value
+                    self.value_arrivals.setdefault(msg["uuid"], []).append(time.monotonic())
                 else:
                     entry["props"][key] = value
+                    if isinstance(value, str):
+                        self.text_arrivals.append((time.monotonic(), value))
                 if key == "data":
                     self.uplot_updates += 1
         elif kind == "SceneNodeUpdateMessage":

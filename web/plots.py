@@ -175,7 +175,9 @@ class Plots:
             if reference is not None:  # reference series follow the bounds in the config
                 data.extend(np.interp(t[idx], reference.t_s, c.extract(reference))
                             for c in chart.curves)
-            payload = tuple(np.asarray(d, dtype=np.float64) for d in data)
+            # float32: 7 significant digits are more than a 450 px chart shows, at half the
+            # bytes to send, hand over and copy into uPlot
+            payload = tuple(np.asarray(d, dtype=np.float32) for d in data)
             if toggle:  # series and data must change together: their counts must agree
                 handle.series = self._series_config(chart, self._with_reference)
             handle.data = payload

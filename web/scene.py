@@ -28,6 +28,10 @@ from kdmr_core.run import RunResult
 from kdmr_core.urdf import BODY_CENTRE_M, BODY_SIZE_M, PIVOT_HEIGHT_M, robot_urdf
 
 TRAIL_SAMPLES = 60
+#: Segments of the drawn base path. Fat-line segments are what a software-rendered browser
+#: pays most for (400 of them cost ~18 ms a frame there, more than the rest of the scene);
+#: the path is smooth, and 60 chords of a 6 s run are 0.1 s apart.
+PATH_SEGMENTS = 60
 GREEN, AMBER, RED = (46, 160, 67), (245, 159, 0), (224, 49, 49)
 
 
@@ -124,7 +128,9 @@ class RobotScene:
     def set_run(self, frames: Frames) -> None:
         """Use a new run's frames; redraw its path."""
         self.frames = frames
-        xy = frames.base_xy_m[:: max(1, len(frames.t_s) // 400)]
+        n = len(frames.t_s)
+        idx = np.unique(np.linspace(0, n - 1, min(n, PATH_SEGMENTS + 1)).round().astype(int))
+        xy = frames.base_xy_m[idx]
         pts = np.column_stack([xy, np.full(len(xy), 0.002)])
         self.path.points = np.stack([pts[:-1], pts[1:]], axis=1) if len(pts) > 1 else \
             np.zeros((1, 2, 3))

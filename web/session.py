@@ -20,6 +20,12 @@ from web.scene import Frames, RobotScene
 from web.worker import LatestWins
 
 FRAME_S = 1 / 30  # playback frame period
+PANELS_FIRST_S = 0.005  # lead of the panels' window over the scene's
+#: The playback holds while a run is pending and this long after a new result went out, so
+#: the browser spends its next frames on the new curves and scene, not on animation frames
+#: queued ahead of them (without a GPU a 3D frame blocks the page for ~35 ms). While a
+#: slider is dragged the robot therefore stands at the current instant of each new run.
+PLAYBACK_QUIET_S = 0.15
 
 
 @dataclass
@@ -67,6 +73,7 @@ class ClientSession:
             self._simulate, name=f"sim-{client.client_id}")
         self._playing = True
         self._t = 0.0
+        self._quiet_until = 0.0  # time.monotonic() before which the playback holds
         self._stop = threading.Event()
         self._wire()
         self._player = threading.Thread(target=self._playback, daemon=True,
@@ -127,6 +134,12 @@ class ClientSession:
         self.worker.submit(self.controls.request())
 
     def _simulate(self, request: ScenarioIn) -> None:
+        try:
+            self._show_run(request)
+        finally:
+            self._quiet_until = time.monotonic() + PLAYBACK_QUIET_S
+
+    def _show_run(self, request: ScenarioIn) -> None:
         start = time.perf_counter()
         try:
             rid, run = self.service.run(request)
@@ -143,13 +156,17 @@ class ClientSession:
                 note += f" · **⚠ arm {run.arm.metrics.status}**"
             status = f"**ready** · run `{rid}` · {elapsed_ms:.0f} ms{note}"
         frames = Frames.from_run(run)
-        # panels first, in one window and flushed: the browser commits charts, metrics and
-        # status before it processes the scene's updates and spends a frame on the 3D view
+        # Panels first, in a window of their own: viser's client applies a batch of GUI-only
+        # messages at once, but holds a batch with scene messages for its next 3D frame,
+        # which without a GPU blocks the page for tens of ms. The pause lets viser's sender
+        # take the flushed window before the scene's atomic block starts (a block in
+        # progress holds every message back, and the two windows would go out as one).
         with self.client.atomic():
             self._redraw_panels()
             if status is not None:
                 self.status.content = status
         self.client.flush()
+        time.sleep(PANELS_FIRST_S)
         with self.client.atomic():
             self.scene.set_run(frames)
             self._draw_frame()
@@ -213,11 +230,15 @@ class ClientSession:
         with self.client.atomic():
             self.scene.show(k)
 
+    def _quiet(self) -> bool:
+        """True while a run is pending or its result has only just gone out."""
+        return not self.worker.idle or time.monotonic() < self._quiet_until
+
     def _playback(self) -> None:
         speeds = {"0.25x": 0.25, "0.5x": 0.5, "1x": 1.0, "2x": 2.0}
         while not self._stop.wait(FRAME_S):
             frames = self.scene.frames
-            if not self._playing or frames is None:
+            if not self._playing or frames is None or self._quiet():
                 continue
             end = float(frames.t_s[-1])
             self._t += FRAME_S * speeds.get(self.speed.value, 1.0)
