@@ -52,13 +52,12 @@ def test_playback_holds_while_a_run_is_pending_and_just_after_its_result(
         dash: ViserTestClient) -> None:
     """The browser's next frames go to the new result, not to queued animation frames."""
     clock = dash.find("t [s]")
-    dash.pump(0.5)
-    assert len(dash.value_arrivals.get(clock, [])) >= 5  # it plays: ~30 frames a second
+    dash.wait_for(lambda: len(dash.value_arrivals.get(clock, [])) >= 5, timeout_s=10)  # plays
     first = ready_id(dash)
     dash.set_value(dash.find("log10 R f", 0), -3.0)
     dash.wait_for(lambda: ready_id(dash) not in (None, first))
     shown = next(t for t, text in dash.text_arrivals if f"run `{ready_id(dash)}`" in text)
-    dash.pump(1.0)
+    dash.pump(PLAYBACK_QUIET_S + 1.0)
     after = [t - shown for t in dash.value_arrivals[clock] if t > shown]
     assert after, "the playback resumes"
     assert min(after) > 0.8 * PLAYBACK_QUIET_S  # held for (most of) the quiet time

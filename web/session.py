@@ -21,11 +21,12 @@ from web.worker import LatestWins
 
 FRAME_S = 1 / 30  # playback frame period
 PANELS_FIRST_S = 0.005  # lead of the panels' window over the scene's
-#: The playback holds while a run is pending and this long after a new result went out, so
-#: the browser spends its next frames on the new curves and scene, not on animation frames
-#: queued ahead of them (without a GPU a 3D frame blocks the page for ~35 ms). While a
-#: slider is dragged the robot therefore stands at the current instant of each new run.
-PLAYBACK_QUIET_S = 0.15
+#: The playback holds while a run is pending and for this long after a new result went out:
+#: while the user tunes, the robot stands at the current instant of each new run, and the
+#: browser spends its frames on the new curves and scene rather than on animation frames
+#: queued ahead of them (without a GPU every 3D frame blocks the page for ~30 ms, and viser
+#: keeps rendering for 250 ms after any scene change). It plays on once tuning pauses.
+PLAYBACK_QUIET_S = 1.0
 
 
 @dataclass
