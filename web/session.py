@@ -20,7 +20,7 @@ from web.scene import Frames, RobotScene
 from web.worker import LatestWins
 
 FRAME_S = 1 / 30  # playback frame period
-PANELS_FIRST_S = 0.005  # lead of the panels' window over the scene's
+PANELS_FIRST_S = 0.002  # lead of the panels' window over the scene's
 #: The playback holds while a run is pending and for this long after a new result went out:
 #: while the user tunes, the robot stands at the current instant of each new run, and the
 #: browser spends its frames on the new curves and scene rather than on animation frames
