@@ -135,12 +135,14 @@ class ClientSession:
         self.worker.submit(self.controls.request())
 
     def _simulate(self, request: ScenarioIn) -> None:
+        """Run and show ``request`` (worker thread); the playback then holds a while."""
         try:
             self._show_run(request)
         finally:
             self._quiet_until = time.monotonic() + PLAYBACK_QUIET_S
 
     def _show_run(self, request: ScenarioIn) -> None:
+        """Re-run the shared service; send panels, then scene (or keep the last good run)."""
         start = time.perf_counter()
         try:
             rid, run = self.service.run(request)
