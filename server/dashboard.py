@@ -59,11 +59,24 @@ RENDER_PROFILE_JS = """(() => {
 })();""".replace("%DPR%", str(SOFTWARE_GL_DPR))
 
 
+#: viser's client moves the camera on arrow keys (and WASD/QE) from a ``document`` listener
+#: that skips only text inputs, so adjusting a focused slider with the arrow keys also
+#: swung the 3D view. This listener, registered before viser's, keeps key presses on a
+#: slider to the slider (React has handled them by the time they bubble to ``document``).
+SLIDER_KEYS_JS = """document.addEventListener("keydown", (event) => {
+  const target = event.target;
+  if (target instanceof Element && target.closest("[role='slider']")) {
+    event.stopImmediatePropagation();
+  }
+});"""
+
+
 @cache
 def client_html() -> str:
-    """The built client page of viser, with :data:`RENDER_PROFILE_JS` as its first script."""
+    """The built client page of viser, with our first scripts (render profile, slider keys)."""
     page = (files("viser") / "client" / "build" / "index.html").read_text(encoding="utf-8")
-    return page.replace("<head>", f"<head><script>{RENDER_PROFILE_JS}</script>", 1)
+    return page.replace("<head>", f"<head><script>{RENDER_PROFILE_JS}\n{SLIDER_KEYS_JS}</script>",
+                        1)
 
 
 def page_for_run(rid: str, view: str | None = None) -> str:

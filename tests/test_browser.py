@@ -13,9 +13,11 @@ from browser import (
     set_slider,
     slider_input,
     slider_input_by_label,
+    slider_thumb,
     view_canvas,
 )
 from conftest import LiveServer
+from playwright.sync_api import Page
 
 pytestmark = [pytest.mark.browser, pytest.mark.server]
 SHOTS = Path(__file__).resolve().parents[1] / "build" / "screenshots"
@@ -37,6 +39,31 @@ def test_change_a_gain_and_see_the_metric_change(live_server: LiveServer,
         page.wait_for_function("t => document.body.innerText.includes(t)", arg=expected)
         assert metric(page, "peak |a| [g]") == expected
         page.screenshot(path=str(SHOTS / "dashboard.png"))
+
+
+def shared_view(page: Page) -> list[float]:
+    """Press Share link; the camera position and look-at point the link carries."""
+    box = slider_input_by_label(page, "link")
+    old = box.input_value()
+    page.get_by_role("button", name="Share link").click()
+    page.wait_for_function("([el, old]) => el.value.includes('/r/') && el.value !== old",
+                           arg=[box.element_handle(), old])
+    return [float(x) for x in box.input_value().split("?view=")[1].split(",")[:6]]
+
+
+def test_arrow_keys_move_a_focused_slider_not_the_camera(live_server: LiveServer) -> None:
+    with browser_pages(1) as (page,):
+        page.goto(live_server.url + "/")
+        first = ready_run(page)
+        page.get_by_role("button", name="Pause").click()
+        before = shared_view(page)
+        thumb = slider_thumb(page, "log10 R f", 0)
+        thumb.focus()
+        for _ in range(3):
+            thumb.press("ArrowRight")
+        ready_run(page, not_id=first)  # the keys reached the slider: a new run
+        page.wait_for_timeout(1000)  # a moving camera would report itself by now
+        assert shared_view(page) == pytest.approx(before, abs=1e-3)
 
 
 def test_software_webgl_renders_the_view_at_half_resolution_unless_the_url_says(
