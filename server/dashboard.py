@@ -34,8 +34,7 @@ SOFTWARE_GL_DPR = 0.5
 #: MSAA), and the charts wait behind it. There, the view renders at ``SOFTWARE_GL_DPR``
 #: without MSAA, through viser's own ``fixedDpr`` URL option (read once when its client
 #: starts) and the WebGL context attributes. A ``fixedDpr`` already in the URL is the user's
-#: choice and wins. The renderer kind goes to the server through localStorage (viser's
-#: ``viser-user:`` namespace), like a share page's run id.
+#: choice and wins.
 RENDER_PROFILE_JS = """(() => {
   let renderer = "";
   try {
@@ -46,7 +45,6 @@ RENDER_PROFILE_JS = """(() => {
     if (lose) lose.loseContext();
   } catch (e) { renderer = ""; }
   const software = /swiftshader|llvmpipe|softpipe|software/i.test(renderer);
-  localStorage.setItem("viser-user:render", software ? "software" : "gpu");
   const url = new URL(window.location.href);
   if (!software || url.searchParams.has("fixedDpr")) return;
   url.searchParams.set("fixedDpr", "%DPR%");

@@ -77,10 +77,10 @@ def metric(page: Page, row: str, column: int = 0) -> str:
 
 
 def view_canvas(page: Page) -> dict:
-    """The 3D view's canvas: CSS and drawing-buffer widths, MSAA, renderer kind, page URL."""
+    """The 3D view's canvas: CSS and drawing-buffer widths, MSAA, and the page URL."""
     return page.evaluate("""() => {
         const c = document.querySelector("canvas[data-engine^='three.js']");
         const attrs = c.getContext("webgl2").getContextAttributes();
         return {cssWidth: c.clientWidth, width: c.width, antialias: attrs.antialias,
-                render: localStorage.getItem("viser-user:render"), url: location.href};
+                url: location.href};
     }""")
