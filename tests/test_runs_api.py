@@ -9,6 +9,7 @@ import re
 import sqlite3
 import subprocess
 import sys
+import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -187,8 +188,16 @@ def test_concurrent_posts_from_threads_all_land(api: httpx.Client,
     bodies = [{"duration_s": 0.4, "pitch": {"v_des": [[0.1, 0.1 * (i + 1)]]}} for i in range(8)]
 
     def send(body: dict) -> dict:
+        # 8 at once can exceed the server's 2 running + 4 queued: a refused post is told to
+        # retry (503, Retry-After), and a script does so; every post must land in the end
         with httpx.Client(base_url=live_server.url, timeout=60.0) as client:
-            return post(client, body)
+            for _ in range(20):
+                r = client.post("/api/v1/runs", json=body)
+                if r.status_code != 503:
+                    break
+                time.sleep(float(r.headers["Retry-After"]))
+            assert r.status_code == 200, r.text
+            return r.json()
 
     with ThreadPoolExecutor(max_workers=8) as pool:
         answers = list(pool.map(send, bodies))
