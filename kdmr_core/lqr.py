@@ -13,19 +13,14 @@ import numpy as np
 from scipy.linalg import schur, solve_continuous_lyapunov
 from scipy.linalg.lapack import dgebal
 
+from kdmr_core.arrays import frozen
 from kdmr_core.errors import NumericalError, ParameterError
-from kdmr_core.plant import Axis, PlantParams, linear_model
+from kdmr_core.plant import Axis, Plant, linear_model
 
 #: Relative tolerance of the symmetry and definiteness checks.
 _SYM_RTOL = 1e-9
 #: R counts as positive definite when its smallest eigenvalue exceeds this times its largest.
 _R_COND_MIN = 1e-12
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float if not np.iscomplexobj(a) else complex)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -236,10 +231,10 @@ def design_lqr(A: np.ndarray, B: np.ndarray, Q: object, R: object,
                      f"{np.sort_complex(poles[np.real(poles) >= 0]).tolist()} in the right "
                      f"half plane; {advice}")
     zeros = _siso_zeros(A, B[:, 0], np.eye(1, n)[0])
-    return LqrDesign(_frozen(K), _frozen(S), _frozen(poles), _frozen(zeros))
+    return LqrDesign(frozen(K), frozen(S), frozen(poles), frozen(zeros))
 
 
-def design_axis(plant: PlantParams, axis: Axis, Q: object, R: object,
+def design_axis(plant: Plant, axis: Axis, Q: object, R: object,
                 prefix: str | None = None) -> LqrDesign:
     """LQR design for the pitch or roll model of ``plant`` (fields named under ``prefix``)."""
     A, B = linear_model(plant, axis)

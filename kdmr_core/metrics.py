@@ -1,4 +1,4 @@
-"""Step-response and ZMP metrics of one axis' response.
+"""Step-response and ZMP metrics of one axis' response (the registry's ``pitch.*``, ``roll.*``).
 
 Each change of the velocity command is a *step*; a step's window runs from its time to the
 next step (or the end of the run). Per step:
@@ -7,18 +7,26 @@ next step (or the end of the run). Per step:
   measured from v at the step time, and how long v stays on the wrong side of that value;
 * overshoot: the largest excursion of v *beyond* the new command;
 * settling time: from the step until |v - v_des| stays within 2 % of the step size
-  (None when it has not settled by the end of the window).
+  (None when it has not settled by the end of the window);
+* rise and peak time as python-control's ``step_info`` defines them on the step's window,
+  from the step instant (rise: 10 % to 90 % of the step; peak: the largest |v - v_from|).
 
 The axis metrics report the worst step, plus ZMP figures over the whole run.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import cached_property
+from typing import Annotated
 
+import control as ct
 import numpy as np
+from pydantic import Field
 
 from kdmr_core.command import VelocityCommand
+from kdmr_core.registry import MetricGroup, MetricValues, Thresholds
 from kdmr_core.simulate import AxisResponse
 
 #: Settling band as a fraction of the step size.
@@ -29,47 +37,19 @@ SETTLING_BAND = 0.02
 class StepMetrics:
     """Metrics of one step of the command (see module docstring)."""
 
-    t_s: float
-    from_mps: float
-    to_mps: float
-    undershoot_mps: float
-    undershoot_duration_s: float
-    overshoot_mps: float
-    overshoot_pct: float
-    settling_time_s: float | None
-
-
-@dataclass(frozen=True)
-class AxisMetrics:
-    """Figures of merit of one axis (worst step; ZMP over the whole run).
-
-    Attributes:
-        peak_accel_g: max |dv/dt| / g [-].
-        undershoot_mps, undershoot_duration_s: deepest reverse action and its duration.
-        overshoot_mps, overshoot_pct: largest overshoot, absolute and in % of its step.
-        settling_time_s: longest 2 % settling time; None if a step never settles.
-        steady_state_error_mps: v_des - v at the end of the run.
-        zmp_peak_norm: max |ZMP| over the half span [-].
-        zmp_margin_min_norm: 1 - zmp_peak_norm, the closest approach to the edge [-].
-        zmp_margin_min_m: the same in metres.
-        tipover: the ZMP left the support polygon.
-        tipover_time_s: first instant it did, else None.
-        steps: per-step metrics.
-    """
-
-    peak_accel_g: float
-    undershoot_mps: float
-    undershoot_duration_s: float
-    overshoot_mps: float
-    overshoot_pct: float
-    settling_time_s: float | None
-    steady_state_error_mps: float
-    zmp_peak_norm: float
-    zmp_margin_min_norm: float
-    zmp_margin_min_m: float
-    tipover: bool
-    tipover_time_s: float | None
-    steps: tuple[StepMetrics, ...]
+    t_s: Annotated[float, Field(description="time of the step [s]")]
+    from_mps: Annotated[float, Field(description="command before the step [m/s]")]
+    to_mps: Annotated[float, Field(description="command after the step [m/s]")]
+    undershoot_mps: Annotated[float, Field(
+        description="deepest reverse action against the step direction, >= 0 [m/s]")]
+    undershoot_duration_s: Annotated[float, Field(
+        description="how long v stays on the wrong side, >= 0 [s]")]
+    overshoot_mps: Annotated[float, Field(
+        description="largest excursion beyond the new command, >= 0 [m/s]")]
+    overshoot_pct: Annotated[float, Field(
+        description="overshoot in % of the step size, >= 0 [%]")]
+    settling_time_s: Annotated[float | None, Field(
+        description="until |v - v_des| stays within 2 % of the step [s]; null if never")]
 
 
 def settling_time(t_s: np.ndarray, y: np.ndarray, target: float, band: float) -> float | None:
@@ -83,12 +63,17 @@ def settling_time(t_s: np.ndarray, y: np.ndarray, target: float, band: float) ->
     return float(t_s[last + 1] - t_s[0])
 
 
+def _window(t_s: np.ndarray, t_step: float, t_end: float) -> np.ndarray:
+    """Mask of the samples of the step at ``t_step`` whose window ends at ``t_end``."""
+    return (t_s >= t_step) & (t_s < t_end) if t_end < t_s[-1] else (t_s >= t_step)
+
+
 def step_metrics(t_s: np.ndarray, v: np.ndarray, t_step: float, t_end: float,
                  v_from: float, v_to: float) -> StepMetrics:
     """Undershoot, overshoot and settling of the step at ``t_step`` inside [t_step, t_end)."""
     size = v_to - v_from
     direction = np.sign(size)
-    inside = (t_s >= t_step) & (t_s < t_end) if t_end < t_s[-1] else (t_s >= t_step)
+    inside = _window(t_s, t_step, t_end)
     tw, vw = t_s[inside], v[inside]
     if tw.size == 0:
         return StepMetrics(t_step, v_from, v_to, 0.0, 0.0, 0.0, 0.0, None)
@@ -111,36 +96,192 @@ def step_metrics(t_s: np.ndarray, v: np.ndarray, t_step: float, t_end: float,
                        100.0 * overshoot / abs(size), settle)
 
 
+def rise_and_peak_time(t_s: np.ndarray, v: np.ndarray, t_step: float, t_end: float,
+                       v_from: float, v_to: float) -> tuple[float | None, float | None]:
+    """Rise time (10-90 %) and peak time of one step by python-control's ``step_info``.
+
+    The step's window is handed over as response data, measured from the step instant and
+    from ``v_from``, with the command's ``v_to - v_from`` as the final value. None where the
+    window never reaches 90 % of the step (step_info has no answer there).
+    """
+    inside = _window(t_s, t_step, t_end)
+    y = v[inside] - v_from
+    size = v_to - v_from
+    if y.size < 2 or size == 0 or not np.any(np.sign(size) * (y - 0.9 * size) >= 0):
+        return None, None
+    info = ct.step_info(y, t_s[inside] - t_step, yfinal=size)
+    return float(info["RiseTime"]), float(info["PeakTime"])
+
+
+@dataclass(frozen=True)
+class AxisContext:
+    """What the axis metrics are computed from."""
+
+    response: AxisResponse
+    command: VelocityCommand
+    g_mps2: float
+    half_span_m: float
+
+    @cached_property
+    def windows(self) -> tuple[tuple[float, float, float, float], ...]:
+        """(t_step, t_end, from, to) of every step that happens inside the run."""
+        changes = self.command.steps()
+        t_last = self.response.t_s[-1]
+        return tuple((ts, changes[i + 1][0] if i + 1 < len(changes) else float("inf"), a, b)
+                     for i, (ts, a, b) in enumerate(changes) if ts <= t_last)
+
+    @cached_property
+    def steps(self) -> tuple[StepMetrics, ...]:
+        """Per-step metrics, in time order."""
+        r = self.response
+        return tuple(step_metrics(r.t_s, r.v_mps, *w) for w in self.windows)
+
+    @cached_property
+    def rise_and_peak(self) -> tuple[tuple[float | None, float | None], ...]:
+        """Rise and peak time of every step (:func:`rise_and_peak_time`)."""
+        r = self.response
+        return tuple(rise_and_peak_time(r.t_s, r.v_mps, *w) for w in self.windows)
+
+    @cached_property
+    def zmp_peak(self) -> float:
+        """Max |ZMP| over the half span [-]."""
+        return float(np.abs(self.response.zmp_norm).max())
+
+    @cached_property
+    def outside(self) -> np.ndarray:
+        """Indices of the samples whose ZMP is outside the support polygon."""
+        return np.flatnonzero(np.abs(self.response.zmp_norm) > 1.0)
+
+    def worst(self, key: str) -> StepMetrics | None:
+        """The step with the largest value of ``key`` (None without steps)."""
+        return max(self.steps, key=lambda s: getattr(s, key), default=None)
+
+
+AXIS = MetricGroup[AxisContext]("axis", ("pitch", "roll"),
+                                "figures of merit of one axis: the worst step, and the ZMP "
+                                "over the whole run")
+_NONE_WARNS = Thresholds(none_is="warn")
+
+
+@AXIS.metric("-", better="lower", label="peak |a| [g]", key_metric=True)
+def peak_accel_g(c: AxisContext) -> float:
+    """Max |dv/dt| / g over the run."""
+    return float(np.abs(c.response.accel_mps2).max() / c.g_mps2)
+
+
+@AXIS.metric("m/s", better="lower", label="undershoot [m/s]", key_metric=True)
+def undershoot_mps(c: AxisContext) -> float:
+    """Deepest reverse action of any step, against the step direction, >= 0."""
+    worst = c.worst("undershoot_mps")
+    return worst.undershoot_mps if worst else 0.0
+
+
+@AXIS.metric("s", better="lower", label="reverse for [s]")
+def undershoot_duration_s(c: AxisContext) -> float:
+    """How long v stays on the wrong side in that step, >= 0."""
+    worst = c.worst("undershoot_mps")
+    return worst.undershoot_duration_s if worst else 0.0
+
+
+@AXIS.metric("m/s", better="lower")
+def overshoot_mps(c: AxisContext) -> float:
+    """Largest excursion of any step beyond its new command, >= 0."""
+    worst = c.worst("overshoot_mps")
+    return worst.overshoot_mps if worst else 0.0
+
+
+@AXIS.metric("%", better="lower", label="overshoot [%]", fmt="{:.1f}", key_metric=True)
+def overshoot_pct(c: AxisContext) -> float:
+    """That overshoot in % of its step, >= 0."""
+    worst = c.worst("overshoot_mps")
+    return worst.overshoot_pct if worst else 0.0
+
+
+@AXIS.metric("s", annotation=float | None, better="lower", thresholds=_NONE_WARNS,
+             label="settling 2 % [s]", fmt="{:.2f}", key_metric=True)
+def settling_time_s(c: AxisContext) -> float | None:
+    """Longest settling time of the steps; null if a step never settled.
+
+    A step has settled when |v - v_des| stays within 2 % of the step size.
+    """
+    settles = [s.settling_time_s for s in c.steps]
+    if any(s is None for s in settles):
+        return None
+    return max((s for s in settles if s is not None), default=0.0)
+
+
+@AXIS.metric("s", annotation=float | None, better="lower", thresholds=_NONE_WARNS,
+             label="rise 10-90 % [s]")
+def rise_time_s(c: AxisContext) -> float | None:
+    """Longest 10-90 % rise time of the steps; null if a step never reached 90 %.
+
+    As python-control's step_info defines it, on the step's window.
+    """
+    return _slowest(t[0] for t in c.rise_and_peak)
+
+
+@AXIS.metric("s", annotation=float | None, label="peak time [s]")
+def peak_time_s(c: AxisContext) -> float | None:
+    """Latest peak time of the steps, from the step instant; null if never at 90 %.
+
+    The instant of the largest |v - v_from|, as python-control's step_info defines it.
+    """
+    return _slowest(t[1] for t in c.rise_and_peak)
+
+
+@AXIS.metric("m/s", label="steady-state error [m/s]", fmt="{:.2g}")
+def steady_state_error_mps(c: AxisContext) -> float:
+    """The velocity error v_des - v at the end of the run."""
+    return float(c.response.v_des_mps[-1] - c.response.v_mps[-1])
+
+
+@AXIS.metric("-", better="lower", thresholds=Thresholds(warn=0.8, fail=1.0),
+             label="peak |ZMP| [-]", key_metric=True)
+def zmp_peak_norm(c: AxisContext) -> float:
+    """Max |ZMP| / half span, >= 0; above 1 the ZMP left the support polygon."""
+    return c.zmp_peak
+
+
+@AXIS.metric("-", better="higher", thresholds=Thresholds(warn=0.2, fail=0.0))
+def zmp_margin_min_norm(c: AxisContext) -> float:
+    """1 - zmp_peak_norm: the closest approach to the edge, <= 1."""
+    return 1.0 - c.zmp_peak
+
+
+@AXIS.metric("m", better="higher", label="ZMP margin [mm]", fmt="{:.0f}", scale=1000.0)
+def zmp_margin_min_m(c: AxisContext) -> float:
+    """The same margin in metres."""
+    return (1.0 - c.zmp_peak) * c.half_span_m
+
+
+@AXIS.metric("-", annotation=bool, thresholds=Thresholds(fail_if=True), label="tip-over",
+             key_metric=True)
+def tipover(c: AxisContext) -> bool:
+    """The ZMP left the support polygon (|ZMP| > half span)."""
+    return bool(c.outside.size)
+
+
+@AXIS.metric("s", annotation=float | None)
+def tipover_time_s(c: AxisContext) -> float | None:
+    """First instant the ZMP left the support polygon; null if never."""
+    return float(c.response.t_s[c.outside[0]]) if c.outside.size else None
+
+
+@AXIS.metric("-", annotation=list[StepMetrics])
+def steps(c: AxisContext) -> tuple[StepMetrics, ...]:
+    """Per-step metrics, in time order."""
+    return c.steps
+
+
+def _slowest(times: Iterable[float | None]) -> float | None:
+    """The largest of the steps' times; None if any step has none (0 without steps)."""
+    values = list(times)
+    if any(t is None for t in values):
+        return None
+    return max((t for t in values if t is not None), default=0.0)
+
+
 def axis_metrics(response: AxisResponse, command: VelocityCommand, g_mps2: float,
-                 half_span_m: float) -> AxisMetrics:
-    """Compute :class:`AxisMetrics` of ``response`` to ``command``."""
-    t, v = response.t_s, response.v_mps
-    changes = command.steps()
-    steps = tuple(
-        step_metrics(t, v, ts, changes[i + 1][0] if i + 1 < len(changes) else float("inf"),
-                     a, b)
-        for i, (ts, a, b) in enumerate(changes)
-        if ts <= t[-1]
-    )
-    zmp_abs = np.abs(response.zmp_norm)
-    peak = float(zmp_abs.max())
-    out = np.flatnonzero(zmp_abs > 1.0)
-    settles = [s.settling_time_s for s in steps]
-    worst_under = max(steps, key=lambda s: s.undershoot_mps, default=None)
-    worst_over = max(steps, key=lambda s: s.overshoot_mps, default=None)
-    return AxisMetrics(
-        peak_accel_g=float(np.abs(response.accel_mps2).max() / g_mps2),
-        undershoot_mps=worst_under.undershoot_mps if worst_under else 0.0,
-        undershoot_duration_s=worst_under.undershoot_duration_s if worst_under else 0.0,
-        overshoot_mps=worst_over.overshoot_mps if worst_over else 0.0,
-        overshoot_pct=worst_over.overshoot_pct if worst_over else 0.0,
-        settling_time_s=(None if any(s is None for s in settles)
-                         else max((s for s in settles if s is not None), default=0.0)),
-        steady_state_error_mps=float(response.v_des_mps[-1] - v[-1]),
-        zmp_peak_norm=peak,
-        zmp_margin_min_norm=1.0 - peak,
-        zmp_margin_min_m=(1.0 - peak) * half_span_m,
-        tipover=bool(out.size),
-        tipover_time_s=float(t[out[0]]) if out.size else None,
-        steps=steps,
-    )
+                 half_span_m: float) -> MetricValues:
+    """Every axis metric of ``response`` to ``command`` (see :data:`AXIS`)."""
+    return AXIS.compute(AxisContext(response, command, g_mps2, half_span_m))

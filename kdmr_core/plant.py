@@ -21,49 +21,42 @@ Sign conventions, both right-handed with z up:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
+from kdmr_core import limits
 from kdmr_core.errors import ParameterError
+from kdmr_core.fields import CoreModel, quantity
 
 Axis = Literal["pitch", "roll"]
 AXES: tuple[Axis, Axis] = ("pitch", "roll")
-STATE_NAMES = ("v_mps", "phi_rad", "phi_dot_radps")
-INPUT_NAMES = ("f_n", "tau_nm")
 
 _T_STATE = np.diag([1.0, -1.0, -1.0])
 _P_INPUT = np.diag([1.0, -1.0])
 _ZMP_SIGN = {"pitch": -1.0, "roll": 1.0}
 
+_MASS = {"ge": limits.MASS_MIN_KG, "le": limits.MASS_MAX_KG}
+_SPAN = {"ge": limits.HALF_SPAN_MIN_M, "le": limits.HALF_SPAN_MAX_M}
 
-@dataclass(frozen=True)
-class PlantParams:
-    """Physical parameters of one cart + pendulum model and its support polygon.
 
-    Attributes:
-        m_c_kg: lumped mass of the platform (cart) [kg].
-        m_p_kg: mass of the pendulum (arm above the pivot with its payload) [kg].
-        l_m: pendulum length, pivot to centre of mass [m].
-        g_mps2: gravitational acceleration [m/s^2].
-        half_span_pitch_m: front-rear half span of the support polygon [m].
-        half_span_roll_m: left-right half span of the support polygon [m].
+class Plant(CoreModel):
+    """Physical parameters of the cart + pendulum models and their support polygon.
+
+    The defaults of m_c, m_p and l are derived (:func:`kdmr_core.defaults.default_plant`,
+    docs/model.md section 5); g and the half spans are the paper's.
     """
 
-    m_c_kg: float
-    m_p_kg: float
-    l_m: float
-    g_mps2: float = 9.81
-    half_span_pitch_m: float = 0.15
-    half_span_roll_m: float = 0.25
-
-    def __post_init__(self) -> None:
-        for name in ("m_c_kg", "m_p_kg", "l_m", "g_mps2", "half_span_pitch_m",
-                     "half_span_roll_m"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value <= 0:
-                raise ParameterError(name, f"must be a finite number > 0, got {value!r}")
+    m_c_kg: float = quantity("cart (platform) mass", "kg", **_MASS)
+    m_p_kg: float = quantity("pendulum (arm + payload) mass", "kg", **_MASS)
+    l_m: float = quantity("pendulum length, pivot to CoM", "m", ge=limits.LENGTH_MIN_M,
+                          le=limits.LENGTH_MAX_M)
+    g_mps2: float = quantity("gravitational acceleration", "m/s^2", default=9.81,
+                             ge=limits.G_MIN_MPS2, le=limits.G_MAX_MPS2)
+    half_span_pitch_m: float = quantity("front-rear half span of the support polygon", "m",
+                                        default=0.15, **_SPAN)
+    half_span_roll_m: float = quantity("left-right half span of the support polygon", "m",
+                                       default=0.25, **_SPAN)
 
     @property
     def total_mass_kg(self) -> float:
@@ -75,7 +68,7 @@ class PlantParams:
         return self.half_span_pitch_m if axis == "pitch" else self.half_span_roll_m
 
 
-def linear_model(plant: PlantParams, axis: Axis) -> tuple[np.ndarray, np.ndarray]:
+def linear_model(plant: Plant, axis: Axis) -> tuple[np.ndarray, np.ndarray]:
     """A, B of eq. (1)-(2) for ``axis``, linearized about the upright pendulum."""
     mc, mp, ln, g = plant.m_c_kg, plant.m_p_kg, plant.l_m, plant.g_mps2
     m = mc + mp
@@ -96,7 +89,7 @@ def linear_model(plant: PlantParams, axis: Axis) -> tuple[np.ndarray, np.ndarray
     return A, B
 
 
-def nonlinear_derivative(plant: PlantParams, axis: Axis, x: np.ndarray,
+def nonlinear_derivative(plant: Plant, axis: Axis, x: np.ndarray,
                          u: np.ndarray) -> np.ndarray:
     """dx/dt of the full nonlinear cart + pendulum (same Lagrangian, no small-angle step).
 
@@ -119,11 +112,11 @@ def nonlinear_derivative(plant: PlantParams, axis: Axis, x: np.ndarray,
     return np.array([v_dot, phi_dot, phi_ddot])
 
 
-def zmp_m(plant: PlantParams, axis: Axis, tau_nm: np.ndarray | float) -> np.ndarray:
+def zmp_m(plant: Plant, axis: Axis, tau_nm: np.ndarray | float) -> np.ndarray:
     """ZMP of the linear model relative to the pivot, eq. (3) [m]."""
     return _ZMP_SIGN[axis] * np.asarray(tau_nm) / (plant.total_mass_kg * plant.g_mps2)
 
 
-def zmp_normalized(plant: PlantParams, axis: Axis, tau_nm: np.ndarray | float) -> np.ndarray:
+def zmp_normalized(plant: Plant, axis: Axis, tau_nm: np.ndarray | float) -> np.ndarray:
     """ZMP divided by the support polygon's half span: 0 centre, +-1 on the edge [-]."""
     return zmp_m(plant, axis, tau_nm) / plant.half_span_m(axis)

@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import lru_cache
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from kdmr_core.arm import ArmModel
-from kdmr_core.arm_run import ArmRun, loop_steps, run_arm
+from kdmr_core.arm.model import ArmModel
+from kdmr_core.arm.run import ArmRun, arm_of, loop_steps, run_arm
 from kdmr_core.command import VelocityCommand
-from kdmr_core.errors import NumericalError, ParameterError
+from kdmr_core.errors import NumericalError
 from kdmr_core.lqr import LqrDesign, design_axis
-from kdmr_core.metrics import AxisMetrics, axis_metrics
-from kdmr_core.plant import AXES, Axis, PlantParams
-from kdmr_core.scenario import Plant, Scenario
+from kdmr_core.metrics import axis_metrics
+from kdmr_core.plant import AXES, Axis
+from kdmr_core.registry import MetricValues
+from kdmr_core.scenario import Scenario
 from kdmr_core.simulate import AxisResponse, simulate_axis, time_grid
 
 #: Bumped whenever a change alters results, so that stored ids stay honest.
@@ -34,7 +34,7 @@ class AxisRun:
 
     design: LqrDesign
     response: AxisResponse
-    metrics: AxisMetrics
+    metrics: MetricValues
 
 
 @dataclass(frozen=True)
@@ -80,22 +80,16 @@ class RunResult:
         return out
 
 
-def plant_params(plant: Plant) -> PlantParams:
-    """The core's plant parameters from the schema's (errors named under ``plant``)."""
-    try:
-        return PlantParams(**plant.model_dump())
-    except ParameterError as exc:
-        raise exc.under("plant") from None
-
-
-@lru_cache(maxsize=1)
 def arm_model() -> ArmModel:
     """The arm of Table 1 in the layout of docs/model.md (built once)."""
-    return ArmModel.from_params()
+    return arm_of().model
 
 
 def run_scenario(scenario: Scenario, compiled: bool = True) -> RunResult:
     """Design both axes' LQR gains, simulate their closed loops and the arm driven by them.
+
+    When the arm's loop runs faster than the output rate, each axis is simulated once on the
+    loop's finer grid and the output takes every ``stride``-th sample of it.
 
     Args:
         scenario: a complete scenario.
@@ -105,32 +99,35 @@ def run_scenario(scenario: Scenario, compiled: bool = True) -> RunResult:
         ParameterError: an invalid field, named by its path (e.g. ``pitch.Q``).
         NumericalError: valid fields the numerics cannot handle (a ParameterError too).
     """
-    plant = plant_params(scenario.plant)
+    plant = scenario.plant
     t = time_grid(scenario.duration_s, scenario.dt_s)
     stride = loop_steps(scenario.arm.control_rate_hz, scenario.dt_s, scenario.duration_s).stride
-    t_control = t if stride == 1 else time_grid(scenario.duration_s, scenario.dt_s / stride)
-    runs, on_control_grid = {}, {}
+    t_loop = t if stride == 1 else time_grid(scenario.duration_s, scenario.dt_s / stride)
+    runs, on_loop_grid = {}, {}
     for axis in AXES:
         spec = getattr(scenario, axis)
         design = design_axis(plant, axis, spec.Q, spec.R)
         command = VelocityCommand.from_breakpoints(spec.v_des, field=f"{axis}.v_des")
         with np.errstate(over="ignore", invalid="ignore"):  # reported below, by name
-            response = simulate_axis(plant, axis, design, command, t)
-        check_finite(response)
+            fine = simulate_axis(plant, axis, design, command, t_loop)
+        check_finite(fine)
+        response = fine if stride == 1 else every(fine, stride, t)
         runs[axis] = AxisRun(design, response,
                              axis_metrics(response, command, plant.g_mps2,
                                           plant.half_span_m(axis)))
-        if stride == 1:
-            on_control_grid[axis] = response
-        else:
-            with np.errstate(over="ignore", invalid="ignore"):
-                on_control_grid[axis] = simulate_axis(plant, axis, design, command, t_control)
-            check_finite(on_control_grid[axis])
-    arm = run_arm(arm_model(), plant, scenario.arm, t, runs["pitch"].response,
-                  runs["roll"].response, (on_control_grid["pitch"], on_control_grid["roll"]),
+        on_loop_grid[axis] = fine
+    arm = run_arm(arm_of(), plant, scenario.arm, t, runs["pitch"].response,
+                  runs["roll"].response, (on_loop_grid["pitch"], on_loop_grid["roll"]),
                   compiled=compiled)
     check_finite_arm(arm)
     return RunResult(scenario, runs["pitch"], runs["roll"], arm)
+
+
+def every(response: AxisResponse, stride: int, t_s: np.ndarray) -> AxisResponse:
+    """Every ``stride``-th sample of ``response``, on the grid ``t_s`` (read-only views)."""
+    series = {f.name: getattr(response, f.name)[::stride] for f in fields(response)
+              if f.name not in ("axis", "t_s")}
+    return replace(response, t_s=t_s, **series)
 
 
 def check_finite(response: AxisResponse) -> None:

@@ -1,8 +1,12 @@
-"""Scenarios: what a run is made of, with defaults, presets and validation.
+"""Scenarios: what a run is made of, declared once, with defaults, presets and run ids.
 
-A request (:class:`ScenarioIn`) may leave out any field; :func:`resolve` fills it from the
-named preset, then from :func:`default_scenario`, and returns a complete :class:`Scenario`.
-The same models serve the REST API, the dashboard and scenario files.
+Each concept is one model: :class:`~kdmr_core.plant.Plant`, :class:`AxisScenario`,
+:class:`~kdmr_core.arm.settings.ArmScenario` and :class:`Scenario`. Their request forms
+(``PlantIn``, ``AxisIn``, ``ArmIn``, ``ScenarioIn``) are derived from them
+(:func:`kdmr_core.fields.partial`): the same fields and limits, each optional. A request
+may leave out any field; :func:`resolve` fills it from the named preset, then from
+:func:`default_scenario`, and returns a complete :class:`Scenario`. The same models serve the
+REST API, the dashboard and scenario files.
 """
 
 from __future__ import annotations
@@ -11,20 +15,20 @@ import base64
 import hashlib
 import json
 from functools import lru_cache
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, Field
 
 from kdmr_core import limits
+from kdmr_core.arm.settings import ArmScenario
+from kdmr_core.defaults import default_plant
 from kdmr_core.errors import ParameterError
+from kdmr_core.fields import CoreModel, partial, quantity
+from kdmr_core.plant import Plant
+from kdmr_core.presets import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R, PRESETS
 
-#: A JSON number (not a string or a boolean), finite.
-FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Weight = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-limits.WEIGHT_ABS_MAX,
                                 le=limits.WEIGHT_ABS_MAX)]
-Matrix = list[list[Weight]]
-
-
 #: Q of eq. (19): 3x3 weight on [v_mps, phi_rad, phi_dot_radps]; symmetric PSD (checked).
 #: The shapes are in the schema; symmetry and definiteness are checked by kdmr_core.lqr.
 StateWeight = Annotated[list[Annotated[list[Weight], Field(min_length=3, max_length=3)]],
@@ -53,241 +57,62 @@ def _known_preset(name: str) -> str:
     return name
 
 
-def _preset_enum(schema: dict[str, Any]) -> None:
-    schema["enum"] = list(PRESETS)  # read when the schema is built: PRESETS is defined below
-
-
 #: The name of a preset in :data:`PRESETS` (an enum in the schema).
 PresetName = Annotated[str, Field(max_length=limits.PRESET_NAME_MAX,
-                                  json_schema_extra=_preset_enum),
+                                  json_schema_extra={"enum": list(PRESETS)}),
                        AfterValidator(_known_preset)]
 
-_STRICT = ConfigDict(extra="forbid")
+
+class AxisScenario(CoreModel):
+    """One axis' LQR weights and velocity command."""
+
+    Q: StateWeight = Field(description="3x3 state weight on [v_mps, phi_rad, phi_dot_radps], "
+                                       "symmetric PSD")
+    R: InputWeight = Field(description="2x2 input weight on [f_n, tau_nm], symmetric PD")
+    v_des: Command = Field(description="velocity command as breakpoints [[t_s, v_mps], ...]; "
+                                       "see the array's own description")
 
 
-def _positive(maximum: float, description: str, minimum: float = 0.0) -> Any:
-    """An optional finite number in (0, maximum], or in [minimum, maximum] if minimum > 0."""
-    low = {"ge": minimum} if minimum > 0 else {"gt": 0}
-    return Field(default=None, le=maximum, strict=True, allow_inf_nan=False,
-                 description=description, **low)
-
-
-class PlantIn(BaseModel):
-    """Plant parameters; any left out take the defaults (docs/model.md)."""
-
-    model_config = _STRICT
-    m_c_kg: float | None = _positive(
-        limits.MASS_MAX_KG, "cart (platform) mass [kg]", limits.MASS_MIN_KG)
-    m_p_kg: float | None = _positive(
-        limits.MASS_MAX_KG, "pendulum (arm + payload) mass [kg]", limits.MASS_MIN_KG)
-    l_m: float | None = _positive(
-        limits.LENGTH_MAX_M, "pendulum length, pivot to CoM [m]", limits.LENGTH_MIN_M)
-    g_mps2: float | None = _positive(
-        limits.G_MAX_MPS2, "gravitational acceleration [m/s^2]", limits.G_MIN_MPS2)
-    half_span_pitch_m: float | None = _positive(
-        limits.HALF_SPAN_MAX_M, "front-rear half span of the support polygon [m]",
-        limits.HALF_SPAN_MIN_M)
-    half_span_roll_m: float | None = _positive(
-        limits.HALF_SPAN_MAX_M, "left-right half span of the support polygon [m]",
-        limits.HALF_SPAN_MIN_M)
-
-
-class AxisIn(BaseModel):
-    """One axis' LQR weights and velocity command; any left out take the defaults."""
-
-    model_config = _STRICT
-    Q: StateWeight | None = Field(default=None, description="3x3 state weight, symmetric PSD")
-    R: InputWeight | None = Field(default=None, description="2x2 input weight, symmetric PD")
-    v_des: Command | None = Field(default=None, description="velocity command as breakpoints "
-                                  "[[t_s, v_mps], ...]; see the array's own description")
-
-
-def _bounded(lo: float, hi: float, description: str, strict_lo: bool = False) -> Any:
-    if strict_lo:
-        return Field(default=None, gt=lo, le=hi, allow_inf_nan=False, description=description)
-    return Field(default=None, ge=lo, le=hi, allow_inf_nan=False, description=description)
-
-
-class ArmIn(BaseModel):
-    """The arm in the loop: CCT and wrist gains, model mismatch, motors, control rate.
-
-    Any field left out takes the default (docs/model.md, sections 6-9).
-    """
-
-    model_config = _STRICT
-    kp_x: float | None = _bounded(0, limits.CCT_KP_MAX, "CCT position gain, x [1/s^2]", True)
-    kp_y: float | None = _bounded(0, limits.CCT_KP_MAX, "CCT position gain, y [1/s^2]", True)
-    kp_z: float | None = _bounded(0, limits.CCT_KP_MAX, "CCT position gain, z [1/s^2]", True)
-    kv_x: float | None = _bounded(0, limits.CCT_KV_MAX, "CCT velocity gain, x [1/s]")
-    kv_y: float | None = _bounded(0, limits.CCT_KV_MAX, "CCT velocity gain, y [1/s]")
-    kv_z: float | None = _bounded(0, limits.CCT_KV_MAX, "CCT velocity gain, z [1/s]")
-    kp_wrist_pitch: float | None = _bounded(
-        0, limits.CCT_KP_MAX, "tool-level PD position gain, joint 4 [1/s^2]", True)
-    kp_wrist_roll: float | None = _bounded(
-        0, limits.CCT_KP_MAX, "tool-level PD position gain, joint 5 [1/s^2]", True)
-    kv_wrist_pitch: float | None = _bounded(
-        0, limits.CCT_KV_MAX, "tool-level PD velocity gain, joint 4 [1/s]")
-    kv_wrist_roll: float | None = _bounded(
-        0, limits.CCT_KV_MAX, "tool-level PD velocity gain, joint 5 [1/s]")
-    mismatch_m: float | None = _bounded(
-        0, limits.MISMATCH_MAX, "controller's M^ = this x M (1 = matched) [-]", True)
-    mismatch_v: float | None = _bounded(
-        0, limits.MISMATCH_MAX, "controller's V^ = this x V [-]")
-    mismatch_g: float | None = _bounded(
-        0, limits.MISMATCH_MAX, "controller's G^ = this x G [-]")
-    mismatch_drive: float | None = _bounded(
-        0, limits.MISMATCH_MAX, "controller's Jm, Bm = this x Table 1's [-]", True)
-    motor_resistance_ohm: float | None = _bounded(
-        0, limits.RESISTANCE_MAX_OHM, "motor terminal resistance Rm, eq. (17) [ohm]", True)
-    motor_torque_constant_nmpa: float | None = _bounded(
-        0, limits.TORQUE_CONSTANT_MAX_NMPA, "motor torque constant K_T, eq. (17) [N m/A]",
-        True)
-    supply_v: float | None = _bounded(0, limits.SUPPLY_MAX_V, "supply voltage limit [V]", True)
-    saturate: bool | None = Field(
-        default=None, description="clip the voltages at the supply (else only flag them)")
-    control_rate_hz: float | None = _bounded(
-        limits.CONTROL_RATE_MIN_HZ, limits.CONTROL_RATE_MAX_HZ,
-        f"CCT loop rate [Hz]: a whole multiple of 1 / dt_s, at most "
-        f"{limits.CONTROL_STEPS_MAX} steps in duration_s")
-
-
-class ScenarioIn(BaseModel):
-    """A run request: every field optional; missing ones come from ``preset``, then defaults."""
-
-    model_config = _STRICT
-    preset: PresetName | None = Field(default=None, description="name from GET /api/v1/presets")
-    plant: PlantIn | None = Field(default=None, description="plant parameters to override")
-    pitch: AxisIn | None = Field(default=None, description="pitch (forward, x) axis: weights "
-                                                           "and velocity command")
-    roll: AxisIn | None = Field(default=None, description="roll (sideways, y) axis: weights "
-                                                          "and velocity command")
-    arm: ArmIn | None = Field(default=None, description="the arm in the loop: CCT and wrist "
-                                                        "gains, model mismatch, motors, rate")
-    duration_s: float | None = _positive(
-        limits.DURATION_MAX_S, f"simulated time [s]: a whole number of dt_s steps, at most "
-                               f"{limits.SAMPLES_MAX} of them")
-    dt_s: float | None = Field(default=None, ge=limits.DT_MIN_S, le=limits.DT_MAX_S,
-                               strict=True, allow_inf_nan=False, description="sample time [s]")
-
-
-def _doc(description: str) -> Any:
-    return Field(description=description)
-
-
-class Plant(BaseModel):
-    """Complete plant parameters (see :class:`kdmr_core.plant.PlantParams`)."""
-
-    model_config = _STRICT
-    m_c_kg: float = _doc(f"cart (platform) mass [kg], [{limits.MASS_MIN_KG:g}, "
-                         f"{limits.MASS_MAX_KG:g}]")
-    m_p_kg: float = _doc(f"pendulum (arm + payload) mass [kg], [{limits.MASS_MIN_KG:g}, "
-                         f"{limits.MASS_MAX_KG:g}]")
-    l_m: float = _doc(f"pendulum length, pivot to CoM [m], [{limits.LENGTH_MIN_M:g}, "
-                      f"{limits.LENGTH_MAX_M:g}]")
-    g_mps2: float = _doc(f"gravitational acceleration [m/s^2], [{limits.G_MIN_MPS2:g}, "
-                         f"{limits.G_MAX_MPS2:g}]")
-    half_span_pitch_m: float = _doc("front-rear half span of the support polygon [m], "
-                                    f"[{limits.HALF_SPAN_MIN_M:g}, {limits.HALF_SPAN_MAX_M:g}]")
-    half_span_roll_m: float = _doc("left-right half span of the support polygon [m], "
-                                   f"[{limits.HALF_SPAN_MIN_M:g}, {limits.HALF_SPAN_MAX_M:g}]")
-
-
-class AxisScenario(BaseModel):
-    """Complete weights and command of one axis."""
-
-    model_config = _STRICT
-    Q: list[list[float]] = _doc("3x3 state weight on [v_mps, phi_rad, phi_dot_radps], "
-                                "symmetric PSD")
-    R: list[list[float]] = _doc("2x2 input weight on [f_n, tau_nm], symmetric PD")
-    v_des: list[tuple[float, float]] = _doc(
-        "velocity command as breakpoints [[t_s, v_mps], ...]: zero before the first, each "
-        f"held until the next; at most {limits.BREAKPOINTS_MAX}, |v| <= "
-        f"{limits.SPEED_MAX_MPS:g} m/s")
-
-
-class ArmScenario(BaseModel):
-    """Complete arm settings (see :class:`ArmIn`)."""
-
-    model_config = _STRICT
-    kp_x: float = _doc("CCT position gain, x [1/s^2], eq. (10)")
-    kp_y: float = _doc("CCT position gain, y [1/s^2], eq. (10)")
-    kp_z: float = _doc("CCT position gain, z [1/s^2], eq. (10)")
-    kv_x: float = _doc("CCT velocity gain, x [1/s], eq. (10)")
-    kv_y: float = _doc("CCT velocity gain, y [1/s], eq. (10)")
-    kv_z: float = _doc("CCT velocity gain, z [1/s], eq. (10)")
-    kp_wrist_pitch: float = _doc("tool-level PD position gain, joint 4 [1/s^2]")
-    kp_wrist_roll: float = _doc("tool-level PD position gain, joint 5 [1/s^2]")
-    kv_wrist_pitch: float = _doc("tool-level PD velocity gain, joint 4 [1/s]")
-    kv_wrist_roll: float = _doc("tool-level PD velocity gain, joint 5 [1/s]")
-    mismatch_m: float = _doc("controller's M^ = this x M, eq. (12) (1 = matched) [-]")
-    mismatch_v: float = _doc("controller's V^ = this x V [-]")
-    mismatch_g: float = _doc("controller's G^ = this x G [-]")
-    mismatch_drive: float = _doc("controller's Jm, Bm = this x Table 1's [-]")
-    motor_resistance_ohm: float = _doc("motor terminal resistance Rm, eq. (17) [ohm]")
-    motor_torque_constant_nmpa: float = _doc("motor torque constant K_T, eq. (17) [N m/A]")
-    supply_v: float = _doc("supply voltage limit, flagged in the metrics [V]")
-    saturate: bool = _doc("clip the voltages at the supply (else only flag them)")
-    control_rate_hz: float = _doc(
-        f"CCT loop rate [Hz], [{limits.CONTROL_RATE_MIN_HZ:g}, "
-        f"{limits.CONTROL_RATE_MAX_HZ:g}], a whole multiple of 1 / dt_s")
-
-
-class Scenario(BaseModel):
+class Scenario(CoreModel):
     """A complete scenario: everything a run depends on."""
 
-    model_config = _STRICT
     preset: str | None = Field(default=None, description="preset the fields were filled from "
                                                          "(a label: not part of the run id)")
-    plant: Plant
-    pitch: AxisScenario
-    roll: AxisScenario
-    arm: ArmScenario = _doc("the arm in the loop (docs/model.md, sections 6-9)")
-    duration_s: float = _doc(f"simulated time [s], (0, {limits.DURATION_MAX_S:g}], a whole "
-                             f"number of dt_s steps, at most {limits.SAMPLES_MAX} of them")
-    dt_s: float = _doc(f"sample time [s], [{limits.DT_MIN_S:g}, {limits.DT_MAX_S:g}]")
+    plant: Plant = Field(description="plant parameters (docs/model.md, section 5)")
+    pitch: AxisScenario = Field(description="pitch (forward, x) axis: weights and velocity "
+                                            "command")
+    roll: AxisScenario = Field(description="roll (sideways, y) axis: weights and velocity "
+                                           "command")
+    arm: ArmScenario = Field(default=ArmScenario(),
+                             description="the arm in the loop: CCT and wrist gains, model "
+                                         "mismatch, motors, rate (docs/model.md, sections 6-9)")
+    duration_s: float = quantity(
+        f"simulated time: a whole number of dt_s steps, at most {limits.SAMPLES_MAX} of them",
+        "s", default=6.0, gt=0.0, le=limits.DURATION_MAX_S)
+    dt_s: float = quantity("sample time", "s", default=1e-3, ge=limits.DT_MIN_S,
+                           le=limits.DT_MAX_S)
 
 
-MODEL1_Q = [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
-MODEL1_R = [[3e-5, 0.0], [0.0, 1e2]]  # eq. (22)
-MODEL2_Q = MODEL1_Q
-MODEL2_R = [[1e-5, 0.0], [0.0, 1e-5]]  # eq. (23)
-
-#: name -> (what it is, the fields it sets). Applied over the defaults, under the request.
-PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
-    "paper-fig5": (
-        "Both panels of Fig. 5 at once (the default scenario): Model 1 on pitch with a "
-        "3.5 m/s step at 1 s, Model 2 on roll with a 1 m/s step at 1 s.",
-        {},
-    ),
-    "fixed-zmp": (
-        "Model 1 weights (eq. 22) on both axes: force cheap, torque dear; ZMP held at the "
-        "pivot, velocity reverses first.",
-        {"pitch": {"Q": MODEL1_Q, "R": MODEL1_R}, "roll": {"Q": MODEL1_Q, "R": MODEL1_R}},
-    ),
-    "relaxed-zmp": (
-        "Model 2 weights (eq. 23) on both axes: force and torque equally cheap; no reverse "
-        "action, the ZMP moves inside the polygon.",
-        {"pitch": {"Q": MODEL2_Q, "R": MODEL2_R}, "roll": {"Q": MODEL2_Q, "R": MODEL2_R}},
-    ),
-    "paper-fig5-left": (
-        "Fig. 5 left: Model 1 on the pitch axis, 3.5 m/s step at 1 s; roll at rest.",
-        {"pitch": {"Q": MODEL1_Q, "R": MODEL1_R, "v_des": [[1.0, 3.5]]},
-         "roll": {"v_des": []}, "duration_s": 6.0},
-    ),
-    "paper-fig5-right": (
-        "Fig. 5 right: Model 2 on the roll axis, 1 m/s step at 1 s; pitch at rest.",
-        {"roll": {"Q": MODEL2_Q, "R": MODEL2_R, "v_des": [[1.0, 1.0]]},
-         "pitch": {"v_des": []}, "duration_s": 6.0},
-    ),
-    "paper-fig6": (
-        "Fig. 6 experiment: fixed ZMP forward to 3.6 m/s, relaxed ZMP rotation at 0.8 m/s "
-        "(at the arm); both commanded at 1 s and back to rest at 4 s (the paper gives no "
-        "timing; these are our choice).",
-        {"pitch": {"Q": MODEL1_Q, "R": MODEL1_R, "v_des": [[1.0, 3.6], [4.0, 0.0]]},
-         "roll": {"Q": MODEL2_Q, "R": MODEL2_R, "v_des": [[1.0, 0.8], [4.0, 0.0]]},
-         "duration_s": 8.0},
-    ),
-}
+# The request forms, derived (type checkers see them as plain pydantic models).
+if TYPE_CHECKING:
+    from pydantic import BaseModel as ArmIn
+    from pydantic import BaseModel as AxisIn
+    from pydantic import BaseModel as PlantIn
+    from pydantic import BaseModel as ScenarioIn
+else:
+    PlantIn = partial(Plant, "PlantIn", "Plant parameters; any left out take the defaults "
+                                        "(docs/model.md).")
+    AxisIn = partial(AxisScenario, "AxisIn", "One axis' LQR weights and velocity command; "
+                                             "any left out take the defaults.")
+    ArmIn = partial(ArmScenario, "ArmIn", "The arm in the loop: CCT and wrist gains, model "
+                                          "mismatch, motors, control rate. Any field left "
+                                          "out takes the default (docs/model.md, sections "
+                                          "6-9).")
+    ScenarioIn = partial(
+        Scenario, "ScenarioIn", "A run request: every field optional; missing ones come "
+                                "from ``preset``, then the defaults.",
+        preset=(PresetName | None, Field(default=None, description="name from GET "
+                                                                   "/api/v1/presets")))
 
 
 @lru_cache(maxsize=1)
@@ -297,25 +122,10 @@ def default_scenario() -> Scenario:
     Pitch uses Model 1 (fixed ZMP) with a 3.5 m/s step at 1 s, roll uses Model 2 (relaxed
     ZMP) with a 1 m/s step at 1 s, 6 s at 1 ms; the arm at the paper's CCT gains, 1 kHz.
     """
-    from kdmr_core.cct import CctParams
-    from kdmr_core.defaults import default_plant  # defaults need the solver, which needs us
-
-    c = CctParams()
-    arm = ArmScenario(
-        kp_x=c.kp[0], kp_y=c.kp[1], kp_z=c.kp[2], kv_x=c.kv[0], kv_y=c.kv[1], kv_z=c.kv[2],
-        kp_wrist_pitch=c.kp_wrist[0], kp_wrist_roll=c.kp_wrist[1],
-        kv_wrist_pitch=c.kv_wrist[0], kv_wrist_roll=c.kv_wrist[1],
-        mismatch_m=c.mismatch[0], mismatch_v=c.mismatch[1], mismatch_g=c.mismatch[2],
-        mismatch_drive=c.mismatch[3], motor_resistance_ohm=c.resistance_ohm,
-        motor_torque_constant_nmpa=c.torque_constant_nmpa, supply_v=c.supply_v,
-        saturate=c.saturate, control_rate_hz=1.0 / c.control_dt_s)
     return Scenario(
-        plant=Plant(**default_plant().__dict__),
+        plant=default_plant(),
         pitch=AxisScenario(Q=MODEL1_Q, R=MODEL1_R, v_des=[(1.0, 3.5)]),
         roll=AxisScenario(Q=MODEL2_Q, R=MODEL2_R, v_des=[(1.0, 1.0)]),
-        arm=arm,
-        duration_s=6.0,
-        dt_s=1e-3,
     )
 
 
@@ -330,18 +140,18 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 
 
 def resolve(request: ScenarioIn) -> Scenario:
-    """Fill every missing field of ``request``: request over preset over defaults.
+    """Fill every missing field of a ``ScenarioIn``: request over preset over defaults.
 
     Raises:
-        ParameterError: unknown preset name.
+        ParameterError: unknown preset name, or too many time steps.
     """
+    given = request.model_dump(exclude_none=True)
     full = default_scenario().model_dump()
-    if request.preset is not None:
-        if request.preset not in PRESETS:
-            raise ParameterError(
-                "preset", f"unknown preset {request.preset!r}; one of {sorted(PRESETS)}")
-        full = _merge(full, PRESETS[request.preset][1])
-    full = _merge(full, request.model_dump(exclude_none=True))
+    if (preset := given.get("preset")) is not None:
+        if preset not in PRESETS:
+            raise ParameterError("preset", f"unknown preset {preset!r}; one of {sorted(PRESETS)}")
+        full = _merge(full, PRESETS[preset][1])
+    full = _merge(full, given)
     scenario = Scenario.model_validate(full)
     check_cost(scenario)
     return scenario

@@ -17,16 +17,11 @@ import numpy as np
 from numba import njit
 from scipy.linalg import expm
 
+from kdmr_core.arrays import frozen
 from kdmr_core.command import VelocityCommand
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import LqrDesign
-from kdmr_core.plant import Axis, PlantParams, linear_model, zmp_m
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a, dtype=float)
-    a.setflags(write=False)
-    return a
+from kdmr_core.plant import Axis, Plant, linear_model, zmp_m
 
 
 @dataclass(frozen=True)
@@ -125,7 +120,7 @@ def _states_compiled(Acl: np.ndarray, b: np.ndarray, Phi: np.ndarray, Gamma: np.
     return x
 
 
-def simulate_axis(plant: PlantParams, axis: Axis, design: LqrDesign,
+def simulate_axis(plant: Plant, axis: Axis, design: LqrDesign,
                   command: VelocityCommand, t_s: np.ndarray,
                   compiled: bool = True) -> AxisResponse:
     """Simulate one axis from rest (x = 0) on the uniform grid ``t_s``."""
@@ -164,7 +159,7 @@ def simulate_axis(plant: PlantParams, axis: Axis, design: LqrDesign,
     return _response(plant, axis, A, B, K, t_s, v_des, x)
 
 
-def _response(plant: PlantParams, axis: Axis, A: np.ndarray, B: np.ndarray, K: np.ndarray,
+def _response(plant: Plant, axis: Axis, A: np.ndarray, B: np.ndarray, K: np.ndarray,
               t_s: np.ndarray, v_des: np.ndarray, x: np.ndarray) -> AxisResponse:
     v, phi, phi_dot = (np.ascontiguousarray(x[:, i]) for i in range(3))
     # u = K (x_d - x), column by column ((n, 3) @ (3, 2) products are slow on these shapes)
@@ -174,14 +169,14 @@ def _response(plant: PlantParams, axis: Axis, A: np.ndarray, B: np.ndarray, K: n
     zmp = zmp_m(plant, axis, tau)
     return AxisResponse(
         axis=axis,
-        t_s=_frozen(t_s),
-        v_mps=_frozen(v),
-        v_des_mps=_frozen(v_des),
-        accel_mps2=_frozen(accel),
-        phi_rad=_frozen(phi),
-        phi_dot_radps=_frozen(phi_dot),
-        f_n=_frozen(f),
-        tau_nm=_frozen(tau),
-        zmp_m=_frozen(zmp),
-        zmp_norm=_frozen(zmp / plant.half_span_m(axis)),
+        t_s=frozen(t_s),
+        v_mps=frozen(v),
+        v_des_mps=frozen(v_des),
+        accel_mps2=frozen(accel),
+        phi_rad=frozen(phi),
+        phi_dot_radps=frozen(phi_dot),
+        f_n=frozen(f),
+        tau_nm=frozen(tau),
+        zmp_m=frozen(zmp),
+        zmp_norm=frozen(zmp / plant.half_span_m(axis)),
     )

@@ -14,7 +14,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from kdmr_core.arm import X_AXIS, ArmModel
+from kdmr_core.arm.model import X_AXIS, ArmModel
+from kdmr_core.defaults import default_plant
 
 #: Drawn depth of the deck top below S, wheel radius, wheel-base and track [m] (picture only;
 #: the wheel base 0.3 m and track 0.5 m are the paper's).
@@ -60,7 +61,7 @@ BODY_SIZE_M = (WHEEL_BASE_M + 0.1, TRACK_M - 0.08, BODY_DEPTH_M)
 BODY_CENTRE_M = (0.0, 0.0, -DECK_DEPTH_M - BODY_DEPTH_M / 2)
 
 
-def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float = 93.05,
+def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float | None = None,
                draw_body: bool = True) -> str:
     """The URDF text of the robot.
 
@@ -69,9 +70,12 @@ def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float = 93.05,
             its own, see-through, so that the ZMP on the ground below stays visible).
         model: the arm (default: Table 1 and the nominal layout).
         cart_mass_kg: m_c, the platform *including* link 1 (docs/model.md): the platform link
-            gets ``m_c - m_1`` with its CoM placed so that platform + link 1 balance at S.
+            gets ``m_c - m_1`` with its CoM placed so that platform + link 1 balance at S;
+            default: the default plant's.
     """
     m = model or ArmModel.from_params()
+    if cart_mass_kg is None:
+        cart_mass_kg = default_plant().m_c_kg
     m1 = float(m.link_masses_kg[0])
     link1_com_in_b = m.offsets_m[0] + m.link_coms_m[0]
     platform_mass = max(cart_mass_kg - m1, 1e-3)

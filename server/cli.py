@@ -13,19 +13,6 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-#: Metrics rows of ``kdmr run``'s table: label, key, format.
-TABLE = (
-    ("peak |a| [g]", "peak_accel_g", "{:.3f}"),
-    ("undershoot [m/s]", "undershoot_mps", "{:.3f}"),
-    ("reverse for [s]", "undershoot_duration_s", "{:.3f}"),
-    ("overshoot [%]", "overshoot_pct", "{:.1f}"),
-    ("settling 2 % [s]", "settling_time_s", "{:.2f}"),
-    ("steady-state error [m/s]", "steady_state_error_mps", "{:.2g}"),
-    ("peak |ZMP| [-]", "zmp_peak_norm", "{:.3f}"),
-    ("ZMP margin [m]", "zmp_margin_min_m", "{:.3f}"),
-    ("tip-over", "tipover", "bool"),
-)
-
 
 def settings_from_args(args: argparse.Namespace) -> Any:
     """Settings from the options given, the rest from KDMR_* variables and defaults."""
@@ -112,38 +99,29 @@ def _progress(label: str, after_s: float = 1.0) -> Iterator[None]:
 
 
 def metrics_table(metrics: dict[str, dict[str, Any]]) -> str:
-    """The axes' metrics as an aligned text table."""
-    axes = [a for a in ("pitch", "roll") if a in metrics]
-    rows = [["", *axes]]
-    for label, key, fmt in TABLE:
-        cells = []
-        for axis in axes:
-            value = metrics[axis].get(key)
-            if fmt == "bool":
-                cells.append("yes" if value else "no")
-            else:
-                cells.append("—" if value is None else fmt.format(value))
-        rows.append([label, *cells])
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(c.ljust(w) if i == 0 else c.rjust(w)
-                               for i, (c, w) in enumerate(zip(r, widths, strict=True)))
-                     for r in rows)
+    """A run's metrics as aligned text: the axes side by side, then the arm.
 
+    The rows are the registry's (:func:`kdmr_core.registry.table_rows`).
+    """
+    from kdmr_core.metric_catalog import METRIC_GROUPS
+    from kdmr_core.registry import table_rows
 
-def arm_lines(arm: dict[str, Any]) -> str:
-    """The arm's metrics as a few aligned lines."""
-    err = " / ".join(f"{1000 * arm[f'ee_error_peak_{c}_m']:.2f}" for c in "xyz")
-    rows = [
-        ("arm status", str(arm["status"])),
-        ("EE error x / y / z [mm]", err),
-        ("whole-system ZMP x / y [-]",
-         f"{arm['zmp_peak_x_norm']:.3f} / {arm['zmp_peak_y_norm']:.3f}"),
-        ("whole-system tip-over", "yes" if arm["tipover"] else "no"),
-        ("peak voltage [V]", f"{arm['voltage_peak_v']:.1f} of {arm['supply_v']:g}"
-                             + (" (exceeded)" if arm["voltage_limit_exceeded"] else "")),
-    ]
-    width = max(len(label) for label, _ in rows)
-    return "\n".join(f"{label.ljust(width)}  {value}" for label, value in rows)
+    blocks = []
+    for group in METRIC_GROUPS:
+        columns = [p for p in group.prefixes if p in metrics]
+        if not columns:
+            continue
+        title = "" if len(columns) > 1 else columns[0]
+        rows = [[title, *columns]] if len(columns) > 1 else []
+        for row in table_rows(group):
+            label = row.label if len(columns) > 1 else f"{columns[0]} {row.label}"
+            rows.append([label, *(row.cell(metrics[c])[0] for c in columns)])
+        widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+        blocks.append("\n".join(
+            "  ".join(c.ljust(w) if i == 0 or len(columns) == 1 else c.rjust(w)
+                      for i, (c, w) in enumerate(zip(r, widths, strict=True))).rstrip()
+            for r in rows))
+    return "\n\n".join(blocks)
 
 
 def _run(args: argparse.Namespace) -> None:
@@ -151,6 +129,7 @@ def _run(args: argparse.Namespace) -> None:
     _use_numba_cache(settings.data_dir)
 
     from kdmr_core.errors import KdmrError
+    from server.api.encoding import encode
     from server.scenario_files import read_scenario
     from server.service import TunerService
     from server.store import FILENAME, RunStore, StoreError
@@ -172,14 +151,12 @@ def _run(args: argparse.Namespace) -> None:
                     for chunk in service.series_csv(stored.id):
                         f.write(chunk)
             else:
-                out.write_text(json.dumps(service.stored_payload(stored), allow_nan=False))
+                out.write_bytes(encode(service.stored_body(stored)))
     except KdmrError as exc:
         sys.exit(f"kdmr run: {exc}")
     finally:
         store.close()
     print(metrics_table(stored.metrics))
-    if "arm" in stored.metrics:
-        print("\n" + arm_lines(stored.metrics["arm"]))
     print(f"\nrun {stored.id}  {service.share_url(stored.id)}"
           + (f"\nwrote {args.output}" if args.output else ""))
 
@@ -194,20 +171,20 @@ def _lqr(args: argparse.Namespace) -> None:
     except KdmrError as exc:
         sys.exit(f"kdmr lqr: {exc}")
     if args.json:
-        print(json.dumps(body, indent=1))
+        print(json.dumps(body.model_dump(mode="json"), indent=1))
         return
 
     def fmt(rows: list[list[float]]) -> str:
         return "\n".join("  [" + ", ".join(f"{x: .6g}" for x in r) + "]" for r in rows)
 
-    def pairs(zs: list[list[float]]) -> str:
+    def pairs(zs: list[tuple[float, float]]) -> str:
         return ", ".join(f"{re:.4g}{im:+.4g}j" if im else f"{re:.4g}" for re, im in zs)
 
     print(f"{args.axis} axis, preset {args.preset or '(defaults)'}: u = K (x_d - x), "
           "x = [v, phi, phi_dot], u = [f, tau]")
-    print(f"K =\n{fmt(body['K'])}")
-    print(f"closed-loop poles: {pairs(body['closed_loop_poles'])}")
-    print(f"zeros of v/f:      {pairs(body['zeros'])}")
+    print(f"K =\n{fmt(body.K)}")
+    print(f"closed-loop poles: {pairs(body.closed_loop_poles)}")
+    print(f"zeros of v/f:      {pairs(body.zeros)}")
 
 
 def _urdf(_: argparse.Namespace) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import cache
+from importlib.metadata import version
 from pathlib import Path
 
 from pydantic import Field, field_validator
@@ -59,3 +61,9 @@ class Settings(BaseSettings):
             return self.public_url
         host = f"[{self.host}]" if ":" in self.host else self.host
         return f"http://{host}:{self.port}"
+
+
+@cache
+def package_version() -> str:
+    """KDMR Tuner's version, from the installed package's metadata."""
+    return version("kdmr-tuner")

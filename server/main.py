@@ -13,7 +13,7 @@ from threadpoolctl import threadpool_limits
 from server.admission import Admission, cores
 from server.api.routes import health, lqr, robot, runs, scenarios, share
 from server.body_limit import BodySizeLimit
-from server.config import Settings
+from server.config import Settings, package_version
 from server.dashboard import dashboard_router
 from server.errors import install_error_handlers
 from server.service import TunerService
@@ -61,7 +61,7 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
     app = FastAPI(
         title="KDMR Tuner",
         summary="LQR / ZMP tuning of the KDMR-1 rapid mobile manipulator",
-        version="0.1.0",
+        version=package_version(),
         lifespan=lifespan,
     )
     app.state.settings = settings

@@ -2,14 +2,42 @@
 
 from __future__ import annotations
 
-from datetime import datetime
-from typing import Any, Literal
+from datetime import UTC, datetime
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PlainSerializer,
+    PlainValidator,
+    WithJsonSchema,
+    field_serializer,
+)
 
+from kdmr_core.plant import Plant
 from kdmr_core.scenario import InputWeight, PlantIn, PresetName, Scenario, StateWeight
+from server.metric_schemas import RunMetricsOut
 
 Complex = tuple[float, float]
+
+
+def _as_array(value: object) -> np.ndarray:
+    return np.ascontiguousarray(value, dtype=float)  # a copy only of a strided view
+
+
+#: A series of floats: a numpy array inside the server, a JSON array of numbers on the wire
+#: (the response encoder writes the array directly, :mod:`server.api.encoding`).
+SeriesValues = Annotated[
+    np.ndarray, PlainValidator(_as_array),
+    PlainSerializer(lambda a: a.tolist(), when_used="json"),
+    WithJsonSchema({"type": "array", "items": {"type": "number"}})]
+
+
+def iso_utc(moment: datetime) -> str:
+    """ISO 8601 in UTC with microseconds and a Z (one spelling in POST, GET and listings)."""
+    return moment.astimezone(UTC).isoformat(timespec="microseconds").replace("+00:00", "Z")
 
 
 class LqrRequest(BaseModel):
@@ -22,19 +50,6 @@ class LqrRequest(BaseModel):
     Q: StateWeight | None = Field(default=None, description="3x3 state weight, symmetric PSD")
     R: InputWeight | None = Field(default=None, description="2x2 input weight, symmetric PD")
     plant: PlantIn | None = Field(default=None, description="plant parameters to override")
-
-
-class PlantOut(BaseModel):
-    """The plant a result was computed with."""
-
-    m_c_kg: float = Field(description="cart (platform) mass [kg]")
-    m_p_kg: float = Field(description="pendulum (arm + payload) mass [kg]")
-    l_m: float = Field(description="pendulum length, pivot to CoM [m]")
-    g_mps2: float = Field(description="gravitational acceleration [m/s^2]")
-    half_span_pitch_m: float = Field(description="front-rear half span of the support "
-                                                 "polygon [m]")
-    half_span_roll_m: float = Field(description="left-right half span of the support "
-                                                "polygon [m]")
 
 
 class LqrResponse(BaseModel):
@@ -52,51 +67,13 @@ class LqrResponse(BaseModel):
                                              "+-sqrt(g/l)")
     A: list[list[float]] = Field(description="3x3 state matrix of eq. (1), SI units")
     B: list[list[float]] = Field(description="3x2 input matrix of eq. (1), SI units")
-    plant: PlantOut
-
-
-class StepOut(BaseModel):
-    """Metrics of one step of a velocity command."""
-
-    t_s: float = Field(description="time of the step [s]")
-    from_mps: float = Field(description="command before the step [m/s]")
-    to_mps: float = Field(description="command after the step [m/s]")
-    undershoot_mps: float = Field(description="deepest reverse action against the step "
-                                               "direction, >= 0 [m/s]")
-    undershoot_duration_s: float = Field(description="how long v stays on the wrong side, "
-                                                      ">= 0 [s]")
-    overshoot_mps: float = Field(description="largest excursion beyond the new command, "
-                                              ">= 0 [m/s]")
-    overshoot_pct: float = Field(description="overshoot in % of the step size, >= 0 [%]")
-    settling_time_s: float | None = Field(
-        description="until |v - v_des| stays within 2 % of the step [s]; null if never")
-
-
-class AxisMetricsOut(BaseModel):
-    """Figures of merit of one axis: the worst step, and the ZMP over the whole run."""
-
-    peak_accel_g: float = Field(description="max |dv/dt| / g, >= 0 [-]")
-    undershoot_mps: float = Field(description="deepest reverse action of any step, >= 0 [m/s]")
-    undershoot_duration_s: float = Field(description="its duration, >= 0 [s]")
-    overshoot_mps: float = Field(description="largest overshoot of any step, >= 0 [m/s]")
-    overshoot_pct: float = Field(description="that overshoot in % of its step, >= 0 [%]")
-    settling_time_s: float | None = Field(
-        description="longest 2 % settling time of the steps [s]; null if one never settled")
-    steady_state_error_mps: float = Field(description="v_des - v at the end of the run [m/s]")
-    zmp_peak_norm: float = Field(description="max |ZMP| / half span, >= 0; above 1 the ZMP "
-                                             "left the support polygon [-]")
-    zmp_margin_min_norm: float = Field(description="1 - zmp_peak_norm: closest approach to "
-                                                   "the edge, <= 1 [-]")
-    zmp_margin_min_m: float = Field(description="the same margin in metres [m]")
-    tipover: bool = Field(description="the ZMP left the support polygon (|ZMP| > half span)")
-    tipover_time_s: float | None = Field(description="first instant it did [s]; null if never")
-    steps: list[StepOut] = Field(description="per-step metrics, in time order")
+    plant: Plant = Field(description="the plant the design was computed with")
 
 
 RUN_ID_DESCRIPTION = (
     "run id: 16 characters of lowercase base32 (a-z, 2-7), content-addressed: the same "
     "scenario (defaults filled in, preset label ignored) and model version give the same id")
-RUN_ID_EXAMPLE = "6cgqpjurwlqar4ld"  # paper-fig5-left, model version 2
+RUN_ID_EXAMPLE = "fsd5wmiyq5w4zdje"  # paper-fig5-left, model version 2
 SERIES_DESCRIPTION = (
     "named float series of equal length, one value per sample: t_s [s] and, per axis, "
     "<axis>.v_mps, .v_des_mps [m/s], .accel_mps2 [m/s^2], .phi_rad [rad], .phi_dot_radps "
@@ -105,43 +82,6 @@ SERIES_DESCRIPTION = (
     "[m] (end-effector from the shoulder, platform frame), zmp.x_norm, zmp.y_norm [-] (whole "
     "system), q.1_rad .. q.5_rad [rad], tau.1_nm .. tau.5_nm [N m] (link-side joint torque), "
     "motor.1_v .. motor.5_v [V] (eq. (17)); decimated to series_hz when output_hz is given")
-
-
-class ArmMetricsOut(BaseModel):
-    """Figures of merit of the arm in the loop (see kdmr_core.arm_run.ArmMetrics)."""
-
-    status: str = Field(description='"ok" or "diverged at t = ... s: <why>"')
-    diverged_at_s: float | None = Field(description="when the arm loop diverged [s]; null if "
-                                                    "it did not")
-    ee_error_peak_x_m: float = Field(description="max |X_d - X| along x [m]")
-    ee_error_peak_y_m: float = Field(description="max |X_d - X| along y [m]")
-    ee_error_peak_z_m: float = Field(description="max |X_d - X| along z [m]")
-    zmp_peak_x_norm: float = Field(description="max |whole-system ZMP x| / half span [-]")
-    zmp_peak_y_norm: float = Field(description="max |whole-system ZMP y| / half span [-]")
-    zmp_margin_min_norm: float = Field(description="1 - the larger peak [-]")
-    zmp_margin_min_m: float = Field(description="smallest distance of the ZMP to an edge [m]")
-    tipover: bool = Field(description="the whole-system ZMP left the support polygon")
-    tipover_time_s: float | None = Field(description="first instant it did [s]; null if never")
-    zmp_linear_diff_peak_x_norm: float = Field(
-        description="max |whole-system - linear-model ZMP| along x [-]")
-    zmp_linear_diff_peak_y_norm: float = Field(
-        description="max |whole-system - linear-model ZMP| along y [-]")
-    torque_peak_nm: list[float] = Field(description="max |tau_i| per joint 1..5 [N m]")
-    voltage_peak_v: float = Field(description="largest |motor voltage| demanded [V]")
-    voltage_peak_joint: int = Field(description="the joint (1..5) with the largest voltage")
-    supply_v: float = Field(description="the supply voltage limit [V]")
-    voltage_limit_exceeded: bool = Field(description="a demanded voltage exceeded the supply")
-    voltage_limit_time_s: float | None = Field(description="first instant it did [s]; null "
-                                                           "if never")
-
-
-class RunMetricsOut(BaseModel):
-    """Metrics of both axes and of the arm."""
-
-    pitch: AxisMetricsOut = Field(description="pitch (forward, x) axis")
-    roll: AxisMetricsOut = Field(description="roll (sideways, y) axis")
-    arm: ArmMetricsOut = Field(description="the arm in the loop (CCT, whole-system ZMP, "
-                                           "motor voltages)")
 
 
 class RunResponse(BaseModel):
@@ -162,7 +102,13 @@ class RunResponse(BaseModel):
                                                  "sample of the full-rate run (1: all)")
     series_hz: float = Field(gt=0, description="sample rate of the series returned [Hz]: "
                                                "1 / (dt_s * series_stride)")
-    series: dict[str, list[float]] = Field(description=SERIES_DESCRIPTION)
+    series: dict[str, SeriesValues] = Field(description=SERIES_DESCRIPTION)
+
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+
+    @field_serializer("created_at")
+    def _created(self, moment: datetime) -> str:
+        return iso_utc(moment)
 
 
 class RunSummary(BaseModel):
@@ -174,10 +120,12 @@ class RunSummary(BaseModel):
     model_version: str = Field(description="version of the model that computed the run")
     preset: str | None = Field(description="preset the scenario started from; null if none")
     metrics: dict[str, dict[str, float | bool | None]] = Field(
-        description="key metrics by axis: peak_accel_g [-], undershoot_mps [m/s], "
-                    "overshoot_pct [%], settling_time_s [s], zmp_peak_norm [-], tipover; and "
-                    "of the arm: ee_error_peak_x_m [m], zmp_peak_x_norm, zmp_peak_y_norm [-] "
-                    "(whole system), voltage_peak_v [V], tipover")
+        description="key metrics by group (pitch, roll, arm): those the metric registry "
+                    "marks as key metrics, by the same names and units as a run's metrics")
+
+    @field_serializer("created_at")
+    def _created(self, moment: datetime) -> str:
+        return iso_utc(moment)
 
 
 class RunPage(BaseModel):

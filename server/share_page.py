@@ -1,7 +1,7 @@
-"""The page a share link opens: one stored run's scenario, metrics and main curves as HTML.
+"""A stored run as a plain HTML page: its scenario, metrics and main curves (no WebGL).
 
-Until the dashboard takes over ``/r/{id}``, this is what a teammate sees. Everything that
-comes from the run is escaped; the page needs no script and no other file.
+``/r/{id}/summary`` serves it, and ``/r/{id}`` does when the dashboard is off. Everything
+that comes from the run is escaped; the page needs no script and no other file.
 """
 
 from __future__ import annotations

@@ -15,13 +15,13 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from kdmr_core.defaults import default_plant
-from kdmr_core.plant import PlantParams
+from kdmr_core.plant import Plant
 
 threadpool_limits(limits=1)
 
 
 @pytest.fixture(scope="session")
-def plant() -> PlantParams:
+def plant() -> Plant:
     """The default plant (arm-derived m_p, l; calibrated m_c)."""
     return default_plant()
 

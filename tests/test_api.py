@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_are
 
-from kdmr_core.plant import PlantParams, linear_model
+from kdmr_core.plant import Plant, linear_model
 
 pytestmark = pytest.mark.server
 
@@ -36,7 +36,7 @@ def test_lqr_matches_scipy_for_model1(api: httpx.Client, axis: str) -> None:
     R = [[3e-5, 0], [0, 1e2]]
     body = api.post("/api/v1/lqr", json={"axis": axis, "Q": Q, "R": R}).json()
     assert set(body) >= {"K", "S", "closed_loop_poles", "zeros", "plant"}
-    plant = PlantParams(**body["plant"])
+    plant = Plant(**body["plant"])
     A, B = linear_model(plant, axis)
     S = solve_continuous_are(A, B, np.array(Q, float), np.array(R, float))
     K = np.linalg.solve(np.array(R, float), B.T @ S)

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.integrate import solve_ivp
 
-from kdmr_core.arm import ArmModel
-from kdmr_core.arm_sim import level_tool_ik
+from kdmr_core.arm.model import ArmModel
+from kdmr_core.arm.trajectory import level_tool_ik
 from kdmr_core.urdf import robot_urdf
 
 MODEL = ArmModel.from_params()

@@ -2,25 +2,25 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from kdmr_core.arm import ArmModel
-from kdmr_core.arm_sim import ArmInputs, simulate_compiled
-from kdmr_core.cct import CctParams, control
-from kdmr_core.zmp import zmp_m
+from kdmr_core.arm.cct import control
+from kdmr_core.arm.kernel_loop import simulate_compiled
+from kdmr_core.arm.model import ArmModel
+from kdmr_core.arm.settings import ArmScenario
+from kdmr_core.arm.trajectory import ArmInputs
+from kdmr_core.arm.zmp import zmp_m
 
 MODEL = ArmModel.from_params()
 Q_NOM = np.asarray(MODEL.theta_nominal_rad)
 X_NOM = MODEL.forward_kinematics(Q_NOM)
 
 
-def step_response(params: CctParams, offset_m: np.ndarray, duration_s: float) -> np.ndarray:
+def step_response(params: ArmScenario, offset_m: np.ndarray, duration_s: float) -> np.ndarray:
     """E(t) = X_d - X for a constant X_d = X_nominal + offset, arm starting at rest."""
     n = round(duration_s / params.control_dt_s)
     xd = np.tile(X_NOM + offset_m, (n + 1, 1))
@@ -41,7 +41,7 @@ def second_order(kp: float, kv: float, e0: float, t: np.ndarray) -> np.ndarray:
 
 def test_matched_model_error_follows_eq15_with_the_papers_gains() -> None:
     """Each axis is its own second-order system with the poles of eq. (16) (10 kHz loop)."""
-    params = CctParams(control_dt_s=1e-4)
+    params = ArmScenario(control_rate_hz=1e4)
     offset = np.array([0.01, -0.008, 0.006])
     e = step_response(params, offset, 1.5)
     t = np.arange(len(e)) * params.control_dt_s
@@ -53,11 +53,11 @@ def test_matched_model_error_follows_eq15_with_the_papers_gains() -> None:
 def test_mismatched_model_breaks_eq15() -> None:
     """With G^ = 0.8 G (eq. (14) violated) the error leaves the eq. (15) response by far more."""
     offset = np.array([0.01, 0.0, 0.0])
-    base = CctParams(control_dt_s=1e-4)
+    base = ArmScenario(control_rate_hz=1e4)
     t = np.arange(round(1.5 / 1e-4) + 1) * 1e-4
     expected = second_order(base.kp[0], base.kv[0], offset[0], t)
     matched = np.abs(step_response(base, offset, 1.5)[:, 0] - expected).max()
-    bad = dataclasses.replace(base, mismatch=(1.0, 1.0, 0.8, 1.0))
+    bad = base.model_copy(update={"mismatch_g": 0.8})
     broken = np.abs(step_response(bad, offset, 1.5)[:, 0] - expected).max()
     assert broken > 20 * matched
     assert broken > 1e-4  # a visible steady offset, not rounding
@@ -69,7 +69,7 @@ def test_voltages_by_hand_at_rest() -> None:
     Tool level: links 4, 5 (8.5 kg each, CoM at 0.075 and 0.225 m) and the 6 kg payload
     (0.3 m) hang off joint 4; joint 1 sees its load straight above the roll axis.
     """
-    p = CctParams()
+    p = ArmScenario()
     z = np.zeros(3)
     out = control(MODEL, p, 9.81, Q_NOM, np.zeros(5), z, X_NOM, z, z)
     tau4 = -9.81 * (8.5 * 0.075 + 8.5 * 0.225 + 6.0 * 0.3)  # holds the tool up
@@ -84,7 +84,7 @@ def test_voltages_by_hand_at_rest() -> None:
 
 def test_voltage_includes_the_drive_terms_of_eq17() -> None:
     """Moving joint 1 at 0.5 rad/s adds Bm_1 theta_dot = 81.3 N m to its drive torque."""
-    p = CctParams()
+    p = ArmScenario()
     z = np.zeros(3)
     qd = np.array([0.5, 0, 0, 0, -0.5])  # roll with the tool kept level: theta5 = -theta1
     v_x = MODEL.jacobian(Q_NOM) @ qd
@@ -99,7 +99,7 @@ def test_voltage_includes_the_drive_terms_of_eq17() -> None:
 
 
 def test_saturation_clips_at_the_supply() -> None:
-    p = CctParams(supply_v=2.0, saturate=True)
+    p = ArmScenario(supply_v=2.0, saturate=True)
     z = np.zeros(3)
     out = control(MODEL, p, 9.81, Q_NOM, np.zeros(5), z, X_NOM, z, z)
     assert np.abs(out.voltage_v).max() == pytest.approx(2.0)

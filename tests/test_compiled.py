@@ -7,12 +7,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from kdmr_core.arm_run import arm_inputs
-from kdmr_core.arm_sim import simulate_compiled, simulate_reference
-from kdmr_core.cct import CctParams
+from kdmr_core.arm.kernel_loop import simulate_compiled
+from kdmr_core.arm.loop import simulate_reference
+from kdmr_core.arm.run import arm_of
+from kdmr_core.arm.settings import ArmScenario
+from kdmr_core.arm.trajectory import arm_inputs
 from kdmr_core.command import VelocityCommand
 from kdmr_core.lqr import design_axis
-from kdmr_core.plant import PlantParams
+from kdmr_core.plant import Plant
 from kdmr_core.run import arm_model, run_scenario
 from kdmr_core.scenario import MODEL2_Q, MODEL2_R, ScenarioIn, resolve
 from kdmr_core.simulate import simulate_axis, time_grid
@@ -21,7 +23,7 @@ FIELDS = ("theta_rad", "theta_dot_radps", "tau_nm", "voltage_v", "x_m", "zmp_m")
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_linear_recursion_compiled_equals_reference(plant: PlantParams, axis: str) -> None:
+def test_linear_recursion_compiled_equals_reference(plant: Plant, axis: str) -> None:
     """Off-grid breakpoints, two in one sample, a step on a sample instant."""
     design = design_axis(plant, axis, MODEL2_Q, MODEL2_R)
     command = VelocityCommand.from_breakpoints(
@@ -34,9 +36,9 @@ def test_linear_recursion_compiled_equals_reference(plant: PlantParams, axis: st
 
 
 CASES = {
-    "matched": CctParams(),
-    "mismatch": CctParams(mismatch=(0.7, 1.3, 0.9, 0.8)),
-    "saturated": CctParams(supply_v=6.0, saturate=True),
+    "matched": ArmScenario(),
+    "mismatch": ArmScenario(mismatch_m=0.7, mismatch_v=1.3, mismatch_g=0.9, mismatch_drive=0.8),
+    "saturated": ArmScenario(supply_v=6.0, saturate=True),
 }
 
 
@@ -48,7 +50,7 @@ def test_arm_loop_compiled_equals_reference(case: str, stride: int, hold: int) -
                                   pitch={"v_des": [[1.0, 3.5]]}, roll={"v_des": [[1.0, 1.0]]}))
     result = run_scenario(scenario)
     params = CASES[case]
-    inputs = arm_inputs(arm_model(), scenario_plant(scenario), result.pitch.response,
+    inputs = arm_inputs(arm_model(), arm_of().nominal, scenario.plant, result.pitch.response,
                         result.roll.response, params.control_dt_s)
     window = slice(1000, 1401)
     inputs = dataclasses.replace(
@@ -64,12 +66,6 @@ def test_arm_loop_compiled_equals_reference(case: str, stride: int, hold: int) -
     assert fast.over_limit_step == slow.over_limit_step
     if case == "saturated":
         assert fast.over_limit_step >= 0
-
-
-def scenario_plant(scenario: object) -> PlantParams:
-    from kdmr_core.run import plant_params
-
-    return plant_params(scenario.plant)  # type: ignore[attr-defined]
 
 
 def test_whole_run_compiled_equals_reference() -> None:
@@ -93,11 +89,12 @@ def test_a_fresh_process_loads_the_kernels_from_the_cache() -> None:
         "import json\n"
         "from kdmr_core.run import run_scenario\n"
         "from kdmr_core.scenario import ScenarioIn, resolve\n"
-        "from kdmr_core import arm_kernel, simulate\n"
+        "from kdmr_core import simulate\n"
+        "from kdmr_core.arm import kernel_loop\n"
         "run_scenario(resolve(ScenarioIn(duration_s=0.01)))\n"
         "print(json.dumps({f.__name__: [sum(f.stats.cache_hits.values()),\n"
         "                               sum(f.stats.cache_misses.values())]\n"
-        "                  for f in (arm_kernel.simulate, simulate._propagate)}))\n"
+        "                  for f in (kernel_loop.simulate, simulate._propagate)}))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)

@@ -10,7 +10,7 @@ import pytest
 from conftest import LiveServer
 from viser_protocol import ViserTestClient
 
-from web.session import PLAYBACK_QUIET_S
+from web.playback import PLAYBACK_QUIET_S
 
 pytestmark = pytest.mark.server
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kdmr_core.arm_geometry import TABLE1, ArmParams
+from kdmr_core.arm.params import TABLE1, ArmParams
 from kdmr_core.defaults import calibrate_cart_mass, default_plant, model1_peak_accel_g
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis
-from kdmr_core.plant import PlantParams, linear_model
+from kdmr_core.plant import Plant, linear_model
 from kdmr_core.scenario import MODEL1_Q, MODEL1_R, default_scenario
 
 
@@ -40,16 +40,16 @@ def test_impossible_height_is_reported() -> None:
         _ = ArmParams(ee_height_m=0.9).nominal
 
 
-def test_default_cart_mass_gives_the_papers_peak(plant: PlantParams) -> None:
+def test_default_cart_mass_gives_the_papers_peak(plant: Plant) -> None:
     assert model1_peak_accel_g(plant) == pytest.approx(0.7, rel=1e-6)
     assert 50 < plant.m_c_kg < 200  # a platform heavier than its arm, as built
 
 
-def test_calibration_agrees_with_the_analytic_jolt(plant: PlantParams) -> None:
+def test_calibration_agrees_with_the_analytic_jolt(plant: Plant) -> None:
     """Peak = |(B K)_11| v / g; solve that fixed point by iteration, independently of brentq."""
     m_c = 50.0
     for _ in range(50):
-        p = PlantParams(m_c, plant.m_p_kg, plant.l_m)
+        p = Plant(m_c_kg=m_c, m_p_kg=plant.m_p_kg, l_m=plant.l_m)
         A, B = linear_model(p, "pitch")
         K = design_axis(p, "pitch", MODEL1_Q, MODEL1_R).K
         jolt_per_mc = abs((B @ K)[0, 0]) * m_c  # ~ |K_11|, nearly independent of m_c
@@ -58,7 +58,7 @@ def test_calibration_agrees_with_the_analytic_jolt(plant: PlantParams) -> None:
     assert calibrate_cart_mass(plant.m_p_kg, plant.l_m) == pytest.approx(m_c, rel=1e-6)
 
 
-def test_default_scenario_uses_the_default_plant_and_papers_weights(plant: PlantParams) -> None:
+def test_default_scenario_uses_the_default_plant_and_papers_weights(plant: Plant) -> None:
     s = default_scenario()
     assert s.plant.m_c_kg == plant.m_c_kg
     assert s.pitch.R == [[3e-5, 0.0], [0.0, 1e2]]

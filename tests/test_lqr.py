@@ -10,7 +10,7 @@ from scipy.linalg import solve_continuous_are
 
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis, design_lqr
-from kdmr_core.plant import PlantParams, linear_model
+from kdmr_core.plant import Plant, linear_model
 from kdmr_core.scenario import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
 
 WEIGHTS = {"model1": (MODEL1_Q, MODEL1_R), "model2": (MODEL2_Q, MODEL2_R)}
@@ -18,7 +18,7 @@ WEIGHTS = {"model1": (MODEL1_Q, MODEL1_R), "model2": (MODEL2_Q, MODEL2_R)}
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 @pytest.mark.parametrize("model", ["model1", "model2"])
-def test_gain_matches_scipy_care_and_riccati_residual_vanishes(plant: PlantParams, axis: str,
+def test_gain_matches_scipy_care_and_riccati_residual_vanishes(plant: Plant, axis: str,
                                                                model: str) -> None:
     Q, R = (np.array(m, dtype=float) for m in WEIGHTS[model])
     A, B = linear_model(plant, axis)
@@ -49,7 +49,7 @@ def test_scalar_lqr_matches_closed_form(a: float, b: float, q: float, r: float) 
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_zeros_of_v_from_f_are_plus_minus_sqrt_g_over_l(plant: PlantParams, axis: str) -> None:
+def test_zeros_of_v_from_f_are_plus_minus_sqrt_g_over_l(plant: Plant, axis: str) -> None:
     """v(s)/f(s) = (s^2 - g/l) / (m_c s (s^2 - (m_c+m_p) g / (m_c l))): zeros at +-sqrt(g/l)."""
     design = design_axis(plant, axis, MODEL1_Q, MODEL1_R)
     expected = np.sqrt(plant.g_mps2 / plant.l_m)
@@ -57,7 +57,7 @@ def test_zeros_of_v_from_f_are_plus_minus_sqrt_g_over_l(plant: PlantParams, axis
     np.testing.assert_allclose(design.zeros.imag, 0, atol=1e-9)
 
 
-def test_roll_gain_is_pitch_gain_through_the_sign_convention(plant: PlantParams) -> None:
+def test_roll_gain_is_pitch_gain_through_the_sign_convention(plant: Plant) -> None:
     """Diagonal weights are invariant to the roll sign flips, so K_roll = P K_pitch T."""
     T, P = np.diag([1.0, -1.0, -1.0]), np.diag([1.0, -1.0])
     for Q, R in WEIGHTS.values():
@@ -66,7 +66,7 @@ def test_roll_gain_is_pitch_gain_through_the_sign_convention(plant: PlantParams)
         np.testing.assert_allclose(k_roll, P @ k_pitch @ T, rtol=1e-7, atol=1e-12)
 
 
-def test_model1_force_gain_on_velocity_is_near_minus_sqrt_q_over_r(plant: PlantParams) -> None:
+def test_model1_force_gain_on_velocity_is_near_minus_sqrt_q_over_r(plant: Plant) -> None:
     """Model 1 barely uses the torque, so the velocity loop is a scalar LQR of the force.
 
     Its high-frequency return difference gives |K_f,v| ~= sqrt(q/r) = 182.6 N s/m, and the
@@ -94,7 +94,7 @@ BAD_WEIGHTS = [
 
 
 @pytest.mark.parametrize("Q,R,field,rule", BAD_WEIGHTS)
-def test_bad_weights_name_the_field_and_rule(plant: PlantParams, Q: object, R: object,
+def test_bad_weights_name_the_field_and_rule(plant: Plant, Q: object, R: object,
                                              field: str, rule: str) -> None:
     with pytest.raises(ParameterError, match=rule) as info:
         design_axis(plant, "pitch", Q, R)

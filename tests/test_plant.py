@@ -7,10 +7,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from kdmr_core.errors import ParameterError
-from kdmr_core.plant import PlantParams, linear_model, nonlinear_derivative, zmp_m, zmp_normalized
+from kdmr_core.plant import Plant, linear_model, nonlinear_derivative, zmp_m, zmp_normalized
 
 
-def numeric_jacobians(plant: PlantParams, axis: str, h: float = 1e-6) -> tuple[np.ndarray, ...]:
+def numeric_jacobians(plant: Plant, axis: str, h: float = 1e-6) -> tuple[np.ndarray, ...]:
     """Central differences of the nonlinear model about x = 0, u = 0."""
     A = np.zeros((3, 3))
     B = np.zeros((3, 2))
@@ -31,14 +31,14 @@ def numeric_jacobians(plant: PlantParams, axis: str, h: float = 1e-6) -> tuple[n
 @pytest.mark.parametrize("params", [(93.0, 35.8, 0.39), (20.0, 60.0, 1.2), (5.0, 1.0, 0.1)])
 def test_linear_model_is_linearization_of_nonlinear(axis: str, params: tuple) -> None:
     """A, B equal a finite-difference linearization of the nonlinear equations."""
-    plant = PlantParams(*params)
+    plant = Plant(**dict(zip(("m_c_kg", "m_p_kg", "l_m"), params, strict=True)))
     A, B = linear_model(plant, axis)
     A_fd, B_fd = numeric_jacobians(plant, axis)
     np.testing.assert_allclose(A, A_fd, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(B, B_fd, rtol=1e-6, atol=1e-9)
 
 
-def test_pitch_matrices_match_eq1_with_mc_for_mt(plant: PlantParams) -> None:
+def test_pitch_matrices_match_eq1_with_mc_for_mt(plant: Plant) -> None:
     """Eq. (1) term by term, reading the printed (m_p + m_t) as (m_p + m_c)."""
     mc, mp, ln, g = plant.m_c_kg, plant.m_p_kg, plant.l_m, plant.g_mps2
     A, B = linear_model(plant, "pitch")
@@ -48,7 +48,7 @@ def test_pitch_matrices_match_eq1_with_mc_for_mt(plant: PlantParams) -> None:
     assert B[2].tolist() == pytest.approx([-1 / (mc * ln), (mp + mc) / (mp * mc * ln**2)])
 
 
-def energy(plant: PlantParams, x: np.ndarray, position: float) -> float:
+def energy(plant: Plant, x: np.ndarray, position: float) -> float:
     """T + V of the cart + point-mass pendulum (pitch convention), from first principles."""
     v, phi, w = x
     vx_bob = v + plant.l_m * np.cos(phi) * w
@@ -59,7 +59,7 @@ def energy(plant: PlantParams, x: np.ndarray, position: float) -> float:
 
 def test_unforced_nonlinear_model_conserves_energy() -> None:
     """With f = tau = 0 the nonlinear pendulum falls through large angles at constant energy."""
-    plant = PlantParams(10.0, 5.0, 0.5)
+    plant = Plant(m_c_kg=10.0, m_p_kg=5.0, l_m=0.5)
     x0 = np.array([0.3, 0.2, 0.0])
 
     def rhs(_: float, y: np.ndarray) -> np.ndarray:
@@ -73,7 +73,7 @@ def test_unforced_nonlinear_model_conserves_energy() -> None:
 
 def test_unforced_model_conserves_horizontal_momentum() -> None:
     """No horizontal force: (m_c + m_p) v + m_p l cos(phi) phi_dot stays constant."""
-    plant = PlantParams(10.0, 5.0, 0.5)
+    plant = Plant(m_c_kg=10.0, m_p_kg=5.0, l_m=0.5)
     sol = solve_ivp(lambda _t, y: nonlinear_derivative(plant, "roll", y, np.zeros(2)),
                     (0, 2), [0.1, -0.3, 0.5], rtol=1e-11, atol=1e-12)
     v, phi, w = sol.y
@@ -83,7 +83,7 @@ def test_unforced_model_conserves_horizontal_momentum() -> None:
 
 
 @pytest.mark.parametrize("axis,sign", [("pitch", -1.0), ("roll", 1.0)])
-def test_zmp_matches_moment_balance_of_the_nonlinear_model(plant: PlantParams, axis: str,
+def test_zmp_matches_moment_balance_of_the_nonlinear_model(plant: Plant, axis: str,
                                                           sign: float) -> None:
     """At the upright state, eq. (3) equals the ZMP from the bodies' accelerations.
 
@@ -103,7 +103,7 @@ def test_zmp_matches_moment_balance_of_the_nonlinear_model(plant: PlantParams, a
     assert float(zmp_m(plant, axis, tau)) == pytest.approx(sign * tau / (plant.total_mass_kg * g))
 
 
-def test_zmp_normalized_by_half_spans(plant: PlantParams) -> None:
+def test_zmp_normalized_by_half_spans(plant: Plant) -> None:
     """0.15 m front-rear, 0.25 m left-right half spans."""
     tau = plant.total_mass_kg * plant.g_mps2 * 0.075
     assert float(zmp_normalized(plant, "pitch", tau)) == pytest.approx(-0.5)
@@ -115,4 +115,4 @@ def test_zmp_normalized_by_half_spans(plant: PlantParams) -> None:
 def test_plant_rejects_nonpositive_or_nonfinite(field: str, value: float) -> None:
     kwargs = {"m_c_kg": 1.0, "m_p_kg": 1.0, "l_m": 1.0, "g_mps2": 9.81, field: value}
     with pytest.raises(ParameterError, match=field):
-        PlantParams(**kwargs)
+        Plant(**kwargs)

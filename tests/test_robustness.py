@@ -7,7 +7,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -17,7 +16,7 @@ from hypothesis import strategies as st
 from kdmr_core import limits
 from kdmr_core.errors import NumericalError, ParameterError
 from kdmr_core.lqr import _uncontrollable_unstable, design_lqr
-from kdmr_core.plant import PlantParams, linear_model
+from kdmr_core.plant import Plant, linear_model
 from kdmr_core.run import check_finite, run_scenario
 from kdmr_core.scenario import ScenarioIn, resolve
 
@@ -72,10 +71,10 @@ def test_any_valid_scenario_runs_finite_or_is_refused_by_name(plant: dict, pitch
     for axis in ("pitch", "roll"):
         run = result.axis(axis)
         assert run.design.is_stable
-        json.dumps(asdict(run.metrics), allow_nan=False)
+        json.dumps(run.metrics.as_json(), allow_nan=False)
 
 
-def test_solver_failure_is_a_named_numerical_error(plant: PlantParams) -> None:
+def test_solver_failure_is_a_named_numerical_error(plant: Plant) -> None:
     """Weights 24 decades apart: the Riccati solver fails; the error names R and says why."""
     A, B = linear_model(plant, "pitch")
     with pytest.raises(NumericalError, match="orders of magnitude") as info:
@@ -92,7 +91,8 @@ def test_plants_over_the_whole_range_are_stabilizable() -> None:
             for length in (limits.LENGTH_MIN_M, limits.LENGTH_MAX_M):
                 for g in (limits.G_MIN_MPS2, limits.G_MAX_MPS2):
                     for axis in ("pitch", "roll"):
-                        A, B = linear_model(PlantParams(m_c, m_p, length, g), axis)
+                        plant = Plant(m_c_kg=m_c, m_p_kg=m_p, l_m=length, g_mps2=g)
+                        A, B = linear_model(plant, axis)
                         assert _uncontrollable_unstable(A, B) == [], (m_c, m_p, length, g)
 
 

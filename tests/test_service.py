@@ -12,7 +12,8 @@ from hypothesis import strategies as st
 from kdmr_core import limits
 from kdmr_core.errors import ParameterError
 from kdmr_core.scenario import ScenarioIn
-from server.service import OUTPUT_HZ_MAX, OUTPUT_HZ_MIN, TunerService, decimation_stride
+from server.bodies import OUTPUT_HZ_MAX, OUTPUT_HZ_MIN, decimation_stride
+from server.service import TunerService
 from server.store import RunNotFoundError, RunStore
 
 
@@ -23,14 +24,16 @@ def test_stored_run_is_the_computed_run(tmp_path: Path) -> None:
     try:
         service = TunerService(store, "http://example.org/")
         request = ScenarioIn(preset="paper-fig5-right", duration_s=2.0)
-        unstored = service.result_payload(*service.run(request))
-        stored = service.run_payload(request)
+        fields = ("id", "model_version", "scenario", "lqr", "metrics", "series")
+        unstored = service.result_body(*service.run(request)).model_dump(mode="json",
+                                                                          include=set(fields))
+        stored = service.run_body(request).model_dump(mode="json")
         assert stored["share_url"] == f"http://example.org/r/{stored['id']}"
         # as a client sees them (the unstored metrics hold tuples where JSON has lists)
         assert json.dumps({k: stored[k] for k in unstored}) == json.dumps(unstored)
-        assert service.get_payload(stored["id"]) == stored
+        assert service.get_body(stored["id"]).model_dump(mode="json") == stored
         with pytest.raises(RunNotFoundError, match="aaaaaaaaaaaaaaaa"):
-            service.get_payload("aaaaaaaaaaaaaaaa")
+            service.get_body("aaaaaaaaaaaaaaaa")
     finally:
         store.close()
 

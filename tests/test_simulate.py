@@ -10,14 +10,14 @@ from kdmr_core.command import VelocityCommand
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis
 from kdmr_core.metrics import axis_metrics
-from kdmr_core.plant import PlantParams, linear_model
+from kdmr_core.plant import Plant, linear_model
 from kdmr_core.run import run_scenario
 from kdmr_core.scenario import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R, ScenarioIn, resolve
 from kdmr_core.simulate import simulate_axis, time_grid
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_zoh_response_matches_an_adaptive_ode_solver(plant: PlantParams, axis: str) -> None:
+def test_zoh_response_matches_an_adaptive_ode_solver(plant: Plant, axis: str) -> None:
     """The exact discretization agrees with RK45 at tight tolerance, off-grid breakpoints too."""
     design = design_axis(plant, axis, MODEL2_Q, MODEL2_R)
     command = VelocityCommand.from_breakpoints([[0.2345, 1.0], [1.1111, -0.5]])
@@ -44,7 +44,7 @@ def test_zoh_response_matches_an_adaptive_ode_solver(plant: PlantParams, axis: s
     np.testing.assert_allclose(resp.phi_rad, ref[:, 1], atol=1e-7)
 
 
-def test_model1_reverse_action_fixed_zmp_and_paper_peak(plant: PlantParams) -> None:
+def test_model1_reverse_action_fixed_zmp_and_paper_peak(plant: Plant) -> None:
     """Fig. 5 left: v first goes backwards, |ZMP| stays ~0, peak |a| = 0.7 g (+-5 %)."""
     run = run_scenario(resolve(ScenarioIn(preset="paper-fig5-left")))
     m = run.pitch.metrics
@@ -56,7 +56,7 @@ def test_model1_reverse_action_fixed_zmp_and_paper_peak(plant: PlantParams) -> N
     assert not m.tipover
 
 
-def test_model1_peak_is_the_reverse_jolt_at_the_step(plant: PlantParams) -> None:
+def test_model1_peak_is_the_reverse_jolt_at_the_step(plant: Plant) -> None:
     """At the step x = 0, so dv/dt jumps to (B K)_11 v_des: an analytic check of the peak."""
     A, B = linear_model(plant, "pitch")
     K = design_axis(plant, "pitch", MODEL1_Q, MODEL1_R).K
@@ -83,7 +83,7 @@ def test_model2_no_undershoot_zmp_moves_but_stays_inside() -> None:
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 @pytest.mark.parametrize("weights", [(MODEL1_Q, MODEL1_R), (MODEL2_Q, MODEL2_R)])
-def test_velocity_has_no_steady_state_error(plant: PlantParams, axis: str,
+def test_velocity_has_no_steady_state_error(plant: Plant, axis: str,
                                             weights: tuple) -> None:
     """DC gain from v_des to v is exactly 1, and a long run ends on the command."""
     A, B = linear_model(plant, axis)
@@ -114,7 +114,7 @@ def test_series_are_read_only() -> None:
         run.pitch.response.v_mps[0] = 1.0
 
 
-def test_fig6_stop_brings_both_axes_back_to_rest(plant: PlantParams) -> None:
+def test_fig6_stop_brings_both_axes_back_to_rest(plant: Plant) -> None:
     run = run_scenario(resolve(ScenarioIn(preset="paper-fig6")))
     for axis in ("pitch", "roll"):
         r = run.axis(axis)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import yourdfpy
 
-from kdmr_core.arm import ArmModel
-from kdmr_core.arm_geometry import TABLE1
+from kdmr_core.arm.model import ArmModel
+from kdmr_core.arm.params import TABLE1
 from kdmr_core.urdf import robot_urdf
 
 MODEL = ArmModel.from_params()

@@ -6,7 +6,7 @@ import threading
 
 import viser
 
-from kdmr_core.scenario import ScenarioIn, resolve
+from kdmr_core import ScenarioIn, resolve
 from web.protocol import RunService
 from web.session import ClientSession
 

@@ -14,8 +14,7 @@ from typing import Any
 
 import viser
 
-from kdmr_core.plant import AXES
-from kdmr_core.scenario import PRESETS, Scenario, ScenarioIn
+from kdmr_core import AXES, PRESETS, Scenario, ScenarioIn
 
 #: log10 slider ranges; the leftmost position of a Q slider means "0" (state not weighted).
 Q_LOG_RANGE = (-6.0, 6.0)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from kdmr_core.run import RunResult
+from kdmr_core import RunResult
 
 #: Most points sent per series (a chart is ~420 px wide); extremes of every series are always
 #: kept (the 0.7 g jolt of Model 1 lasts one sample at the step, and a plot that drops it

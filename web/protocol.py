@@ -8,12 +8,14 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from kdmr_core.run import RunResult
-from kdmr_core.scenario import Scenario, ScenarioIn
+from kdmr_core import RunResult, Scenario, ScenarioIn
 
 
 class RunService(Protocol):
     """Runs scenarios (the one service function) and stores runs for sharing."""
+
+    #: Version of the model that computes every run (part of a run's id).
+    model_version: str
 
     def run(self, request: ScenarioIn) -> tuple[str, RunResult]:
         """Resolve and run ``request``; return its id and result."""

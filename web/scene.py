@@ -24,8 +24,8 @@ import yourdfpy
 from scipy.integrate import cumulative_trapezoid
 from viser.extras import ViserUrdf
 
-from kdmr_core.run import RunResult
-from kdmr_core.urdf import BODY_CENTRE_M, BODY_SIZE_M, PIVOT_HEIGHT_M, robot_urdf
+from kdmr_core import RunResult, robot_urdf
+from kdmr_core.urdf import BODY_CENTRE_M, BODY_SIZE_M, PIVOT_HEIGHT_M
 
 TRAIL_SAMPLES = 60
 #: Segments of the drawn base path. Fat-line segments are what a software-rendered browser
@@ -43,8 +43,17 @@ def margin_color(zmp_norm_peak: float) -> tuple[int, int, int]:
 
 
 @cache
-def _urdf_text(cart_mass_kg: float) -> str:
-    return robot_urdf(cart_mass_kg=cart_mass_kg, draw_body=False)
+def _urdf_text() -> str:
+    """The robot's URDF without the body box (drawn see-through here); masses do not show."""
+    return robot_urdf(draw_body=False)
+
+
+def polygon_segments(half_spans_m: np.ndarray) -> np.ndarray:
+    """The support polygon's four edges (4, 2, 3), just above the ground."""
+    hx, hy = float(half_spans_m[0]), float(half_spans_m[1])
+    corners = np.array([[hx, hy], [hx, -hy], [-hx, -hy], [-hx, hy]])
+    ring = np.stack([corners, np.roll(corners, -1, axis=0)], axis=1)
+    return np.concatenate([ring, np.full((4, 2, 1), 0.004)], axis=2)
 
 
 @dataclass(frozen=True)
@@ -59,6 +68,7 @@ class Frames:
     bob_m: np.ndarray           # (n, 3) pendulum mass relative to the pivot
     q_rad: np.ndarray           # (n, 5) joint angles
     ee_des_m: np.ndarray        # (n, 3) CCT's desired end-effector position from S
+    half_spans_m: np.ndarray    # (2,) the run's support polygon: front-rear, left-right
 
     @classmethod
     def from_run(cls, run: RunResult) -> Frames:
@@ -76,14 +86,13 @@ class Frames:
         q = np.column_stack([s[f"q.{j}_rad"] for j in range(1, 6)])
         ee_des = np.column_stack([s[f"ee.{c}_des_m"] for c in "xyz"])
         return cls(t, base, whole * spans, linear * spans, np.abs(whole).max(axis=1),
-                   p.l_m * d, q, ee_des)
+                   p.l_m * d, q, ee_des, spans)
 
 
 class RobotScene:
     """Scene nodes of one client and their per-frame update."""
 
-    def __init__(self, client: viser.ClientHandle, half_x_m: float = 0.15,
-                 half_y_m: float = 0.25, cart_mass_kg: float = 93.05) -> None:
+    def __init__(self, client: viser.ClientHandle) -> None:
         scene = client.scene
         scene.set_up_direction("+z")
         # no shadow maps: on a software-rendered browser they cost most of every frame
@@ -100,16 +109,13 @@ class RobotScene:
         self.base = scene.add_frame("/base", show_axes=False)
         self.root = scene.add_frame("/base/robot", show_axes=False,
                                     position=(0.0, 0.0, PIVOT_HEIGHT_M))
-        self.robot = ViserUrdf(client, yourdfpy.URDF.load(io.StringIO(_urdf_text(
-            round(cart_mass_kg, 6)))), root_node_name="/base/robot")
+        self.robot = ViserUrdf(client, yourdfpy.URDF.load(io.StringIO(_urdf_text())),
+                               root_node_name="/base/robot")
         scene.add_box("/base/robot/body", color=(64, 69, 77), dimensions=BODY_SIZE_M,
                       position=BODY_CENTRE_M, opacity=0.45)  # see-through: ZMP below
-        corners = np.array([[half_x_m, half_y_m], [half_x_m, -half_y_m],
-                            [-half_x_m, -half_y_m], [-half_x_m, half_y_m]])
-        ring = np.stack([corners, np.roll(corners, -1, axis=0)], axis=1)
-        self.polygon = scene.add_line_segments(
-            "/base/polygon", np.concatenate([ring, np.full((4, 2, 1), 0.004)], axis=2),
-            (240, 140, 0), thickness=0.012)
+        self._spans = np.zeros(2)  # drawn from each run's plant (set_run)
+        self.polygon = scene.add_line_segments("/base/polygon", polygon_segments(self._spans),
+                                               (240, 140, 0), thickness=0.012)
         self.rod = scene.add_line_segments("/base/robot/pendulum_rod", np.zeros((1, 2, 3)),
                                            (150, 150, 230), thickness=0.008)
         self.bob = scene.add_icosphere("/base/robot/pendulum_bob", radius=0.05,
@@ -126,8 +132,11 @@ class RobotScene:
         self.frames: Frames | None = None
 
     def set_run(self, frames: Frames) -> None:
-        """Use a new run's frames; redraw its path."""
+        """Use a new run's frames; redraw its path (and its polygon, if its spans differ)."""
         self.frames = frames
+        if not np.array_equal(frames.half_spans_m, self._spans):
+            self._spans = np.array(frames.half_spans_m)
+            self.polygon.points = polygon_segments(self._spans)
         n = len(frames.t_s)
         idx = np.unique(np.linspace(0, n - 1, min(n, PATH_SEGMENTS + 1)).round().astype(int))
         xy = frames.base_xy_m[idx]

@@ -7,8 +7,8 @@ from typing import Annotated
 from fastapi import Path, Query
 
 from kdmr_core.scenario import RUN_ID_LENGTH, RUN_ID_PATTERN
+from server.bodies import OUTPUT_HZ_MAX, OUTPUT_HZ_MIN
 from server.schemas import RUN_ID_DESCRIPTION, RUN_ID_EXAMPLE
-from server.service import OUTPUT_HZ_MAX, OUTPUT_HZ_MIN
 
 #: Most runs one listing page holds.
 PAGE_LIMIT_MAX = 100

@@ -2,21 +2,14 @@
 
 from __future__ import annotations
 
-from functools import cache
-from importlib.metadata import version
-
 from fastapi import APIRouter
 
 from kdmr_core.run import MODEL_VERSION
 from server.api.deps import ServiceDep
+from server.config import package_version
 from server.schemas import Health
 
 router = APIRouter()
-
-
-@cache
-def _version() -> str:
-    return version("kdmr-tuner")
 
 
 @router.get("/healthz", response_model=Health, tags=["health"])
@@ -26,7 +19,7 @@ async def healthz(service: ServiceDep) -> Health:
     It runs on the event loop (``async``), never in the thread pool the simulations use.
     """
     load = service.admission.load()
-    return Health(status="ok", version=_version(), model_version=MODEL_VERSION,
+    return Health(status="ok", version=package_version(), model_version=MODEL_VERSION,
                   store="read-only" if service.runs.read_only else "read-write",
                   runs_running=load.running, runs_queued=load.queued,
                   max_running=load.max_running, max_queued=load.max_queued)

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter
 
 from server.api.deps import ServiceDep
+from server.api.encoding import ModelResponse
 from server.api.responses import BAD_INPUT, TOO_LARGE
 from server.schemas import LqrRequest, LqrResponse
 
@@ -14,6 +13,6 @@ router = APIRouter(prefix="/api/v1", tags=["lqr"], responses={**BAD_INPUT, **TOO
 
 
 @router.post("/lqr", response_model=LqrResponse)
-def design(request: LqrRequest, service: ServiceDep) -> dict[str, Any]:
+def design(request: LqrRequest, service: ServiceDep) -> ModelResponse:
     """Solve the Riccati equation for ``axis`` and return K, S, the poles and the zeros."""
-    return service.design(request)
+    return ModelResponse(service.design(request))

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import json
-from typing import Any
-
 from fastapi import APIRouter
 from fastapi.responses import Response, StreamingResponse
 
 from kdmr_core.scenario import ScenarioIn
 from server.api.deps import ServiceDep
+from server.api.encoding import ModelResponse
 from server.api.params import BeforeQuery, LimitQuery, OutputHzQuery, RunIdPath
 from server.api.responses import BAD_INPUT, NOT_FOUND, TOO_LARGE, UNAVAILABLE
 from server.schemas import RunPage, RunResponse
@@ -17,33 +15,28 @@ from server.schemas import RunPage, RunResponse
 router = APIRouter(prefix="/api/v1", tags=["runs"], responses={**BAD_INPUT, **UNAVAILABLE})
 
 
-def _json(body: dict[str, Any]) -> Response:
-    # the series are large: serialize once, without re-validating what the core produced;
-    # every run body (and listing) goes this way, so they spell values alike
-    return Response(json.dumps(body, allow_nan=False), media_type="application/json")
-
-
 @router.post("/runs", response_model=RunResponse, responses=TOO_LARGE)
 def create_run(service: ServiceDep, scenario: ScenarioIn | None = None,
-               output_hz: OutputHzQuery = None) -> Response:
+               output_hz: OutputHzQuery = None) -> ModelResponse:
     """Run a scenario and store it; every field is optional and missing ones take the defaults.
 
     Posting the same scenario again returns the stored run (same id, same ``created_at``).
     """
-    return _json(service.run_payload(scenario or ScenarioIn(), output_hz))
+    return ModelResponse(service.run_body(scenario or ScenarioIn(), output_hz))
 
 
 @router.get("/runs", response_model=RunPage, responses=NOT_FOUND)
 def list_runs(service: ServiceDep, limit: LimitQuery = 20,
-              before: BeforeQuery = None) -> Response:
+              before: BeforeQuery = None) -> ModelResponse:
     """Stored runs, newest first; follow ``next_before`` for older pages."""
-    return _json(service.recent_runs(limit, before))
+    return ModelResponse(service.recent_runs(limit, before))
 
 
 @router.get("/runs/{run_id}", response_model=RunResponse, responses=NOT_FOUND)
-def get_run(run_id: RunIdPath, service: ServiceDep, output_hz: OutputHzQuery = None) -> Response:
+def get_run(run_id: RunIdPath, service: ServiceDep,
+            output_hz: OutputHzQuery = None) -> ModelResponse:
     """A stored run: the same body as the POST that stored it."""
-    return _json(service.get_payload(run_id, output_hz))
+    return ModelResponse(service.get_body(run_id, output_hz))
 
 
 @router.get("/runs/{run_id}/series.csv", response_class=StreamingResponse,

@@ -24,7 +24,7 @@ The dynamics are written in B, which accelerates with the platform: a base accel
 ``a_base`` acts on every body like gravity does, so G of eq. (4) is computed with the
 effective field ``g_eff = (0, 0, -g) - a_base`` (the pseudo-forces -m a_base).
 Drive inertias Jm and damping Bm (Table 1, output side) are *not* in M: the plant adds them
-(``drive_matrix``), see :mod:`kdmr_core.cct`.
+(``drive_matrix``), see :mod:`kdmr_core.arm.cct`.
 """
 
 from __future__ import annotations
@@ -34,16 +34,11 @@ from functools import cached_property
 
 import numpy as np
 
-from kdmr_core.arm_geometry import ArmParams
+from kdmr_core.arm.params import ArmParams
+from kdmr_core.arrays import frozen
 
 N_JOINTS = 5
 X_AXIS, Y_AXIS = 0, 1
-
-
-def _ro(a: object) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -114,16 +109,16 @@ class ArmModel:
         t2, t3 = nominal.theta2_rad, nominal.theta3_rad
         return cls(
             axes=(X_AXIS, Y_AXIS, Y_AXIS, Y_AXIS, X_AXIS),
-            offsets_m=_ro(offsets),
-            link_masses_kg=_ro([x.link_mass_kg for x in j]),
-            link_coms_m=_ro(coms),
-            link_inertias_kgm2=_ro([np.diag(d) for d in diag]),
+            offsets_m=frozen(offsets),
+            link_masses_kg=frozen([x.link_mass_kg for x in j]),
+            link_coms_m=frozen(coms),
+            link_inertias_kgm2=frozen([np.diag(d) for d in diag]),
             payload_kg=float(p.payload_mass_kg),
-            tool_m=_ro([l5, 0, 0]),
-            gear_ratio=_ro([x.gear_ratio for x in j]),
-            drive_inertia_kgm2=_ro([x.motor_inertia_kgm2 for x in j]),
-            drive_damping_nms=_ro([x.motor_damping_nms for x in j]),
-            theta_nominal_rad=_ro([0.0, t2, t3, -(t2 + t3), 0.0]),
+            tool_m=frozen([l5, 0, 0]),
+            gear_ratio=frozen([x.gear_ratio for x in j]),
+            drive_inertia_kgm2=frozen([x.motor_inertia_kgm2 for x in j]),
+            drive_damping_nms=frozen([x.motor_damping_nms for x in j]),
+            theta_nominal_rad=frozen([0.0, t2, t3, -(t2 + t3), 0.0]),
             params=p,
         )
 
@@ -133,7 +128,7 @@ class ArmModel:
         """(5,) masses of the moving bodies, the payload merged into body 5."""
         m = np.array(self.link_masses_kg)
         m[4] += self.payload_kg
-        return _ro(m)
+        return frozen(m)
 
     @cached_property
     def body_coms_m(self) -> np.ndarray:
@@ -141,7 +136,7 @@ class ArmModel:
         c = np.array(self.link_coms_m)
         m5 = self.link_masses_kg[4]
         c[4] = (m5 * c[4] + self.payload_kg * self.tool_m) / (m5 + self.payload_kg)
-        return _ro(c)
+        return frozen(c)
 
     @cached_property
     def body_inertias_kgm2(self) -> np.ndarray:
@@ -152,7 +147,7 @@ class ArmModel:
                             (self.payload_kg, self.tool_m)):
             d = point - c5
             inertia[4] += mass * (d @ d * np.eye(3) - np.outer(d, d))
-        return _ro(inertia)
+        return frozen(inertia)
 
     # -- kinematics ----------------------------------------------------------------------------
     def frames(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,6 +1,6 @@
 """Cartesian computed torque (CCT) control of the arm, eq. (9)-(12), and motor voltages (17).
 
-Readable numpy reference; :mod:`kdmr_core.arm_kernel` is the compiled twin (same algorithm).
+Readable numpy reference; :mod:`kdmr_core.arm.kernel_control` is the compiled twin.
 
 Joints 1..3 move the end-effector under CCT, joints 4, 5 hold the tool level under a PD
 servo (docs/model.md, section 7). With the tool level (theta4 = -(theta2 + theta3),
@@ -35,50 +35,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kdmr_core.arm import ArmModel
+from kdmr_core.arm.model import ArmModel
+from kdmr_core.arm.settings import ArmScenario
 
-#: Paper gains (Section III.A): X 200/20, Y 30/8, Z 30/7 [1/s^2], [1/s].
-PAPER_KP = (200.0, 30.0, 30.0)
-PAPER_KV = (20.0, 8.0, 7.0)
-
-
-@dataclass(frozen=True)
-class CctParams:
-    """Controller, drive and loop settings (docs/model.md, section 7 gives the defaults' reasons).
-
-    Attributes:
-        kp, kv: per-axis CCT gains (x, y, z) [1/s^2], [1/s].
-        kp_wrist, kv_wrist: PD gains of the tool pitch (joint 4) and roll (joint 5)
-            [1/s^2], [1/s].
-        mismatch: scales (M^, V^, G^, drive) of the controller's model [-].
-        resistance_ohm: motor terminal resistance Rm [ohm] (same motor on every joint).
-        torque_constant_nmpa: motor torque constant K_T [N m/A].
-        supply_v: supply voltage limit [V].
-        saturate: clip the voltages at the supply (else only flag them).
-        control_dt_s: control period, also the arm's integration step [s].
-    """
-
-    kp: tuple[float, float, float] = PAPER_KP
-    kv: tuple[float, float, float] = PAPER_KV
-    kp_wrist: tuple[float, float] = (400.0, 400.0)
-    kv_wrist: tuple[float, float] = (40.0, 40.0)
-    mismatch: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
-    resistance_ohm: float = 1.16
-    torque_constant_nmpa: float = 0.0603
-    supply_v: float = 48.0
-    saturate: bool = False
-    control_dt_s: float = 1e-3
-
-    def as_array(self) -> np.ndarray:
-        """Packed for the compiled kernel: kp(3) kv(3) kpw(2) kvw(2) mis(4) Rm KT Vs sat."""
-        return np.array([*self.kp, *self.kv, *self.kp_wrist, *self.kv_wrist, *self.mismatch,
-                         self.resistance_ohm, self.torque_constant_nmpa, self.supply_v,
-                         1.0 if self.saturate else 0.0])
+#: |det J_c| of eq. (11) below which the arm counts as singular [m^3].
+SINGULAR_DET = 1e-9
 
 
-def volts_per_nm(model: ArmModel, params: CctParams) -> np.ndarray:
+def volts_per_nm(model: ArmModel, params: ArmScenario) -> np.ndarray:
     """Rm / (n K_T) of eq. (17) for each joint [V/(N m)]."""
-    return params.resistance_ohm / (model.gear_ratio * params.torque_constant_nmpa)
+    return params.motor_resistance_ohm / (model.gear_ratio * params.motor_torque_constant_nmpa)
 
 
 @dataclass(frozen=True)
@@ -100,10 +66,6 @@ class ControlOutput:
     peak_demand_v: float = 0.0
 
 
-#: |det J_c| below which the arm counts as singular [m^3].
-SINGULAR_DET = 1e-9
-
-
 #: theta = C theta_a: the joints with the tool level (5 x 3); rows 4, 5 are C_w.
 LEVEL_TOOL = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, -1, -1], [-1, 0, 0]], float)
 
@@ -113,7 +75,7 @@ def tool_level_error(theta: np.ndarray) -> np.ndarray:
     return LEVEL_TOOL[3:] @ np.asarray(theta)[:3] - np.asarray(theta)[3:]
 
 
-def control(model: ArmModel, params: CctParams, g_mps2: float, theta: np.ndarray,
+def control(model: ArmModel, params: ArmScenario, g_mps2: float, theta: np.ndarray,
             theta_dot: np.ndarray, a_base_mps2: np.ndarray, x_d: np.ndarray,
             x_d_dot: np.ndarray, x_d_ddot: np.ndarray) -> ControlOutput:
     """CCT on joints 1..3 and the tool-level PD on 4, 5 at one instant (module docstring)."""

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kdmr_core.arm import ArmModel, cross3
+from kdmr_core.arm.model import ArmModel, cross3
 
 
 def zmp_m(model: ArmModel, g_mps2: float, cart_mass_kg: float, theta: np.ndarray,

@@ -1,0 +1,198 @@
+"""Compiled rigid-body kernels of the arm, twins of :mod:`kdmr_core.arm.model`.
+
+The same algorithms as the numpy reference in scalar loops for numba: frames, the forward
+Newton-Euler pass, RNEA, the mass matrix and an LDL^T solve. 3-vectors are tuples and every
+array is allocated by the caller, so nothing allocates in the loop; the helpers are inlined
+into their callers (``inline="always"``). Each one can also be called from Python, and
+``tests/test_kernels.py`` holds it against its reference.
+
+Model arrays (:func:`kdmr_core.arm.kernel_loop.model_arrays`): ``axes`` (5,) int, ``off``
+(5,3), ``mass`` (5,), ``com`` (5,3), ``inert`` (5,3) principal inertias (the bodies as the
+dynamics see them, payload in body 5), ``tool`` (3,), ``jm``, ``bm``, ``gear`` (5,).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+#: Reassociation and fused multiply-add, but no "no NaN / no infinity" assumptions: the
+#: blow-up check relies on isfinite.
+FAST = {"contract", "reassoc", "nsz", "arcp", "afn"}
+
+
+@njit(cache=True, inline="always", fastmath=FAST, error_model="numpy")
+def cross(a, b):  # noqa: ANN001, ANN201
+    """A x b of two 3-tuples."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True, inline="always", fastmath=FAST, error_model="numpy")
+def row(A, i):  # noqa: ANN001, ANN201
+    """Row i of a 2-D array as a 3-tuple."""
+    return (A[i, 0], A[i, 1], A[i, 2])
+
+
+@njit(cache=True, inline="always", fastmath=FAST, error_model="numpy")
+def rot(R, i, v):  # noqa: ANN001, ANN201
+    """R[i] @ v."""
+    return (R[i, 0, 0] * v[0] + R[i, 0, 1] * v[1] + R[i, 0, 2] * v[2],
+            R[i, 1, 0] * v[0] + R[i, 1, 1] * v[1] + R[i, 1, 2] * v[2],
+            R[i, 2, 0] * v[0] + R[i, 2, 1] * v[1] + R[i, 2, 2] * v[2])
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
+def frames(axes, off, inert, theta, R, o, z, Iw):  # noqa: ANN001, ANN201
+    """Joint frames in B: rotations R, origins o, axes z, and world inertias Iw = R I R^T.
+
+    ``inert`` holds each body's principal inertias (5, 3): the tensors are diagonal in the
+    joint frames (checked by :func:`model_arrays`).
+    """
+    for i in range(5):
+        c, s = math.cos(theta[i]), math.sin(theta[i])
+        for r in range(3):
+            if i == 0:
+                o[i, r] = off[i, r]
+                p0 = 1.0 if r == 0 else 0.0
+                p1 = 1.0 if r == 1 else 0.0
+                p2 = 1.0 if r == 2 else 0.0
+            else:
+                p0, p1, p2 = R[i - 1, r, 0], R[i - 1, r, 1], R[i - 1, r, 2]
+                o[i, r] = o[i - 1, r] + p0 * off[i, 0] + p1 * off[i, 1] + p2 * off[i, 2]
+            if axes[i] == 0:
+                R[i, r, 0], R[i, r, 1], R[i, r, 2] = p0, c * p1 + s * p2, -s * p1 + c * p2
+            else:
+                R[i, r, 0], R[i, r, 1], R[i, r, 2] = c * p0 - s * p2, p1, s * p0 + c * p2
+            z[i, r] = R[i, r, axes[i]]
+        isotropic = inert[i, 0] == inert[i, 1] and inert[i, 1] == inert[i, 2]
+        for a in range(3):
+            for b in range(a, 3):
+                if isotropic:  # R I R^T = I for I = I_i 1
+                    acc = inert[i, 0] if a == b else 0.0
+                else:
+                    acc = (R[i, a, 0] * inert[i, 0] * R[i, b, 0]
+                           + R[i, a, 1] * inert[i, 1] * R[i, b, 1]
+                           + R[i, a, 2] * inert[i, 2] * R[i, b, 2])
+                Iw[i, a, b] = acc
+                Iw[i, b, a] = acc
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
+def forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd):  # noqa: ANN001, ANN201
+    """Angular velocity/acceleration, origin and CoM accelerations of every body in B."""
+    wp = (0.0, 0.0, 0.0)
+    wdp = (0.0, 0.0, 0.0)
+    ap = (a0[0], a0[1], a0[2])
+    op = (0.0, 0.0, 0.0)
+    for i in range(5):
+        oi = row(o, i)
+        r = (oi[0] - op[0], oi[1] - op[1], oi[2] - op[2])
+        t1 = cross(wdp, r)
+        t2 = cross(wp, cross(wp, r))
+        a_o = (ap[0] + t1[0] + t2[0], ap[1] + t1[1] + t2[1], ap[2] + t1[2] + t2[2])
+        zq = (z[i, 0] * qd[i], z[i, 1] * qd[i], z[i, 2] * qd[i])
+        t3 = cross(wp, zq)
+        wi = (wp[0] + zq[0], wp[1] + zq[1], wp[2] + zq[2])
+        wdi = (wdp[0] + z[i, 0] * qdd[i] + t3[0], wdp[1] + z[i, 1] * qdd[i] + t3[1],
+               wdp[2] + z[i, 2] * qdd[i] + t3[2])
+        rc = rot(R, i, row(com, i))
+        t4 = cross(wdi, rc)
+        t5 = cross(wi, cross(wi, rc))
+        for k in range(3):
+            w[i, k], wd[i, k], ao[i, k] = wi[k], wdi[k], a_o[k]
+            c[i, k] = oi[k] + rc[k]
+            cdd[i, k] = a_o[k] + t4[k] + t5[k]
+        wp, wdp, ap, op = wi, wdi, a_o, oi
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
+def rnea(mass, com, R, o, z, Iw, qd, qdd, a0, tau, w, wd, ao, c, cdd):  # noqa: ANN001, ANN201
+    """Recursive Newton-Euler: tau = M qdd + V + G for base-origin acceleration a0."""
+    forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd)
+    F = (0.0, 0.0, 0.0)
+    N = (0.0, 0.0, 0.0)
+    for i in range(4, -1, -1):
+        m = mass[i]
+        f = (m * cdd[i, 0], m * cdd[i, 1], m * cdd[i, 2])
+        wi = row(w, i)
+        wdi = row(wd, i)
+        Iw_w = (Iw[i, 0, 0] * wi[0] + Iw[i, 0, 1] * wi[1] + Iw[i, 0, 2] * wi[2],
+                Iw[i, 1, 0] * wi[0] + Iw[i, 1, 1] * wi[1] + Iw[i, 1, 2] * wi[2],
+                Iw[i, 2, 0] * wi[0] + Iw[i, 2, 1] * wi[1] + Iw[i, 2, 2] * wi[2])
+        gyro = cross(wi, Iw_w)
+        rc = (c[i, 0] - o[i, 0], c[i, 1] - o[i, 1], c[i, 2] - o[i, 2])
+        t1 = cross(rc, f)
+        if i < 4:
+            t2 = cross((o[i + 1, 0] - o[i, 0], o[i + 1, 1] - o[i, 1], o[i + 1, 2] - o[i, 2]), F)
+        else:
+            t2 = (0.0, 0.0, 0.0)
+        N = (Iw[i, 0, 0] * wdi[0] + Iw[i, 0, 1] * wdi[1] + Iw[i, 0, 2] * wdi[2]
+             + gyro[0] + t1[0] + N[0] + t2[0],
+             Iw[i, 1, 0] * wdi[0] + Iw[i, 1, 1] * wdi[1] + Iw[i, 1, 2] * wdi[2]
+             + gyro[1] + t1[1] + N[1] + t2[1],
+             Iw[i, 2, 0] * wdi[0] + Iw[i, 2, 1] * wdi[1] + Iw[i, 2, 2] * wdi[2]
+             + gyro[2] + t1[2] + N[2] + t2[2])
+        F = (f[0] + F[0], f[1] + F[1], f[2] + F[2])
+        tau[i] = z[i, 0] * N[0] + z[i, 1] * N[1] + z[i, 2] * N[2]
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
+def mass_matrix(mass, com, R, o, z, Iw, M, Jv):  # noqa: ANN001, ANN201
+    """M of eq. (4) from the body Jacobians: sum m Jv^T Jv + Jw^T I Jw (frames computed).
+
+    Leaves the CoM Jacobians in ``Jv`` (5 bodies, 5 joints, 3): column j of body i.
+    """
+    for j in range(5):
+        for k in range(5):
+            M[j, k] = 0.0
+    for i in range(5):
+        rc = rot(R, i, row(com, i))
+        ci = (o[i, 0] + rc[0], o[i, 1] + rc[1], o[i, 2] + rc[2])
+        for j in range(5):
+            if j <= i:
+                jv = cross(row(z, j), (ci[0] - o[j, 0], ci[1] - o[j, 1], ci[2] - o[j, 2]))
+            else:
+                jv = (0.0, 0.0, 0.0)
+            Jv[i, j, 0], Jv[i, j, 1], Jv[i, j, 2] = jv
+        for k in range(i + 1):
+            Iz = (Iw[i, 0, 0] * z[k, 0] + Iw[i, 0, 1] * z[k, 1] + Iw[i, 0, 2] * z[k, 2],
+                  Iw[i, 1, 0] * z[k, 0] + Iw[i, 1, 1] * z[k, 1] + Iw[i, 1, 2] * z[k, 2],
+                  Iw[i, 2, 0] * z[k, 0] + Iw[i, 2, 1] * z[k, 1] + Iw[i, 2, 2] * z[k, 2])
+            for j in range(k + 1):
+                M[j, k] += (mass[i] * (Jv[i, j, 0] * Jv[i, k, 0] + Jv[i, j, 1] * Jv[i, k, 1]
+                                       + Jv[i, j, 2] * Jv[i, k, 2])
+                            + z[j, 0] * Iz[0] + z[j, 1] * Iz[1] + z[j, 2] * Iz[2])
+    for j in range(5):
+        for k in range(j):
+            M[j, k] = M[k, j]
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
+def solve_spd(A, b, x, L):  # noqa: ANN001, ANN201
+    """X = A^-1 b for symmetric positive definite A by L D L^T (no square roots).
+
+    ``L`` is (n + 1) x n scratch: L below the diagonal, D on it, 1 / D in the last row.
+    """
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(i):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k] * L[k, k]
+            L[i, j] = s * L[n, j]
+        d = A[i, i]
+        for k in range(i):
+            d -= L[i, k] * L[i, k] * L[k, k]
+        L[i, i] = d
+        L[n, i] = 1.0 / d
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s
+    for i in range(n - 1, -1, -1):
+        s = x[i] * L[n, i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s

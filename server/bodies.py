@@ -1,0 +1,128 @@
+"""Response bodies from results and stored runs, as the response models (server/schemas.py).
+
+A run is stored as JSON parts (scenario, designs, metrics) and series; :func:`result_parts`
+makes those parts from a fresh result, and :func:`run_body` turns a stored run back into the
+body of ``POST /api/v1/runs`` and ``GET /api/v1/runs/{id}``. Both paths meet in the stored
+parts, so a run's body is the same however it is read.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import math
+from collections.abc import Iterator, Mapping
+from typing import Any
+
+import numpy as np
+
+from kdmr_core import limits
+from kdmr_core.errors import ParameterError
+from kdmr_core.lqr import LqrDesign
+from kdmr_core.metric_catalog import METRIC_GROUPS
+from kdmr_core.plant import AXES, Axis, Plant, linear_model
+from kdmr_core.run import RunResult
+from server.schemas import LqrResponse, RunResponse, RunSummary
+from server.store import RunSummary as StoredSummary
+from server.store import StoredRun
+
+#: Bounds of ``output_hz`` [Hz]: below the minimum every run is one sample anyway; above the
+#: maximum no run has samples (1 / the smallest dt_s).
+OUTPUT_HZ_MIN = 1e-3
+OUTPUT_HZ_MAX = 1.0 / limits.DT_MIN_S
+
+
+def decimation_stride(dt_s: float, output_hz: float | None) -> int:
+    """The smallest stride k whose rate 1 / (k dt_s) does not exceed ``output_hz``.
+
+    Args:
+        dt_s: sample time of the full-rate series [s].
+        output_hz: the most samples per second wanted [Hz]; None for the full rate.
+
+    Returns:
+        k >= 1: keep every k-th sample (samples, not averages).
+
+    Raises:
+        ParameterError: ``output_hz`` outside [OUTPUT_HZ_MIN, OUTPUT_HZ_MAX].
+    """
+    if output_hz is None:
+        return 1
+    if not OUTPUT_HZ_MIN <= output_hz <= OUTPUT_HZ_MAX:
+        raise ParameterError("output_hz", f"must be in [{OUTPUT_HZ_MIN:g}, "
+                                          f"{OUTPUT_HZ_MAX:g}] Hz, got {output_hz!r}")
+    return max(1, math.ceil((1.0 / dt_s) / output_hz - 1e-9))
+
+
+def _complex_pairs(values: np.ndarray) -> list[tuple[float, float]]:
+    return [(float(z.real), float(z.imag)) for z in np.sort_complex(np.asarray(values))]
+
+
+def lqr_body(axis: Axis, design: LqrDesign, plant: Plant, Q: object, R: object) -> LqrResponse:
+    """The body of one axis' design (``POST /api/v1/lqr``, a run's ``lqr`` block)."""
+    A, B = linear_model(plant, axis)
+    return LqrResponse(
+        axis=axis, K=design.K.tolist(), S=design.S.tolist(),
+        Q=np.asarray(Q, dtype=float).tolist(), R=np.asarray(R, dtype=float).tolist(),
+        closed_loop_poles=_complex_pairs(design.closed_loop_poles),
+        zeros=_complex_pairs(design.zeros), A=A.tolist(), B=B.tolist(), plant=plant)
+
+
+def result_parts(result: RunResult) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any],
+                                             dict[str, np.ndarray]]:
+    """A result as the parts a run is stored as: scenario, designs, metrics, series (JSON)."""
+    scenario = result.scenario
+    lqr = {axis: lqr_body(axis, result.axis(axis).design, scenario.plant,
+                          getattr(scenario, axis).Q, getattr(scenario, axis).R)
+           .model_dump(mode="json") for axis in AXES}
+    metrics: dict[str, Any] = {axis: result.axis(axis).metrics.as_json() for axis in AXES}
+    metrics["arm"] = result.arm.metrics.as_json()
+    return scenario.model_dump(mode="json"), {"lqr": lqr}, metrics, result.series()
+
+
+def run_body(run: StoredRun, share_url: str, output_hz: float | None = None) -> RunResponse:
+    """The body of a stored run, its series decimated to at most ``output_hz``."""
+    dt_s = float(run.scenario["dt_s"])
+    stride = decimation_stride(dt_s, output_hz)
+    return RunResponse.model_validate({
+        "id": run.id, "share_url": share_url, "created_at": run.created_at,
+        "model_version": run.model_version, "scenario": run.scenario,
+        "lqr": run.designs["lqr"], "metrics": run.metrics, "series_stride": stride,
+        "series_hz": 1.0 / (dt_s * stride),
+        "series": {name: values[::stride] for name, values in run.series.items()}})
+
+
+def summary_body(run: StoredSummary, share_url: str) -> RunSummary:
+    """A run in a listing: the registry's key metrics of every group it has."""
+    metrics: dict[str, dict[str, Any]] = {}
+    for group in METRIC_GROUPS:
+        for prefix in group.prefixes:
+            values = run.metrics.get(prefix)
+            if isinstance(values, dict):
+                keys = {m.key: values[m.key] for m in group.metrics(prefix)
+                        if m.key_metric and m.key in values}
+                if keys:
+                    metrics[prefix] = keys
+    return RunSummary(id=run.id, share_url=share_url, created_at=run.created_at,
+                      model_version=run.model_version, preset=run.preset, metrics=metrics)
+
+
+def csv_chunks(series: Mapping[str, np.ndarray], rows_per_chunk: int = 2000) -> Iterator[str]:
+    """The series as CSV text, in chunks: a header row of names, one row per sample.
+
+    Numbers are written with ``repr`` precision, so parsing them gives the floats back
+    exactly; a series shorter than the others leaves its cells empty.
+    """
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\r\n")
+    writer.writerow(series)
+    columns = [values.tolist() for values in series.values()]
+    rows = itertools.zip_longest(*columns, fillvalue="")
+    while True:
+        writer.writerows(itertools.islice(rows, rows_per_chunk))
+        text = buffer.getvalue()
+        if not text:
+            return
+        yield text
+        buffer.seek(0)
+        buffer.truncate()
