@@ -130,9 +130,10 @@ def design_discrete(A: np.ndarray, B: np.ndarray, Q: object, R: object, dt_s: fl
 
 
 def design_discrete_axis(plant: PlantParams, axis: Axis, Q: object, R: object, dt_s: float,
-                         prefix: str | None = None) -> DiscreteLqr:
+                         prefix: str | None = None, field_dt: str = "dt_s") -> DiscreteLqr:
     """:func:`design_discrete` for the pitch or roll model (fields named under ``prefix``)."""
     A, B = linear_model(plant, axis)
     p = axis if prefix is None else prefix
     dot = "." if p else ""
-    return design_discrete(A, B, Q, R, dt_s, field_q=f"{p}{dot}Q", field_r=f"{p}{dot}R")
+    return design_discrete(A, B, Q, R, dt_s, field_q=f"{p}{dot}Q", field_r=f"{p}{dot}R",
+                           field_dt=field_dt)

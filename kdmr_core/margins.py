@@ -78,7 +78,7 @@ class LoopMargins:
         disk_margin_radps: frequency of the worst disk [rad/s] (0 possible); None when it
             is the limit w -> inf.
         disk_gain_margin: the disk's gain margin (2 + alpha)/(2 - alpha) [-] (its reduction
-            margin is the inverse); None when alpha >= 2 (infinite).
+            margin is the inverse); None when alpha >= 2 (infinite, to rounding).
         disk_phase_margin_deg: the disk's phase margin [deg].
     """
 
@@ -141,9 +141,10 @@ def disk_gain_phase(alpha: float) -> tuple[float | None, float]:
     """Gain margin (2 + alpha)/(2 - alpha) [-] (None if alpha >= 2) and phase 2 atan(alpha/2).
 
     The balanced disk's real-axis ends and its tangent angle (skew 0), the same figures as
-    python-control's ``disk_margins`` (which gives the gain in dB).
+    python-control's ``disk_margins`` (which gives the gain in dB). An alpha within 1e-12 of 2
+    counts as 2 (an integrator's alpha = 2 computes as 2 - 4e-16: a gain of 4e15 is rounding).
     """
-    gain = (2.0 + alpha) / (2.0 - alpha) if alpha < 2.0 else None
+    gain = (2.0 + alpha) / (2.0 - alpha) if alpha < 2.0 * (1 - 1e-12) else None
     return gain, float(np.degrees(2.0 * np.arctan(alpha / 2.0)))
 
 
