@@ -192,9 +192,24 @@ def margins(L: ct.TransferFunction, input_name: InputName,
 
 def input_margins(A: np.ndarray, B: np.ndarray, K: np.ndarray) -> tuple[LoopMargins, ...]:
     """Margins of the loop broken at f and at tau in turn (the other one closed)."""
+    return tuple(m for m, _ in input_loops(A, B, K, with_response=False))
+
+
+def input_loops(A: np.ndarray, B: np.ndarray, K: np.ndarray, n_points: int = 200,
+                with_response: bool = True
+                ) -> tuple[tuple[LoopMargins, LoopResponse | None], ...]:
+    """(margins, Bode data) of the loop broken at f, then at tau.
+
+    Both cover the closed-loop poles of A - B K as well as the loop's own poles and zeros.
+    """
     closed = np.abs(np.linalg.eigvals(A - B @ K))
-    return tuple(margins(loop_transfer(A, B, K, i), name, closed)
-                 for i, name in enumerate(INPUTS))
+    out = []
+    for i, name in enumerate(INPUTS):
+        L = loop_transfer(A, B, K, i)
+        m = margins(L, name, closed)
+        out.append((m, loop_frequency_response(L, m, n_points, closed) if with_response
+                    else None))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -240,12 +255,12 @@ class LoopResponse:
     markers: tuple[BodeMarker, ...]
 
 
-def loop_frequency_response(L: ct.TransferFunction, m: LoopMargins,
-                            n_points: int = 200) -> LoopResponse:
+def loop_frequency_response(L: ct.TransferFunction, m: LoopMargins, n_points: int = 200,
+                            extra_radps: object = ()) -> LoopResponse:
     """|L|, dB and phase on ``n_points`` log-spaced frequencies, with the margins' markers.
 
-    The range covers L's poles and zeros, the crossovers and the worst disk
-    (:func:`frequency_range`).
+    The range covers L's poles and zeros, the crossovers, the worst disk and ``extra_radps``
+    (e.g. the closed-loop poles' natural frequencies) (:func:`frequency_range`).
     """
     if n_points < 2:
         raise ValueError(f"n_points must be at least 2, got {n_points}")
@@ -253,7 +268,8 @@ def loop_frequency_response(L: ct.TransferFunction, m: LoopMargins,
         (kind, w) for kind, w in (("phase_crossover", m.phase_crossover_radps),
                                   ("gain_crossover", m.gain_crossover_radps),
                                   ("disk_margin", m.disk_margin_radps)) if w is not None]
-    w_lo, w_hi = frequency_range(L, [w for _, w in marks])
+    w_lo, w_hi = frequency_range(L, np.concatenate([np.ravel(np.asarray(extra_radps, float)),
+                                                    [w for _, w in marks]]))
     grid = np.logspace(np.log10(w_lo), np.log10(w_hi), n_points)
     omega = np.concatenate([grid, [w for _, w in marks]])
     order = np.argsort(omega, kind="stable")

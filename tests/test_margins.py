@@ -12,8 +12,8 @@ from scipy.optimize import minimize_scalar
 from kdmr_core.lqr import design_axis
 from kdmr_core.margins import (
     disk_gain_phase,
+    input_loops,
     input_margins,
-    loop_frequency_response,
     loop_transfer,
     margins,
 )
@@ -208,14 +208,17 @@ def test_fixed_zmp_force_loop_figures(plant: PlantParams) -> None:
 
 @pytest.mark.parametrize("preset", WEIGHTS)
 def test_bode_data_and_markers(plant: PlantParams, preset: str) -> None:
-    """200 log-spaced points covering the crossovers and the loop's poles; markers on the curve:
+    """200 log-spaced points covering the crossovers, the loop's and the closed loop's poles;
+    markers on the curve:
     |L| = 1 (0 dB) with phase -180 + PM at the gain crossover, phase -180 and |L| = 1/GM at the
     phase crossover; the phase continuous and equal to arg L mod 360."""
     A, B, K = _loops(plant, "pitch", preset)
-    for i, m in enumerate(input_margins(A, B, K)):
+    closed = np.abs(np.linalg.eigvals(A - B @ K))
+    for i, (m, r) in enumerate(input_loops(A, B, K)):
+        assert r is not None and m == input_margins(A, B, K)[i]
         L = loop_transfer(A, B, K, i)
-        r = loop_frequency_response(L, m)
         w = r.omega_radps
+        assert w[0] < closed.min() and w[-1] > closed.max()
         assert w.size == 200 and not w.flags.writeable
         np.testing.assert_allclose(np.diff(np.log(w)), np.log(w[1] / w[0]), rtol=1e-9)
         poles = np.abs(L.poles())
