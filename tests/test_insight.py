@@ -10,6 +10,8 @@ from pathlib import Path
 import control as ct
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from kdmr_core.insight import channel_zeros, pole_table, siso_transfer
 from kdmr_core.lqr import design_axis
@@ -43,6 +45,21 @@ def test_pole_table_agrees_with_python_control_damp_and_the_second_order_form() 
         assert s == pytest.approx(complex(lam), rel=1e-12)
         zw = p.damping * p.natural_frequency_radps
         assert abs(s * s + 2 * zw * s + p.natural_frequency_radps**2) < 1e-12 * abs(s) ** 2
+
+
+@given(st.lists(st.complex_numbers(max_magnitude=1e4, allow_nan=False, allow_infinity=False,
+                                   min_magnitude=1e-3), min_size=1, max_size=8))
+def test_damping_and_frequency_place_every_pole_back(poles: list[complex]) -> None:
+    """lambda = omega_n (-zeta +- j sqrt(1 - zeta^2)): zeta in [-1, 1], and the two numbers with
+    the sign of Im give the pole back (to sqrt(eps) relative: sqrt(1 - zeta^2) amplifies the
+    rounding of zeta near |zeta| = 1)."""
+    table = pole_table(np.array(poles))
+    assert [p.natural_frequency_radps for p in table] == sorted(abs(p) for p in poles)
+    for p in table:
+        assert -1.0 <= p.damping <= 1.0
+        wn, z = p.natural_frequency_radps, p.damping
+        rebuilt = wn * complex(-z, np.sign(p.im) * np.sqrt(max(0.0, 1 - z * z)))
+        assert abs(rebuilt - complex(p.re, p.im)) <= 4 * np.sqrt(np.finfo(float).eps) * wn
 
 
 def test_pole_at_rounding_distance_from_the_origin_is_reported_at_the_origin() -> None:

@@ -7,6 +7,8 @@ import json
 import control as ct
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
 from kdmr_core.lqr import design_axis
@@ -244,3 +246,24 @@ def test_bode_data_and_markers(plant: PlantParams, preset: str) -> None:
             dk = marks["disk_margin"]
             S = 1.0 / (1.0 + complex(L(1j * dk.omega_radps)))
             assert 1.0 / abs(S - 0.5) == pytest.approx(m.disk_margin, rel=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(m_c=st.floats(20.0, 500.0), m_p=st.floats(5.0, 100.0), length=st.floats(0.1, 1.5),
+       q=st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3),
+       r=st.lists(st.floats(-6.0, 2.0), min_size=2, max_size=2),
+       axis=st.sampled_from(["pitch", "roll"]))
+def test_lqr_guarantees_hold_on_random_plants_and_diagonal_weights(
+        m_c: float, m_p: float, length: float, q: list[float], r: list[float],
+        axis: str) -> None:
+    """The same guarantees as above for any plant and any diagonal Q (v weighted), R."""
+    plant = PlantParams(m_c, m_p, length)
+    Q, R = np.diag(10.0 ** np.array(q)), np.diag(10.0 ** np.array(r))
+    A, B = linear_model(plant, axis)
+    K = design_axis(plant, axis, Q, R).K
+    for i, m in enumerate(input_margins(A, B, K)):
+        assert m.phase_margin_deg is None or m.phase_margin_deg >= 60.0 - 1e-6
+        assert m.gain_margin_upper is None
+        assert m.gain_margin_lower is None or m.gain_margin_lower <= 0.5 + 1e-9
+        assert m.disk_margin >= 2.0 / 3.0 - 1e-9
+        assert _stable(A, B, K, i, 0.5 * (1 + 1e-6)) and _stable(A, B, K, i, 1e3)
