@@ -44,6 +44,8 @@ FRAMES: dict[Axis, str] = {
 }
 _ARM_KEY = re.compile(r"^[a-z][a-z0-9_]*$")
 _ROS_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: A model version goes into C and MATLAB strings and comments: keep it to these characters.
+_VERSION = re.compile(r"^[A-Za-z0-9._+-]{1,64}$")
 
 
 def _read_only(a: object) -> np.ndarray:
@@ -145,9 +147,12 @@ def build_gains_document(plant: PlantParams, weights: Mapping[str, tuple[object,
         model_version: the models' version.
 
     Raises:
-        ParameterError: a missing axis, bad weights or period, a bad arm setting.
+        ParameterError: a missing axis, bad weights or period, a bad arm setting or model
+            version.
     """
     dt = check_period(control_period_s, "control_period_s")
+    if not isinstance(model_version, str) or not _VERSION.match(model_version):
+        raise ParameterError("model_version", "must be 1-64 characters of [A-Za-z0-9._+-]")
     axes = []
     for axis in AXES:
         if axis not in weights:

@@ -241,6 +241,7 @@ def test_bad_input_is_named(plant: PlantParams) -> None:
         ({"arm": {"kp_x": float("inf")}}, "arm.kp_x"),
         ({"arm": {"kp_x": "200"}}, "arm.kp_x"),
         ({"arm": {"Kp X": 1.0}}, "arm.Kp X"),
+        ({"model_version": "2 */ int x;"}, "model_version"),
         ({"weights": {**weights, "roll": (np.diag([0.0, 1.0, 1.0]), MODEL2_R)}}, "roll.Q"),
     ]
     for change, field in cases:
