@@ -1,0 +1,112 @@
+"""The inertia-equivalent pendulum: the arm's J about the pivot, not only its CoM (docs 15).
+
+The paper (and our default) lumps links 2..5 and the payload into a point mass m_p at their
+centre of mass, l above the pivot: first moment m_p l, moment of inertia m_p l^2. The arm's
+real moment of inertia about the pivot, J, is larger (each body's own inertia and its offset
+from the pendulum axis). A rigid body of mass m with first moment m l and inertia J on the cart
+has ``T = (m_c + m) v^2 / 2 + m l cos(phi) v phi' + J phi'^2 / 2`` and ``V = m g l cos(phi)``,
+which a point mass reproduces exactly when it keeps m l and J:
+
+    l_eq = J / (m l),    m_eq = (m l)^2 / J,    m_c,eq = m_c + (m - m_eq)
+
+(the rest of the mass rides with the cart, so the total is unchanged). Per axis: pitch rotates
+about y through the shoulder S, roll about x through S (the roll axis of joint 1).
+J = sum over bodies 2..5 (payload merged into 5) of the body's inertia about that axis plus
+its mass times the squared distance of its centre of mass from the axis, at the nominal
+posture; m l = sum m z (the CoM is straight above S there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kdmr_core.arm import ArmModel
+from kdmr_core.errors import ParameterError
+from kdmr_core.plant import Axis, PlantParams
+
+#: The axis each model's pendulum turns about, in B: pitch about y, roll about x.
+_AXIS_INDEX = {"pitch": 1, "roll": 0}
+
+
+@dataclass(frozen=True)
+class PivotInertia:
+    """Inertial figures of the arm above the pivot (links 2..5 and payload), one axis.
+
+    Attributes:
+        axis: "pitch" (about y through S) or "roll" (about x through S).
+        mass_kg: m, their total mass [kg].
+        first_moment_kgm: m l, mass times CoM height above S [kg m].
+        inertia_kgm2: J, moment of inertia about the axis through S [kg m^2].
+    """
+
+    axis: Axis
+    mass_kg: float
+    first_moment_kgm: float
+    inertia_kgm2: float
+
+    @property
+    def com_height_m(self) -> float:
+        """The point-mass pendulum's length l = m l / m [m]."""
+        return self.first_moment_kgm / self.mass_kg
+
+    @property
+    def equivalent_length_m(self) -> float:
+        """l_eq = J / (m l) [m]."""
+        return self.inertia_kgm2 / self.first_moment_kgm
+
+    @property
+    def equivalent_mass_kg(self) -> float:
+        """m_eq = (m l)^2 / J [kg]."""
+        return self.first_moment_kgm**2 / self.inertia_kgm2
+
+
+def pivot_inertia(model: ArmModel, axis: Axis, theta: np.ndarray | None = None) -> PivotInertia:
+    """m, m l and J about the ``axis`` line through S, at ``theta`` (default: nominal).
+
+    Raises:
+        ParameterError: unknown axis, or the CoM not above S (m l <= 0).
+    """
+    if axis not in _AXIS_INDEX:
+        raise ParameterError("axis", f"must be 'pitch' or 'roll', got {axis!r}")
+    e = np.zeros(3)
+    e[_AXIS_INDEX[axis]] = 1.0
+    q = np.asarray(model.theta_nominal_rad if theta is None else theta, dtype=float)
+    R, o = model.frames(q)
+    mass = first = inertia = 0.0
+    for i in range(1, 5):  # links 2..5, the payload merged into body 5
+        m = float(model.body_masses_kg[i])
+        c = o[i] + R[i] @ model.body_coms_m[i]
+        I_world = R[i] @ model.body_inertias_kgm2[i] @ R[i].T
+        r_perp = c - (c @ e) * e  # offset of the CoM from the axis through S
+        mass += m
+        first += m * float(c[2])
+        inertia += float(e @ I_world @ e) + m * float(r_perp @ r_perp)
+    if first <= 0.0:
+        raise ParameterError("theta", "the arm's centre of mass must be above the pivot")
+    return PivotInertia(axis, mass, first, inertia)
+
+
+def point_mass_plant(plant: PlantParams, inertia: PivotInertia) -> PlantParams:
+    """The paper's pendulum: m_p = m and l = m l / m, ``plant``'s m_c, g and spans."""
+    return PlantParams(plant.m_c_kg, inertia.mass_kg, inertia.com_height_m, plant.g_mps2,
+                       plant.half_span_pitch_m, plant.half_span_roll_m)
+
+
+def equivalent_plant(plant: PlantParams, inertia: PivotInertia) -> PlantParams:
+    """The inertia-equivalent pendulum on ``plant``: same m l and J, the rest in the cart.
+
+    ``plant.m_c_kg`` is read as the cart of the point-mass model (``plant.m_p_kg`` = m);
+    the cart becomes m_c + (m - m_eq), so the total mass is kept.
+
+    Raises:
+        ParameterError: ``plant.m_p_kg`` is not the arm's mass m.
+    """
+    if not np.isclose(plant.m_p_kg, inertia.mass_kg, rtol=1e-9):
+        raise ParameterError("plant.m_p_kg", f"must be the arm's mass {inertia.mass_kg} kg, "
+                                             f"got {plant.m_p_kg}")
+    m_eq = inertia.equivalent_mass_kg
+    return PlantParams(plant.m_c_kg + (inertia.mass_kg - m_eq), m_eq,
+                       inertia.equivalent_length_m, plant.g_mps2, plant.half_span_pitch_m,
+                       plant.half_span_roll_m)
