@@ -51,7 +51,7 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def rhs(x0, x1, x2, f, tau, A, B, nonlinear, s, mc, mp, ln, g):  # noqa: ANN001, ANN201
     """dx/dt at state (v, phi, phi_dot) and input (f, tau); ``s`` = +1 pitch, -1 roll.
 
@@ -71,7 +71,7 @@ def rhs(x0, x1, x2, f, tau, A, B, nonlinear, s, mc, mp, ln, g):  # noqa: ANN001,
     return (m22 * r1 - m12 * r2) / det, x2, s * (m11 * r2 - m12 * r1) / det
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _control(K, vd, x0, x1, x2, fmax, tmax):  # noqa: ANN001, ANN202
     """(f demand, tau demand, f, tau) of u = clip(K (x_d - x))."""
     e0 = vd - x0
@@ -80,7 +80,7 @@ def _control(K, vd, x0, x1, x2, fmax, tmax):  # noqa: ANN001, ANN202
     return fd, td, min(max(fd, -fmax), fmax), min(max(td, -tmax), tmax)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _run(A, B, K, nonlinear, s, mc, mp, ln, g, fmax, tmax, brk_t, brk_v, ctrl_dt,  # noqa: ANN001, ANN201
          dt, n, h_max, out_x, out_u, out_ud, out_dx, stats):
     """The loop; fills out_* (n + 1 rows) and stats = [sat f s, sat tau s, status, valid, t]."""
