@@ -268,6 +268,9 @@ def simulate_axis_loop(plant: PlantParams, axis: Axis, K: np.ndarray,
     fmax, tmax = _limit(f_max_n, "f_max_n"), _limit(tau_max_nm, "tau_max_nm")
     if control_dt_s is not None and not (math.isfinite(control_dt_s) and control_dt_s > 0):
         raise ParameterError("control_dt_s", f"must be a finite number > 0, got {control_dt_s!r}")
+    if control_dt_s is not None and t[-1] / control_dt_s > STEPS_MAX:
+        raise ParameterError("control_dt_s", f"{t[-1] / control_dt_s:.3g} control updates: at "
+                                             f"most {STEPS_MAX}")
     h_max = default_max_step_s(plant, axis, Km, dt) if max_step_s is None else max_step_s
     if not (math.isfinite(h_max) and h_max > 0):
         raise ParameterError("max_step_s", f"must be a finite number > 0, got {max_step_s!r}")

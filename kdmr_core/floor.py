@@ -37,7 +37,7 @@ from kdmr_core.errors import ParameterError
 from kdmr_core.plant import Axis
 from kdmr_core.zmp import zmp_m as pivot_plane_zmp_m
 
-#: Default height of the pivot (the shoulder S) above the floor [m] (docs/model.md, 12.3):
+#: Default height of the pivot (the shoulder S) above the floor [m] (docs/model.md, 12.1):
 #: a 0.2 m driven wheel (axle at 0.1 m), a chassis whose deck is 0.1 m above the axle and the
 #: roll housing of joint 1 whose axis is ~0.08 m above the deck.
 PIVOT_HEIGHT_M = 0.28

@@ -31,7 +31,7 @@ import numpy as np
 
 from kdmr_core.errors import ParameterError
 
-#: Default tyre-floor friction coefficient [-] (docs/model.md, 13.2): dry rubber on a sealed
+#: Default tyre-floor friction coefficient [-] (docs/model.md, 13.1): dry rubber on a sealed
 #: lab floor, and inside the bracket the paper's experiment sets (Fig. 6: no slip pushing
 #: forward, slip "on deceleration").
 MU_DEFAULT = 0.8

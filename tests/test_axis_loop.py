@@ -277,7 +277,8 @@ def test_same_input_same_output_bit_for_bit(plant: PlantParams) -> None:
 
 @pytest.mark.parametrize("field,kwargs", [
     ("f_max_n", {"f_max_n": -1.0}), ("tau_max_nm", {"tau_max_nm": float("nan")}),
-    ("control_dt_s", {"control_dt_s": 0.0}), ("max_step_s", {"max_step_s": -1e-3}),
+    ("control_dt_s", {"control_dt_s": 0.0}), ("control_dt_s", {"control_dt_s": 1e-8}),
+    ("max_step_s", {"max_step_s": -1e-3}),
     ("max_step_s", {"max_step_s": 1e-9}), ("K", {"K": np.zeros((3, 2))}),
     ("t_s", {"t_s": np.array([0.0, 0.1, 0.3])}),
 ])
