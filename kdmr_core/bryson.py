@@ -20,9 +20,10 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.linalg import matrix_balance
 
+from kdmr_core.arrays import frozen
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import LqrDesign, design_lqr
-from kdmr_core.plant import Axis, PlantParams, linear_model
+from kdmr_core.plant import Axis, Plant, linear_model
 
 #: The state limits' field names, in the order of x = [v, phi, phi_dot].
 STATE_LIMITS = ("v_error_max_mps", "phi_max_rad", "phi_dot_max_radps")
@@ -71,10 +72,7 @@ def bryson_weights(limits: BrysonLimits) -> tuple[np.ndarray, np.ndarray]:
     q = [0.0 if (x := getattr(limits, name)) is None else 1.0 / float(x) ** 2
          for name in STATE_LIMITS]
     r = [1.0 / float(getattr(limits, name)) ** 2 for name in INPUT_LIMITS]
-    Q, R = np.diag(q), np.diag(r)
-    Q.setflags(write=False)
-    R.setflags(write=False)
-    return Q, R
+    return frozen(np.diag(q)), frozen(np.diag(r))
 
 
 def _sees_all(A: np.ndarray, weighted: np.ndarray) -> list[complex]:
@@ -121,7 +119,7 @@ def check_detectable(limits: BrysonLimits, A: np.ndarray) -> None:
         f"limit one of {', '.join(fixes)}")
 
 
-def design_bryson(plant: PlantParams, axis: Axis, limits: BrysonLimits) -> LqrDesign:
+def design_bryson(plant: Plant, axis: Axis, limits: BrysonLimits) -> LqrDesign:
     """The LQR design of eq. (18)-(21) with Bryson's weights for ``axis``.
 
     Raises:

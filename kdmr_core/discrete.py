@@ -26,10 +26,10 @@ import control as ct
 import numpy as np
 from scipy.linalg import expm
 
+from kdmr_core.arrays import frozen
 from kdmr_core.errors import NumericalError, ParameterError
-from kdmr_core.insight import frozen
 from kdmr_core.lqr import design_lqr
-from kdmr_core.plant import Axis, PlantParams, linear_model
+from kdmr_core.plant import Axis, Plant, linear_model
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,7 @@ def design_discrete(A: np.ndarray, B: np.ndarray, Q: object, R: object, dt_s: fl
                        frozen(N), frozen((S + S.T) / 2), frozen(poles, complex))
 
 
-def design_discrete_axis(plant: PlantParams, axis: Axis, Q: object, R: object, dt_s: float,
+def design_discrete_axis(plant: Plant, axis: Axis, Q: object, R: object, dt_s: float,
                          prefix: str | None = None, field_dt: str = "dt_s") -> DiscreteLqr:
     """:func:`design_discrete` for the pitch or roll model (fields named under ``prefix``)."""
     A, B = linear_model(plant, axis)

@@ -25,17 +25,11 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
+from kdmr_core.arrays import frozen
 from kdmr_core.plant import INPUT_NAMES, STATE_NAMES
 
 #: Roots closer to the origin than this times the frequency scale are at the origin.
 ORIGIN_RTOL = 1e-10
-
-
-def frozen(a: object, dtype: type = float) -> np.ndarray:
-    """A read-only copy of ``a`` (float or complex)."""
-    out: np.ndarray = np.array(a, dtype=dtype)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,8 @@ from typing import Literal
 import control as ct
 import numpy as np
 
-from kdmr_core.insight import frozen, siso_transfer
+from kdmr_core.arrays import frozen
+from kdmr_core.insight import siso_transfer
 
 InputName = Literal["f", "tau"]
 #: The plant inputs in the order of u = [f_n, tau_nm].

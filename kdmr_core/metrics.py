@@ -9,7 +9,8 @@ next step (or the end of the run). Per step:
 * settling time: from the step until |v - v_des| stays within 2 % of the step size
   (None when it has not settled by the end of the window);
 * rise and peak time as python-control's ``step_info`` defines them on the step's window,
-  from the step instant (rise: 10 % to 90 % of the step; peak: the largest |v - v_from|).
+  from the step instant (rise: 10 % to 90 % of the step; peak: the largest |v - v_from|),
+  by :func:`kdmr_core.step_info.velocity_step_info`.
 
 The axis metrics report the worst step, plus ZMP figures over the whole run.
 """
@@ -21,16 +22,13 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Annotated
 
-import control as ct
 import numpy as np
 from pydantic import Field
 
 from kdmr_core.command import VelocityCommand
 from kdmr_core.registry import MetricGroup, MetricValues, Thresholds
 from kdmr_core.simulate import AxisResponse
-
-#: Settling band as a fraction of the step size.
-SETTLING_BAND = 0.02
+from kdmr_core.step_info import SETTLING_BAND, StepInfo, settling_time, velocity_step_info
 
 
 @dataclass(frozen=True)
@@ -50,17 +48,6 @@ class StepMetrics:
         description="overshoot in % of the step size, >= 0 [%]")]
     settling_time_s: Annotated[float | None, Field(
         description="until |v - v_des| stays within 2 % of the step [s]; null if never")]
-
-
-def settling_time(t_s: np.ndarray, y: np.ndarray, target: float, band: float) -> float | None:
-    """Time from t_s[0] after which |y - target| <= band for good; None if never."""
-    outside = np.flatnonzero(np.abs(y - target) > band)
-    if outside.size == 0:
-        return 0.0
-    last = outside[-1]
-    if last == len(y) - 1:
-        return None
-    return float(t_s[last + 1] - t_s[0])
 
 
 def _window(t_s: np.ndarray, t_step: float, t_end: float) -> np.ndarray:
@@ -96,23 +83,6 @@ def step_metrics(t_s: np.ndarray, v: np.ndarray, t_step: float, t_end: float,
                        100.0 * overshoot / abs(size), settle)
 
 
-def rise_and_peak_time(t_s: np.ndarray, v: np.ndarray, t_step: float, t_end: float,
-                       v_from: float, v_to: float) -> tuple[float | None, float | None]:
-    """Rise time (10-90 %) and peak time of one step by python-control's ``step_info``.
-
-    The step's window is handed over as response data, measured from the step instant and
-    from ``v_from``, with the command's ``v_to - v_from`` as the final value. None where the
-    window never reaches 90 % of the step (step_info has no answer there).
-    """
-    inside = _window(t_s, t_step, t_end)
-    y = v[inside] - v_from
-    size = v_to - v_from
-    if y.size < 2 or size == 0 or not np.any(np.sign(size) * (y - 0.9 * size) >= 0):
-        return None, None
-    info = ct.step_info(y, t_s[inside] - t_step, yfinal=size)
-    return float(info["RiseTime"]), float(info["PeakTime"])
-
-
 @dataclass(frozen=True)
 class AxisContext:
     """What the axis metrics are computed from."""
@@ -137,10 +107,11 @@ class AxisContext:
         return tuple(step_metrics(r.t_s, r.v_mps, *w) for w in self.windows)
 
     @cached_property
-    def rise_and_peak(self) -> tuple[tuple[float | None, float | None], ...]:
-        """Rise and peak time of every step (:func:`rise_and_peak_time`)."""
+    def step_infos(self) -> tuple[StepInfo, ...]:
+        """Rise, peak and settling times of every step (python-control's step_info)."""
         r = self.response
-        return tuple(rise_and_peak_time(r.t_s, r.v_mps, *w) for w in self.windows)
+        return tuple(velocity_step_info(r.t_s, r.v_mps, t0, a, b, t_end_s=t1)
+                     for t0, t1, a, b in self.windows)
 
     @cached_property
     def zmp_peak(self) -> float:
@@ -217,16 +188,17 @@ def rise_time_s(c: AxisContext) -> float | None:
 
     As python-control's step_info defines it, on the step's window.
     """
-    return _slowest(t[0] for t in c.rise_and_peak)
+    return _slowest(s.rise_time_s for s in c.step_infos)
 
 
-@AXIS.metric("s", annotation=float | None, label="peak time [s]")
-def peak_time_s(c: AxisContext) -> float | None:
-    """Latest peak time of the steps, from the step instant; null if never at 90 %.
+@AXIS.metric("s", label="peak time [s]")
+def peak_time_s(c: AxisContext) -> float:
+    """Latest peak time of the steps, from the step instant (0 without steps).
 
-    The instant of the largest |v - v_from|, as python-control's step_info defines it.
+    The instant of the largest |v - v_from|, as python-control's step_info defines it (for a
+    response without overshoot, the end of the step's window).
     """
-    return _slowest(t[1] for t in c.rise_and_peak)
+    return max((s.peak_time_s for s in c.step_infos), default=0.0)
 
 
 @AXIS.metric("m/s", label="steady-state error [m/s]", fmt="{:.2g}")

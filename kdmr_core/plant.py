@@ -31,6 +31,9 @@ from kdmr_core.fields import CoreModel, quantity
 
 Axis = Literal["pitch", "roll"]
 AXES: tuple[Axis, Axis] = ("pitch", "roll")
+#: The state x and the input u of eq. (2), in order, with their units.
+STATE_NAMES = ("v_mps", "phi_rad", "phi_dot_radps")
+INPUT_NAMES = ("f_n", "tau_nm")
 
 _T_STATE = np.diag([1.0, -1.0, -1.0])
 _P_INPUT = np.diag([1.0, -1.0])

@@ -22,12 +22,23 @@ import control as ct
 import numpy as np
 
 from kdmr_core.errors import ParameterError
-from kdmr_core.metrics import settling_time
 
 #: Default settling band as a fraction of the step size.
 SETTLING_BAND = 0.02
 #: Default rise-time levels as fractions of the step.
 RISE_LIMITS = (0.1, 0.9)
+
+
+def settling_time(t_s: np.ndarray, y: np.ndarray, target: float, band: float) -> float | None:
+    """Time from t_s[0] after which |y - target| <= band for good; None if never."""
+    outside = np.flatnonzero(np.abs(y - target) > band)
+    if outside.size == 0:
+        return 0.0
+    last = outside[-1]
+    if last == len(y) - 1:
+        return None
+    return float(t_s[last + 1] - t_s[0])
+
 
 
 @dataclass(frozen=True)

@@ -20,10 +20,11 @@ from typing import Any
 import numpy as np
 import yaml
 
+from kdmr_core.arrays import frozen
 from kdmr_core.discrete import check_period, design_discrete_axis
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis
-from kdmr_core.plant import AXES, INPUT_NAMES, STATE_NAMES, Axis, PlantParams
+from kdmr_core.plant import AXES, INPUT_NAMES, STATE_NAMES, Axis, Plant
 from kdmr_core.run import MODEL_VERSION
 
 FORMAT_NAME = "kdmr-gains"
@@ -46,12 +47,6 @@ _ARM_KEY = re.compile(r"^[a-z][a-z0-9_]*$")
 _ROS_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 #: A model version goes into C and MATLAB strings and comments: keep it to these characters.
 _VERSION = re.compile(r"^[A-Za-z0-9._+-]{1,64}$")
-
-
-def _read_only(a: object) -> np.ndarray:
-    out: np.ndarray = np.array(a, dtype=float)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True)
@@ -86,7 +81,7 @@ class GainsDocument:
 
     model_version: str
     control_period_s: float
-    plant: PlantParams
+    plant: Plant
     pitch: AxisGains
     roll: AxisGains
     arm: tuple[tuple[str, float | bool], ...]
@@ -134,7 +129,7 @@ def _arm_settings(arm: Mapping[str, object]) -> tuple[tuple[str, float | bool], 
     return tuple(sorted(out))
 
 
-def build_gains_document(plant: PlantParams, weights: Mapping[str, tuple[object, object]],
+def build_gains_document(plant: Plant, weights: Mapping[str, tuple[object, object]],
                          control_period_s: float, arm: Mapping[str, object],
                          model_version: str = MODEL_VERSION) -> GainsDocument:
     """Design both axes (continuous and discrete) and collect the document.
@@ -160,7 +155,8 @@ def build_gains_document(plant: PlantParams, weights: Mapping[str, tuple[object,
         Q, R = weights[axis]
         design = design_axis(plant, axis, Q, R)
         discrete = design_discrete_axis(plant, axis, Q, R, dt, field_dt="control_period_s")
-        axes.append(AxisGains(axis, _read_only(Q), _read_only(R), design.K, discrete.K))
+        axes.append(AxisGains(axis, frozen(np.asarray(Q, dtype=float)),
+                              frozen(np.asarray(R, dtype=float)), design.K, discrete.K))
     return GainsDocument(model_version, dt, plant, axes[0], axes[1],
                          _arm_settings(arm))
 

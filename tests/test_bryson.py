@@ -10,8 +10,8 @@ import pytest
 from kdmr_core.bryson import BrysonLimits, bryson_weights, check_detectable, design_bryson
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis, design_lqr
-from kdmr_core.plant import PlantParams, linear_model
-from kdmr_core.scenario import MODEL1_Q, MODEL1_R
+from kdmr_core.plant import Plant, linear_model
+from kdmr_core.presets import MODEL1_Q, MODEL1_R
 
 
 def test_hand_computed_weights() -> None:
@@ -24,7 +24,7 @@ def test_hand_computed_weights() -> None:
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_model1_is_brysons_rule_of_its_limits(plant: PlantParams, axis: str) -> None:
+def test_model1_is_brysons_rule_of_its_limits(plant: Plant, axis: str) -> None:
     """Eq. (22) read as Bryson's rule: |v error| 1 m/s, |f| 1/sqrt(3e-5) = 182.6 N, |tau| 0.1 N m,
     the pendulum unlimited; the design is Model 1's."""
     limits = BrysonLimits(1.0, None, None, 1.0 / np.sqrt(3e-5), 0.1)
@@ -34,7 +34,7 @@ def test_model1_is_brysons_rule_of_its_limits(plant: PlantParams, axis: str) -> 
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_unlimited_velocity_is_refused_naming_the_field(plant: PlantParams, axis: str) -> None:
+def test_unlimited_velocity_is_refused_naming_the_field(plant: Plant, axis: str) -> None:
     """The cart velocity's mode lambda = 0 shows only in v: without its limit (Q, A) is not
     detectable, whatever the pendulum's limits."""
     for phi, phi_dot in ((None, None), (0.1, None), (None, 1.0), (0.1, 1.0)):
@@ -45,7 +45,7 @@ def test_unlimited_velocity_is_refused_naming_the_field(plant: PlantParams, axis
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_detectability_check_agrees_with_the_lqr_modules_own(plant: PlantParams,
+def test_detectability_check_agrees_with_the_lqr_modules_own(plant: Plant,
                                                              axis: str) -> None:
     """Every pattern of limited states, with limits from 1e-4 to 1e4: our check raises exactly
     when design_lqr's balanced PBH test refuses the same Q."""

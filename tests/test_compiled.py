@@ -15,8 +15,9 @@ from kdmr_core.arm.trajectory import arm_inputs
 from kdmr_core.command import VelocityCommand
 from kdmr_core.lqr import design_axis
 from kdmr_core.plant import Plant
+from kdmr_core.presets import MODEL2_Q, MODEL2_R
 from kdmr_core.run import arm_model, run_scenario
-from kdmr_core.scenario import MODEL2_Q, MODEL2_R, ScenarioIn, resolve
+from kdmr_core.scenario import ScenarioIn, resolve
 from kdmr_core.simulate import simulate_axis, time_grid
 
 FIELDS = ("theta_rad", "theta_dot_radps", "tau_nm", "voltage_v", "x_m", "zmp_m")

@@ -10,7 +10,8 @@ from kdmr_core.defaults import calibrate_cart_mass, default_plant, model1_peak_a
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis
 from kdmr_core.plant import Plant, linear_model
-from kdmr_core.scenario import MODEL1_Q, MODEL1_R, default_scenario
+from kdmr_core.presets import MODEL1_Q, MODEL1_R
+from kdmr_core.scenario import default_scenario
 
 
 def test_pendulum_mass_is_links_2_to_5_plus_payload() -> None:

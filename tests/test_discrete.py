@@ -11,14 +11,14 @@ from scipy.linalg import expm
 from kdmr_core.discrete import design_discrete, design_discrete_axis, sampled_cost
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis
-from kdmr_core.plant import PlantParams, linear_model
-from kdmr_core.scenario import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
+from kdmr_core.plant import Plant, linear_model
+from kdmr_core.presets import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
 
 WEIGHTS = {"fixed-zmp": (MODEL1_Q, MODEL1_R), "relaxed-zmp": (MODEL2_Q, MODEL2_R)}
 CASES = [(axis, preset) for axis in ("pitch", "roll") for preset in WEIGHTS]
 
 
-def _problem(plant: PlantParams, axis: str, preset: str):  # type: ignore[no-untyped-def]
+def _problem(plant: Plant, axis: str, preset: str):  # type: ignore[no-untyped-def]
     Q, R = (np.array(m, dtype=float) for m in WEIGHTS[preset])
     A, B = linear_model(plant, axis)
     return A, B, Q, R
@@ -38,7 +38,7 @@ def _quadrature_weights(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarr
 
 
 @pytest.mark.parametrize(("axis", "preset"), CASES)
-def test_van_loan_weights_and_model_equal_quadrature_and_c2d(plant: PlantParams, axis: str,
+def test_van_loan_weights_and_model_equal_quadrature_and_c2d(plant: Plant, axis: str,
                                                             preset: str) -> None:
     A, B, Q, R = _problem(plant, axis, preset)
     dt = 1e-3
@@ -55,7 +55,7 @@ def test_van_loan_weights_and_model_equal_quadrature_and_c2d(plant: PlantParams,
 
 @pytest.mark.parametrize(("axis", "preset"), CASES)
 def test_gain_equals_python_controls_dlqr_on_the_same_discretized_problem(
-        plant: PlantParams, axis: str, preset: str) -> None:
+        plant: Plant, axis: str, preset: str) -> None:
     """dlqr(c2d(A, B), Q_d, R_d, N) with the weights from quadrature, at 1 kHz."""
     A, B, Q, R = _problem(plant, axis, preset)
     dt = 1e-3
@@ -80,7 +80,7 @@ def _matched(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.parametrize(("axis", "preset"), CASES)
-def test_discrete_poles_are_exp_lambda_dt_to_third_order(plant: PlantParams, axis: str,
+def test_discrete_poles_are_exp_lambda_dt_to_third_order(plant: Plant, axis: str,
                                                          preset: str) -> None:
     """Phi - Gamma K_d = e^{(A - BK) dt} + O(dt^3) (module docstring), so |z - e^{lambda dt}|
     falls 8x per halving of dt; at 1 kHz the equivalent poles log(z)/dt are within 1e-4 of
@@ -99,7 +99,7 @@ def test_discrete_poles_are_exp_lambda_dt_to_third_order(plant: PlantParams, axi
 
 
 @pytest.mark.parametrize(("axis", "preset"), CASES)
-def test_gain_converges_to_the_continuous_one_at_first_order(plant: PlantParams, axis: str,
+def test_gain_converges_to_the_continuous_one_at_first_order(plant: Plant, axis: str,
                                                              preset: str) -> None:
     """||K_d - K|| halves with dt (order 1), and K_d - K (I + (A - BK) dt/2) quarters (order 2):
     the held input acts on the state half a period ahead on average."""
@@ -119,7 +119,7 @@ def test_gain_converges_to_the_continuous_one_at_first_order(plant: PlantParams,
 
 
 @pytest.mark.parametrize(("axis", "preset"), CASES)
-def test_discrete_cost_to_go_bounds_the_continuous_one(plant: PlantParams, axis: str,
+def test_discrete_cost_to_go_bounds_the_continuous_one(plant: Plant, axis: str,
                                                        preset: str) -> None:
     """x'S_d x is the continuous cost of the sampled-data loop, never below the continuous
     optimum x'S x, and S_d -> S as dt -> 0."""
@@ -151,7 +151,7 @@ def _simulated_cost(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     return cost
 
 
-def test_lqrd_minimizes_the_continuous_cost_of_the_sampled_loop(plant: PlantParams) -> None:
+def test_lqrd_minimizes_the_continuous_cost_of_the_sampled_loop(plant: Plant) -> None:
     """At 10 Hz (where the choice shows) on Model 2, pitch: the simulated continuous cost from
     x0 equals x0' S_d x0 (the meaning of lqrd), and it is lower than the cost of the naive
     c2d + dlqr(Q, R) gain, which weighs only the samples (by 4e-5 here; at 1 kHz the two gains
@@ -167,7 +167,7 @@ def test_lqrd_minimizes_the_continuous_cost_of_the_sampled_loop(plant: PlantPara
     assert naive > cost * (1 + 2e-5)
 
 
-def test_bad_period_and_weights_are_named(plant: PlantParams) -> None:
+def test_bad_period_and_weights_are_named(plant: Plant) -> None:
     for dt in (0.0, -1e-3, float("nan"), float("inf"), True, "1e-3"):
         with pytest.raises(ParameterError) as err:
             design_discrete_axis(plant, "pitch", MODEL1_Q, MODEL1_R, dt)  # type: ignore[arg-type]

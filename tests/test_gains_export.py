@@ -16,9 +16,10 @@ import yaml
 from kdmr_core.discrete import design_discrete_axis
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis
-from kdmr_core.plant import PlantParams
+from kdmr_core.plant import Plant
+from kdmr_core.presets import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
 from kdmr_core.run import MODEL_VERSION
-from kdmr_core.scenario import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R, default_scenario
+from kdmr_core.scenario import default_scenario
 from server.gains_export import (
     EXPORT_FORMATS,
     SIGN_CONVENTION,
@@ -35,7 +36,7 @@ CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2"]
 
 
 @pytest.fixture(scope="module")
-def doc(plant: PlantParams) -> GainsDocument:
+def doc(plant: Plant) -> GainsDocument:
     """The default scenario's controller: Model 1 on pitch, Model 2 on roll, 1 kHz."""
     arm = default_scenario().arm.model_dump()
     return build_gains_document(plant, {"pitch": (MODEL1_Q, MODEL1_R),
@@ -54,7 +55,7 @@ def _assert_same_numbers(parsed: dict[str, Any], doc: GainsDocument) -> None:
             assert np.array_equal(np.array(axis[key]), getattr(g, key)), (g.axis, key)
 
 
-def test_document_holds_the_designs(doc: GainsDocument, plant: PlantParams) -> None:
+def test_document_holds_the_designs(doc: GainsDocument, plant: Plant) -> None:
     assert doc.model_version == MODEL_VERSION and doc.control_period_s == 1e-3
     for g, (Q, R) in zip(doc.axes, ((MODEL1_Q, MODEL1_R), (MODEL2_Q, MODEL2_R)), strict=True):
         np.testing.assert_array_equal(g.K_continuous, design_axis(plant, g.axis, Q, R).K)
@@ -232,7 +233,7 @@ def test_registry_renders_every_format(doc: GainsDocument) -> None:
         assert text.endswith("\n") and repr(float(doc.pitch.K_discrete[0, 0])) in text
 
 
-def test_bad_input_is_named(plant: PlantParams) -> None:
+def test_bad_input_is_named(plant: Plant) -> None:
     weights = {"pitch": (MODEL1_Q, MODEL1_R), "roll": (MODEL2_Q, MODEL2_R)}
     cases: list[tuple[dict[str, Any], str]] = [
         ({"weights": {"pitch": weights["pitch"]}}, "roll"),

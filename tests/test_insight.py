@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 
 from kdmr_core.insight import channel_zeros, pole_table, siso_transfer
 from kdmr_core.lqr import design_axis
-from kdmr_core.plant import PlantParams, linear_model
-from kdmr_core.scenario import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
+from kdmr_core.plant import Plant, linear_model
+from kdmr_core.presets import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
 
 ROOT = Path(__file__).resolve().parents[1]
 WEIGHTS = {"fixed-zmp": (MODEL1_Q, MODEL1_R), "relaxed-zmp": (MODEL2_Q, MODEL2_R)}
@@ -74,7 +74,7 @@ def test_pole_at_rounding_distance_from_the_origin_is_reported_at_the_origin() -
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 @pytest.mark.parametrize("preset", WEIGHTS)
-def test_closed_loop_pole_table_of_the_presets(plant: PlantParams, axis: str,
+def test_closed_loop_pole_table_of_the_presets(plant: Plant, axis: str,
                                                preset: str) -> None:
     """The REST shape; every LQR pole is damped (zeta > 0) and omega_n = |pole|."""
     Q, R = WEIGHTS[preset]
@@ -89,13 +89,13 @@ def test_closed_loop_pole_table_of_the_presets(plant: PlantParams, axis: str,
         assert r["natural_frequency_radps"] == pytest.approx(abs(complex(r["re"], r["im"])))
 
 
-def _channel(plant: PlantParams, axis: str, name: str):  # type: ignore[no-untyped-def]
+def _channel(plant: Plant, axis: str, name: str):  # type: ignore[no-untyped-def]
     A, B = linear_model(plant, axis)
     return {c.name: c for c in channel_zeros(A, B)}[name]
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_v_from_f_zeros_are_plus_minus_sqrt_g_over_l(plant: PlantParams, axis: str) -> None:
+def test_v_from_f_zeros_are_plus_minus_sqrt_g_over_l(plant: Plant, axis: str) -> None:
     """v/f = (s^2 - g/l) / (m_c s (s^2 - w^2)) (docs/model.md section 1): RHP zero +sqrt(g/l)."""
     c = _channel(plant, axis, "v_mps from f_n")
     root = np.sqrt(plant.g_mps2 / plant.l_m)
@@ -110,7 +110,7 @@ def test_v_from_f_zeros_are_plus_minus_sqrt_g_over_l(plant: PlantParams, axis: s
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_v_from_tau_is_minus_s_over_mc_l_s2_minus_w2(plant: PlantParams, axis: str) -> None:
+def test_v_from_tau_is_minus_s_over_mc_l_s2_minus_w2(plant: Plant, axis: str) -> None:
     """Hand derivation (pitch): s v = -a phi + b1 tau, (s^2 - w^2) phi = b3 tau with
     a = m_p g/m_c, b1 = -1/(m_c l), b3 = m/(m_p m_c l^2), so v/tau = (b1 (s^2 - w^2) - a b3) /
     (s (s^2 - w^2)) = -s^2 / (m_c l s (s^2 - w^2)) = -s / (m_c l (s^2 - w^2)): one zero at the
@@ -128,7 +128,7 @@ def test_v_from_tau_is_minus_s_over_mc_l_s2_minus_w2(plant: PlantParams, axis: s
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_phi_channels_have_no_zeros(plant: PlantParams, axis: str) -> None:
+def test_phi_channels_have_no_zeros(plant: Plant, axis: str) -> None:
     """phi/f = b3_f / (s^2 - w^2), phi/tau = b3_tau / (s^2 - w^2): no zeros, relative degree 2."""
     w2 = plant.total_mass_kg * plant.g_mps2 / (plant.m_c_kg * plant.l_m)
     for name in ("phi_rad from f_n", "phi_rad from tau_nm"):
@@ -138,7 +138,7 @@ def test_phi_channels_have_no_zeros(plant: PlantParams, axis: str) -> None:
         assert c.cancelled_at_origin == 1
 
 
-def test_cancelled_transfer_function_equals_the_state_space_response(plant: PlantParams) -> None:
+def test_cancelled_transfer_function_equals_the_state_space_response(plant: Plant) -> None:
     """Snapping and cancelling change nothing measurable: c (sI - A)^-1 b at test points."""
     A, B = linear_model(plant, "pitch")
     for j in range(2):

@@ -11,7 +11,7 @@ from scipy.linalg import solve_continuous_are
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis, design_lqr
 from kdmr_core.plant import Plant, linear_model
-from kdmr_core.scenario import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
+from kdmr_core.presets import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
 
 WEIGHTS = {"model1": (MODEL1_Q, MODEL1_R), "model2": (MODEL2_Q, MODEL2_R)}
 

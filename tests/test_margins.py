@@ -19,8 +19,8 @@ from kdmr_core.margins import (
     loop_transfer,
     margins,
 )
-from kdmr_core.plant import PlantParams, linear_model
-from kdmr_core.scenario import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
+from kdmr_core.plant import Plant, linear_model
+from kdmr_core.presets import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
 
 WEIGHTS = {"fixed-zmp": (MODEL1_Q, MODEL1_R), "relaxed-zmp": (MODEL2_Q, MODEL2_R)}
 REST_KEYS = {"input", "gain_margin", "phase_margin_deg", "gain_crossover_radps",
@@ -122,7 +122,7 @@ def test_disk_gain_and_phase_equal_python_controls() -> None:
             assert phase == pytest.approx(p, rel=1e-9)
 
 
-def _loops(plant: PlantParams, axis: str, preset: str):  # type: ignore[no-untyped-def]
+def _loops(plant: Plant, axis: str, preset: str):  # type: ignore[no-untyped-def]
     Q, R = WEIGHTS[preset]
     A, B = linear_model(plant, axis)
     return A, B, design_axis(plant, axis, Q, R).K
@@ -131,7 +131,7 @@ def _loops(plant: PlantParams, axis: str, preset: str):  # type: ignore[no-untyp
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 @pytest.mark.parametrize("preset", WEIGHTS)
 def test_loop_transfer_is_the_state_space_loop_and_closing_it_restores_the_design(
-        plant: PlantParams, axis: str, preset: str) -> None:
+        plant: Plant, axis: str, preset: str) -> None:
     """L_i(jw) = K_i (jwI - A + b_j K_j)^-1 b_i by a direct solve; and 1 + L_i = 0 exactly at the
     closed-loop poles of A - B K (return difference: negative feedback w = -K_i x is the design)."""
     A, B, K = _loops(plant, axis, preset)
@@ -157,7 +157,7 @@ def _stable(A: np.ndarray, B: np.ndarray, K: np.ndarray, i: int, k: float) -> bo
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 @pytest.mark.parametrize("preset", WEIGHTS)
-def test_lqr_guaranteed_margins_in_each_input_channel(plant: PlantParams, axis: str,
+def test_lqr_guaranteed_margins_in_each_input_channel(plant: Plant, axis: str,
                                                       preset: str) -> None:
     """Diagonal R: the loop broken at either input, the other closed, tolerates any gain in
     (1/2, inf) and any phase within 60 deg (Safonov & Athans 1977): PM >= 60 deg, the lower gain
@@ -180,7 +180,7 @@ def test_lqr_guaranteed_margins_in_each_input_channel(plant: PlantParams, axis: 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 @pytest.mark.parametrize("preset", WEIGHTS)
-def test_lower_gain_margin_is_where_the_eigenvalues_cross(plant: PlantParams, axis: str,
+def test_lower_gain_margin_is_where_the_eigenvalues_cross(plant: Plant, axis: str,
                                                           preset: str) -> None:
     """Independent of the polynomial route: A - B diag(k) K is stable just above the lower
     margin and unstable just below it."""
@@ -196,7 +196,7 @@ def test_lower_gain_margin_is_where_the_eigenvalues_cross(plant: PlantParams, ax
     assert found == 1  # the loop that sees the unstable pendulum has one, the other none
 
 
-def test_fixed_zmp_force_loop_figures(plant: PlantParams) -> None:
+def test_fixed_zmp_force_loop_figures(plant: Plant) -> None:
     """The values the dashboard will show for Model 1's force loop: PM just above the LQR's 60
     deg, gain reduction to 0.44 before the pendulum falls; the torque loop barely acts (no
     crossovers, alpha -> 2 at high frequency)."""
@@ -209,7 +209,7 @@ def test_fixed_zmp_force_loop_figures(plant: PlantParams) -> None:
 
 
 @pytest.mark.parametrize("preset", WEIGHTS)
-def test_bode_data_and_markers(plant: PlantParams, preset: str) -> None:
+def test_bode_data_and_markers(plant: Plant, preset: str) -> None:
     """200 log-spaced points covering the crossovers, the loop's and the closed loop's poles;
     markers on the curve:
     |L| = 1 (0 dB) with phase -180 + PM at the gain crossover, phase -180 and |L| = 1/GM at the
@@ -257,7 +257,7 @@ def test_lqr_guarantees_hold_on_random_plants_and_diagonal_weights(
         m_c: float, m_p: float, length: float, q: list[float], r: list[float],
         axis: str) -> None:
     """The same guarantees as above for any plant and any diagonal Q (v weighted), R."""
-    plant = PlantParams(m_c, m_p, length)
+    plant = Plant(m_c_kg=m_c, m_p_kg=m_p, l_m=length)
     Q, R = np.diag(10.0 ** np.array(q)), np.diag(10.0 ** np.array(r))
     A, B = linear_model(plant, axis)
     K = design_axis(plant, axis, Q, R).K

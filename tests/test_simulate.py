@@ -11,8 +11,9 @@ from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis
 from kdmr_core.metrics import axis_metrics
 from kdmr_core.plant import Plant, linear_model
+from kdmr_core.presets import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
 from kdmr_core.run import run_scenario
-from kdmr_core.scenario import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R, ScenarioIn, resolve
+from kdmr_core.scenario import ScenarioIn, resolve
 from kdmr_core.simulate import simulate_axis, time_grid
 
 

@@ -10,8 +10,8 @@ from kdmr_core.command import VelocityCommand
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis
 from kdmr_core.metrics import axis_metrics
-from kdmr_core.plant import PlantParams
-from kdmr_core.scenario import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
+from kdmr_core.plant import Plant
+from kdmr_core.presets import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
 from kdmr_core.simulate import simulate_axis, time_grid
 from kdmr_core.step_info import velocity_step_info
 
@@ -62,7 +62,7 @@ def test_equals_python_controls_step_info_of_the_system() -> None:
 
 @pytest.mark.parametrize(("axis", "Q", "R", "v"), [("pitch", MODEL1_Q, MODEL1_R, 3.5),
                                                    ("roll", MODEL2_Q, MODEL2_R, 1.0)])
-def test_settling_time_equals_the_metrics_on_an_lqr_step(plant: PlantParams, axis: str,
+def test_settling_time_equals_the_metrics_on_an_lqr_step(plant: Plant, axis: str,
                                                          Q: object, R: object, v: float) -> None:
     """The paper's Fig. 5 steps: the 2 % settling time is the one kdmr_core.metrics reports, and
     the rise is after the reverse action (the 10 % level is crossed forward)."""
