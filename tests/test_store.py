@@ -145,7 +145,7 @@ def test_new_store_is_wal_full_sync_and_versioned(tmp_path: Path) -> None:
     path = tmp_path / "runs.sqlite3"
     path.touch()  # an empty file is a new store (schema version 0)
     store = RunStore(path)
-    assert store._connection().execute("PRAGMA synchronous").fetchone()[0] == 2  # FULL
+    assert store.database.connection().execute("PRAGMA synchronous").fetchone()[0] == 2  # FULL
     store.save(**synthetic(0, 0))
     store.close()
     db = sqlite3.connect(path)
