@@ -17,10 +17,10 @@ The axis metrics report the worst step, plus ZMP figures over the whole run.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Annotated
+from typing import Annotated, TypeVar
 
 import numpy as np
 from pydantic import Field
@@ -128,6 +128,8 @@ class AxisContext:
         return max(self.steps, key=lambda s: getattr(s, key), default=None)
 
 
+C = TypeVar("C")
+
 AXIS = MetricGroup[AxisContext]("axis", ("pitch", "roll"),
                                 "figures of merit of one axis: the worst step, and the ZMP "
                                 "over the whole run")
@@ -226,17 +228,23 @@ def zmp_margin_min_m(c: AxisContext) -> float:
     return (1.0 - c.zmp_peak) * c.half_span_m
 
 
-@AXIS.metric("-", annotation=bool, thresholds=Thresholds(fail_if=True), label="tip-over",
-             key_metric=True)
-def tipover(c: AxisContext) -> bool:
-    """The ZMP left the support polygon (|ZMP| > half span)."""
-    return bool(c.outside.size)
+def declare_tipover(group: MetricGroup[C], zmp: str, times: Callable[[C], np.ndarray],
+                    outside: Callable[[C], np.ndarray]) -> None:
+    """Declare ``tipover`` and ``tipover_time_s`` of ``group`` for the ZMP called ``zmp``.
+
+    ``outside`` gives the indices of the samples (at ``times``) whose ZMP is outside the
+    support polygon.
+    """
+    group.declare("tipover", "-", f"{zmp[0].upper()}{zmp[1:]} left the support polygon "
+                  "(|ZMP| > half span).",
+                  lambda c: bool(outside(c).size), annotation=bool,
+                  thresholds=Thresholds(fail_if=True), label="tip-over", key_metric=True)
+    group.declare("tipover_time_s", "s", f"First instant {zmp} left the support polygon; "
+                  "null if never.", lambda c: float(times(c)[outside(c)[0]])
+                  if outside(c).size else None, annotation=float | None)
 
 
-@AXIS.metric("s", annotation=float | None)
-def tipover_time_s(c: AxisContext) -> float | None:
-    """First instant the ZMP left the support polygon; null if never."""
-    return float(c.response.t_s[c.outside[0]]) if c.outside.size else None
+declare_tipover(AXIS, "the ZMP", lambda c: c.response.t_s, lambda c: c.outside)
 
 
 @AXIS.metric("-", annotation=list[StepMetrics])

@@ -193,18 +193,29 @@ class MetricGroup(Generic[C]):
         """
 
         def register(compute: Callable[[C], Any]) -> Callable[[C], Any]:
-            key = compute.__name__
-            description = " ".join((compute.__doc__ or "").split())
-            if not description:
-                raise ValueError(f"metric {key!r} needs a docstring: its description")
-            if any(m.key == key for m in self._metrics):
-                raise ValueError(f"metric {key!r} declared twice in group {self.name!r}")
-            self._metrics.append(Metric(key, self.prefixes[0], unit, description, annotation,
-                                        better, thresholds, label, fmt, scale, row,
-                                        key_metric, compute))
+            self.declare(compute.__name__, unit, compute.__doc__ or "", compute,
+                         annotation=annotation, better=better, thresholds=thresholds,
+                         label=label, fmt=fmt, scale=scale, row=row, key_metric=key_metric)
             return compute
 
         return register
+
+    def declare(self, key: str, unit: str, description: str, compute: Callable[[C], Any],
+                **options: Any) -> None:
+        """Declare a metric by name (the decorator's form, for metrics made by a function).
+
+        ``options`` are :meth:`metric`'s keyword arguments.
+        """
+        text = " ".join(description.split())
+        if not text:
+            raise ValueError(f"metric {key!r} needs a description")
+        if any(m.key == key for m in self._metrics):
+            raise ValueError(f"metric {key!r} declared twice in group {self.name!r}")
+        o = {"annotation": float, "better": None, "thresholds": None, "label": None,
+             "fmt": "{:.3f}", "scale": 1.0, "row": None, "key_metric": False, **options}
+        self._metrics.append(Metric(key, self.prefixes[0], unit, text, o["annotation"],
+                                    o["better"], o["thresholds"], o["label"], o["fmt"],
+                                    o["scale"], o["row"], o["key_metric"], compute))
 
     def table(self, prefix: str | None = None) -> tuple[Metric[C], ...]:
         """The metrics a table shows (those with a label), in declaration order."""

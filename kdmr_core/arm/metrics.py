@@ -14,6 +14,7 @@ import numpy as np
 
 from kdmr_core.arm.loop import STATUS_BLOWUP, STATUS_SINGULAR, ArmTrace
 from kdmr_core.arm.settings import ArmScenario
+from kdmr_core.metrics import declare_tipover
 from kdmr_core.registry import MetricGroup, Thresholds
 
 _REASONS = {STATUS_BLOWUP: "the state blew up (non-finite, |joint rate| > 1000 rad/s or "
@@ -141,17 +142,7 @@ def zmp_margin_min_m(c: ArmContext) -> float:
     return float(((1.0 - c.zmp_peaks) * c.half_spans_m).min())
 
 
-@ARM.metric("-", annotation=bool, thresholds=Thresholds(fail_if=True), label="tip-over",
-            key_metric=True)
-def tipover(c: ArmContext) -> bool:
-    """The whole-system ZMP left the support polygon."""
-    return bool(c.outside.size)
-
-
-@ARM.metric("s", annotation=float | None)
-def tipover_time_s(c: ArmContext) -> float | None:
-    """First instant the whole-system ZMP left the polygon; null if never."""
-    return float(c.t_s[c.outside[0]]) if c.outside.size else None
+declare_tipover(ARM, "the whole-system ZMP", lambda c: c.t_s, lambda c: c.outside)
 
 
 @ARM.metric("-", better="lower")
