@@ -20,7 +20,7 @@ import numpy as np
 from kdmr_core import limits
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import LqrDesign
-from kdmr_core.metric_catalog import METRIC_GROUPS
+from kdmr_core.metric_catalog import METRIC_GROUPS, flat_metrics
 from kdmr_core.plant import AXES, Axis, Plant, linear_model
 from kdmr_core.run import RunResult
 from server.schemas import LqrResponse, RunResponse, RunSummary
@@ -105,6 +105,25 @@ def summary_body(run: StoredSummary, share_url: str) -> RunSummary:
                     metrics[prefix] = keys
     return RunSummary(id=run.id, share_url=share_url, created_at=run.created_at,
                       model_version=run.model_version, preset=run.preset, metrics=metrics)
+
+
+def csv_cell(value: Any) -> str:
+    """One CSV cell: floats at ``repr`` precision, flags as true/false, null as empty."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def metrics_csv(metrics: Mapping[str, Mapping[str, Any]]) -> str:
+    """A run's scalar metrics as CSV: a header of registry names, one row of values."""
+    values = flat_metrics(metrics)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\r\n")
+    writer.writerow(values)
+    writer.writerow(csv_cell(v) for v in values.values())
+    return buffer.getvalue()
 
 
 def csv_chunks(series: Mapping[str, np.ndarray], rows_per_chunk: int = 2000) -> Iterator[str]:

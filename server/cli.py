@@ -67,8 +67,8 @@ def _serve(args: argparse.Namespace) -> None:
         sys.exit(f"kdmr serve: {exc}")
     # calibrate m_c and load the compiled kernels before the first request pays for them
     app.state.service.warm_up()
-    # simulations hold the GIL in short numpy steps; handing it over every 1 ms instead of
-    # 5 ms halves /healthz's latency under load at no cost in throughput (bench_load.py)
+    # simulations hold the GIL in short numpy steps; handing it over more often keeps
+    # /healthz answering under load at no cost in throughput (README, "Load")
     sys.setswitchinterval(0.001)
     # the only websocket is the dashboard's relay, whose frames viser already compressed
     # (zstd) or that are raw float buffers: deflating them again costs the GIL for nothing

@@ -29,9 +29,9 @@ VIEW_PATTERN = rf"^{_NUMBER}(,{_NUMBER}){{6}}$"
 SOFTWARE_GL_DPR = 0.5
 
 #: First script of every dashboard page. Without a GPU (SwiftShader, llvmpipe) each 3D frame
-#: blocks the page's main thread for its whole software render and read-back (~65 ms for a
-#: 600 x 900 canvas with 4x MSAA on this 2-core machine, ~35 ms at half resolution without
-#: MSAA), and the charts wait behind it. There, the view renders at ``SOFTWARE_GL_DPR``
+#: blocks the page's main thread for its whole software render and read-back, and the charts
+#: wait behind it (README, "Latency", has the figures). There, the view renders at
+#: ``SOFTWARE_GL_DPR``
 #: without MSAA, through viser's own ``fixedDpr`` URL option (read once when its client
 #: starts) and the WebGL context attributes. A ``fixedDpr`` already in the URL is the user's
 #: choice and wins.

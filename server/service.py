@@ -26,7 +26,14 @@ from kdmr_core.scenario import (
 )
 from kdmr_core.urdf import robot_urdf
 from server.admission import Admission, cores
-from server.bodies import csv_chunks, lqr_body, result_parts, run_body, summary_body
+from server.bodies import (
+    csv_chunks,
+    lqr_body,
+    metrics_csv,
+    result_parts,
+    run_body,
+    summary_body,
+)
 from server.scenario_files import scenario_yaml
 from server.schemas import LqrRequest, LqrResponse, Preset, RunPage, RunResponse
 from server.store import RunNotFoundError, RunStore, StoredRun
@@ -161,6 +168,14 @@ class TunerService:
             RunNotFoundError: no run has this id (raised here, before any text is made).
         """
         return csv_chunks(self.get_run(rid).series)
+
+    def metrics_csv(self, rid: str) -> str:
+        """The scalar metrics of run ``rid`` as CSV, columns named as the registry names them.
+
+        Raises:
+            RunNotFoundError: no run has this id.
+        """
+        return metrics_csv(self.get_run(rid).metrics)
 
     def scenario_yaml(self, rid: str) -> str:
         """The full scenario of run ``rid`` as YAML that ``kdmr run`` reads back.

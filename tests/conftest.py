@@ -1,4 +1,6 @@
-"""Shared fixtures: one BLAS thread (tiny matrices), the default plant, a live server."""
+"""Shared fixtures: one BLAS thread (tiny matrices), the default plant, the app in-process
+(``api``) and a live ``kdmr serve`` (``live_server``, ``live_api``) for the tests of the
+server itself (exposure, faults, load, the dashboard's websocket, browsers)."""
 
 from __future__ import annotations
 
@@ -12,10 +14,13 @@ from pathlib import Path
 
 import httpx
 import pytest
+from fastapi.testclient import TestClient
 from threadpoolctl import threadpool_limits
 
 from kdmr_core.defaults import default_plant
 from kdmr_core.plant import Plant
+from server.config import Settings
+from server.main import create_app
 
 threadpool_limits(limits=1)
 
@@ -94,8 +99,22 @@ def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer
     server.stop()
 
 
+@pytest.fixture(scope="session")
+def app_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
+    """The whole app (API, store, dashboard) in this process, for the whole session."""
+    settings = Settings(data_dir=tmp_path_factory.mktemp("app-data"))
+    with TestClient(create_app(settings)) as client:
+        yield client
+
+
 @pytest.fixture()
-def api(live_server: LiveServer) -> Iterator[httpx.Client]:
+def api(app_client: TestClient) -> httpx.Client:
+    """An HTTP client of the app, in-process (FastAPI's test client: real routes, no socket)."""
+    return app_client
+
+
+@pytest.fixture()
+def live_api(live_server: LiveServer) -> Iterator[httpx.Client]:
     """An HTTP client of the live server."""
     with httpx.Client(base_url=live_server.url, timeout=60.0) as client:
         yield client

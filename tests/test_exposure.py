@@ -45,11 +45,11 @@ def test_serve_binds_loopback_unless_told(live_server: LiveServer,
     assert listening_addresses(live_server.port) == {"0100007F"}  # 127.0.0.1, nothing else
 
 
-def test_cors_is_off_by_default(api: httpx.Client) -> None:
-    r = api.get("/api/v1/presets", headers={"origin": "https://elsewhere.example"})
+def test_cors_is_off_by_default(live_api: httpx.Client) -> None:
+    r = live_api.get("/api/v1/presets", headers={"origin": "https://elsewhere.example"})
     assert r.status_code == 200
     assert not any(h.startswith("access-control-") for h in r.headers)
-    preflight = api.options("/api/v1/runs", headers={
+    preflight = live_api.options("/api/v1/runs", headers={
         "origin": "https://elsewhere.example", "access-control-request-method": "POST"})
     assert "access-control-allow-origin" not in preflight.headers
 
@@ -77,34 +77,35 @@ def _assert_413(r: httpx.Response) -> None:
     assert error.detail[0].field == "body" and str(LIMIT) in error.message
 
 
-def test_declared_length_over_the_limit_is_413(api: httpx.Client) -> None:
-    _assert_413(api.post("/api/v1/runs", content=b" " * (LIMIT + 1),
+def test_declared_length_over_the_limit_is_413(live_api: httpx.Client) -> None:
+    _assert_413(live_api.post("/api/v1/runs", content=b" " * (LIMIT + 1),
                          headers={"content-type": "application/json"}))
-    _assert_413(api.post("/api/v1/lqr", content=b"[" * (4 * LIMIT),
+    _assert_413(live_api.post("/api/v1/lqr", content=b"[" * (4 * LIMIT),
                          headers={"content-type": "application/json"}))
 
 
-def test_streamed_body_over_the_limit_is_413(api: httpx.Client) -> None:
+def test_streamed_body_over_the_limit_is_413(live_api: httpx.Client) -> None:
     """No Content-Length (chunked): refused once the bytes pass the limit."""
 
     def chunks() -> Iterator[bytes]:
         for _ in range(64):
             yield b" " * 65536
 
-    r = api.post("/api/v1/runs", content=chunks(), headers={"content-type": "application/json"})
+    r = live_api.post("/api/v1/runs", content=chunks(),
+                      headers={"content-type": "application/json"})
     assert r.request.headers.get("transfer-encoding") == "chunked"
     _assert_413(r)
 
 
-def test_bodies_within_the_limit_pass_whole(api: httpx.Client) -> None:
+def test_bodies_within_the_limit_pass_whole(live_api: httpx.Client) -> None:
     """A body just under the limit (padded JSON), streamed or not, reaches the app intact."""
     body = b'{"duration_s": 0.25}'
     padded = body[:-1] + b" " * (LIMIT - len(body)) + b"}"
     assert len(padded) == LIMIT
     for content in (padded, iter([padded[:1000], padded[1000:]])):
-        r = api.post("/api/v1/runs", content=content,
+        r = live_api.post("/api/v1/runs", content=content,
                      headers={"content-type": "application/json"})
         assert r.status_code == 200, r.text[:200]
         assert r.json()["scenario"]["duration_s"] == 0.25
-    health = api.get("/healthz")  # a GET without a body is untouched
+    health = live_api.get("/healthz")  # a GET without a body is untouched
     assert health.status_code == 200

@@ -45,8 +45,9 @@ def assert_same_run(a: dict, b: dict) -> None:
         assert np.array_equal(bits(a["series"][name]), bits(b["series"][name])), name
 
 
-def test_post_answers_id_link_and_get_gives_the_same_body(api: httpx.Client,
+def test_post_answers_id_link_and_get_gives_the_same_body(live_api: httpx.Client,
                                                           live_server: LiveServer) -> None:
+    api = live_api
     posted = post(api, SHORT)
     assert re.fullmatch(RUN_ID_PATTERN, posted["id"])
     assert posted["share_url"] == f"{live_server.url}/r/{posted['id']}"
@@ -183,8 +184,9 @@ def test_unknown_cursor_is_404(api: httpx.Client) -> None:
     assert UNKNOWN in r.json()["message"] and r.json()["detail"][0]["field"] == "before"
 
 
-def test_concurrent_posts_from_threads_all_land(api: httpx.Client,
+def test_concurrent_posts_from_threads_all_land(live_api: httpx.Client,
                                                 live_server: LiveServer) -> None:
+    api = live_api
     bodies = [{"duration_s": 0.4, "pitch": {"v_des": [[0.1, 0.1 * (i + 1)]]}} for i in range(8)]
 
     def send(body: dict) -> dict:
@@ -206,7 +208,8 @@ def test_concurrent_posts_from_threads_all_land(api: httpx.Client,
         assert_same_run(api.get(f"/api/v1/runs/{answer['id']}").json(), answer)
 
 
-def test_share_page_shows_the_run(api: httpx.Client) -> None:
+def test_share_page_shows_the_run(live_api: httpx.Client) -> None:
+    api = live_api
     posted = post(api, {**SHORT, "preset": "relaxed-zmp"})
     r = httpx.get(posted["share_url"] + "/summary")
     assert r.status_code == 200 and r.headers["content-type"].startswith("text/html")

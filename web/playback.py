@@ -3,9 +3,9 @@
 A thread advances the clock at the chosen speed and asks for a frame; it holds while a run
 is pending and for :data:`PLAYBACK_QUIET_S` after a new result went out, so that while the
 user tunes the robot stands at the current instant of each new run and the browser spends
-its frames on the new curves and scene (without a GPU every 3D frame blocks the page for
-tens of ms, and viser keeps rendering for 250 ms after any scene change). It plays on once
-tuning pauses.
+its frames on the new curves and scene (without a GPU every 3D frame blocks the page, and
+viser keeps rendering for a while after any scene change; README, "Latency"). It plays on
+once tuning pauses.
 """
 
 from __future__ import annotations

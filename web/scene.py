@@ -29,8 +29,8 @@ from kdmr_core.urdf import BODY_CENTRE_M, BODY_SIZE_M, PIVOT_HEIGHT_M
 
 TRAIL_SAMPLES = 60
 #: Segments of the drawn base path. Fat-line segments are what a software-rendered browser
-#: pays most for (400 of them cost ~18 ms a frame there, more than the rest of the scene);
-#: the path is smooth, and 60 chords of a 6 s run are 0.1 s apart.
+#: pays most for (README, "Latency"); the path is smooth, and 60 chords of a 6 s run are
+#: 0.1 s apart.
 PATH_SEGMENTS = 60
 GREEN, AMBER, RED = (46, 160, 67), (245, 159, 0), (224, 49, 49)
 

@@ -50,6 +50,17 @@ def get_series_csv(run_id: RunIdPath, service: ServiceDep) -> StreamingResponse:
         "content-disposition": f'attachment; filename="kdmr-run-{run_id}.csv"'})
 
 
+@router.get("/runs/{run_id}/metrics.csv", response_class=Response,
+            responses={200: {"content": {"text/csv": {}},
+                             "description": "a header row of metric names (pitch.peak_accel_g, "
+                                            "arm.voltage_peak_v, ...) and one row of values"},
+                       **NOT_FOUND})
+def get_metrics_csv(run_id: RunIdPath, service: ServiceDep) -> Response:
+    """The run's scalar metrics as CSV, by the names REST and study tables use."""
+    return Response(service.metrics_csv(run_id), media_type="text/csv; charset=utf-8", headers={
+        "content-disposition": f'attachment; filename="kdmr-run-{run_id}-metrics.csv"'})
+
+
 @router.get("/runs/{run_id}/scenario.yaml", response_class=Response,
             responses={200: {"content": {"application/yaml": {}},
                              "description": "the run's full scenario, for `kdmr run`"},
