@@ -107,10 +107,14 @@ class AxisContext:
         return tuple(step_metrics(r.t_s, r.v_mps, *w) for w in self.windows)
 
     @cached_property
-    def step_infos(self) -> tuple[StepInfo, ...]:
-        """Rise, peak and settling times of every step (python-control's step_info)."""
+    def step_infos(self) -> tuple[StepInfo | None, ...]:
+        """Rise, peak and settling times of every step (python-control's step_info).
+
+        None for a step whose window holds no sample (the next step follows within one).
+        """
         r = self.response
         return tuple(velocity_step_info(r.t_s, r.v_mps, t0, a, b, t_end_s=t1)
+                     if np.any((r.t_s >= t0) & (r.t_s < t1)) else None
                      for t0, t1, a, b in self.windows)
 
     @cached_property
@@ -188,9 +192,10 @@ def settling_time_s(c: AxisContext) -> float | None:
 def rise_time_s(c: AxisContext) -> float | None:
     """Longest 10-90 % rise time of the steps; null if a step never reached 90 %.
 
-    As python-control's step_info defines it, on the step's window.
+    As python-control's step_info defines it, on the step's window (null too for a step
+    whose window holds no sample).
     """
-    return _slowest(s.rise_time_s for s in c.step_infos)
+    return _slowest(s.rise_time_s if s else None for s in c.step_infos)
 
 
 @AXIS.metric("s", label="peak time [s]")
@@ -198,9 +203,10 @@ def peak_time_s(c: AxisContext) -> float:
     """Latest peak time of the steps, from the step instant (0 without steps).
 
     The instant of the largest |v - v_from|, as python-control's step_info defines it (for a
-    response without overshoot, the end of the step's window).
+    response without overshoot, the end of the step's window); steps without a sample (the
+    next follows within one sample) have none.
     """
-    return max((s.peak_time_s for s in c.step_infos), default=0.0)
+    return max((s.peak_time_s for s in c.step_infos if s), default=0.0)
 
 
 @AXIS.metric("m/s", label="steady-state error [m/s]", fmt="{:.2g}")

@@ -115,7 +115,7 @@ def velocity_step_info(t_s: np.ndarray, y: np.ndarray, t_step_s: float, v_from: 
     T, Y = t_s[inside] - t_step_s, y[inside] - v_from
     size = v_to - v_from
     progress = np.sign(size) * Y / abs(size)
-    if progress.max() >= rise_limits[1]:
+    if progress.size > 1 and progress.max() >= rise_limits[1]:
         info = ct.step_info(Y, T, yfinal=size, SettlingTimeThreshold=band,
                             RiseTimeLimits=rise_limits)
         rise: float | None = float(info["RiseTime"])
@@ -123,8 +123,9 @@ def velocity_step_info(t_s: np.ndarray, y: np.ndarray, t_step_s: float, v_from: 
         settle_s = settle if np.isfinite(settle) else None
         peak_t, peak = float(info["PeakTime"]), float(info["Peak"])
     else:
-        # python-control's step_info needs the upper rise level to be reached; without it
-        # there is no rise time, and the settling test is the metrics' own definition
+        # python-control's step_info needs the upper rise level to be reached (and more than
+        # one sample); without it there is no rise time, and the settling test is the
+        # metrics' own definition
         rise = None
         settled = settling_time(T, Y, size, band * abs(size))
         settle_s = None if settled is None else float(T[0] + settled)

@@ -1,8 +1,12 @@
 """The Dockerfile: lint it, and run its install steps and health check outside Docker.
 
 No Docker engine runs on our machines, so the image's steps are checked the way they would
-run: a fresh venv, ``pip install .`` of exactly the files the Dockerfile copies, ``kdmr serve``
-from another folder, then the HEALTHCHECK command itself.
+run: a fresh venv, ``pip install .`` of exactly the files the Dockerfile copies, its ``kdmr``
+RUN steps with its environment, ``kdmr serve`` from another folder, then the HEALTHCHECK
+command itself. The fresh venv sees this test run's own installed dependencies (a ``.pth``
+line), so ``pip install .`` builds and installs the project from the copied files without
+downloading and unpacking its dependencies again; installing those from scratch is what
+``python3 dev.py test`` itself does on every fresh machine.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import re
 import shutil
 import subprocess
 import sys
+import sysconfig
 import time
 from pathlib import Path
 
@@ -87,8 +92,17 @@ def test_image_steps_install_and_pass_the_healthcheck(tmp_path: Path) -> None:
             shutil.copy2(path, src / name)
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    site = subprocess.run([str(venv / "bin" / "python"), "-c",
+                           "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    (Path(site) / "kdmr_test_dependencies.pth").write_text(sysconfig.get_paths()["purelib"])
     pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet"]
     subprocess.run([*pip, "."], cwd=src, check=True)
+    # the project itself came from the copied files, not from this checkout
+    where = subprocess.run([str(venv / "bin" / "python"), "-c",
+                            "import kdmr_core, server, web; print(kdmr_core.__file__)"],
+                           cwd=tmp_path, capture_output=True, text=True, check=True).stdout
+    assert where.startswith(site), where
     # the final stage's environment, with its paths moved under tmp_path
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}
     docker_env = final_stage_env()

@@ -77,6 +77,15 @@ def test_a_response_that_never_reaches_90_percent_has_no_rise_time() -> None:
     assert short.pitch.metrics.settling_time_s is None
 
 
+@pytest.mark.parametrize("v_des", [[[0.031, 1.0], [0.062, -1.0]], [[0.06, 1.0], [0.1, -1.0]]])
+def test_steps_with_no_or_one_sample_have_no_rise_time(v_des: list) -> None:
+    """Breakpoints closer than a sample (0.05 s here): one window is empty, one has a sample."""
+    run = run_scenario(resolve(ScenarioIn(duration_s=0.5, dt_s=0.05, pitch={"v_des": v_des},
+                                          arm={"control_rate_hz": 100.0})))
+    assert run.pitch.metrics.rise_time_s is None
+    assert run.pitch.metrics.peak_time_s >= 0.0
+
+
 def test_thresholds_give_pass_warn_fail_in_the_better_direction() -> None:
     group = MetricGroup[float]("t", ("t",), "a test group")
     group.declare("low", "-", "Lower is better.", float, better="lower",
