@@ -8,9 +8,10 @@ ever sees more than ``max_bytes``.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Awaitable, Callable, MutableMapping
 from typing import Any
+
+from server.errors import PROBLEM_JSON, problem_bytes
 
 Message = MutableMapping[str, Any]
 Receive = Callable[[], Awaitable[Message]]
@@ -18,11 +19,11 @@ Send = Callable[[Message], Awaitable[None]]
 ASGIApp = Callable[[MutableMapping[str, Any], Receive, Send], Awaitable[None]]
 
 
-def too_large_body(max_bytes: int) -> bytes:
-    """The JSON of a 413 answer, in the shape of every error answer (server/errors.py)."""
+def too_large_body(max_bytes: int, instance: str) -> bytes:
+    """The problem details of a 413 answer, in the shape of every error (server/errors.py)."""
     msg = f"request body is larger than {max_bytes} bytes"
-    return json.dumps({"message": f"body: {msg}", "detail": [
-        {"field": "body", "loc": ["body"], "msg": msg, "type": "too_large"}]}).encode()
+    return problem_bytes(413, "too_large", [{"field": "body", "loc": ["body"], "msg": msg,
+                                             "type": "too_large"}], instance)
 
 
 class BodySizeLimit:
@@ -45,7 +46,7 @@ class BodySizeLimit:
             return
         declared = _content_length(scope)
         if declared is not None and declared > self.max_bytes:
-            await self._refuse(send)
+            await self._refuse(scope, send)
             return
         buffered: list[Message] = []
         size = 0
@@ -56,7 +57,7 @@ class BodySizeLimit:
                 break  # http.disconnect: let the app see it
             size += len(message.get("body", b""))
             if size > self.max_bytes:
-                await self._refuse(send)
+                await self._refuse(scope, send)
                 return
             if not message.get("more_body", False):
                 break
@@ -66,11 +67,13 @@ class BodySizeLimit:
 
         await self.app(scope, replay, send)
 
-    async def _refuse(self, send: Send) -> None:
-        body = too_large_body(self.max_bytes)
+    async def _refuse(self, scope: MutableMapping[str, Any], send: Send) -> None:
+        query = scope.get("query_string", b"").decode("latin-1")
+        body = too_large_body(self.max_bytes, scope.get("path", "") + (f"?{query}" if query
+                                                                      else ""))
         await send({"type": "http.response.start", "status": 413, "headers": [
-            (b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
-            (b"connection", b"close")]})
+            (b"content-type", PROBLEM_JSON.encode()),
+            (b"content-length", str(len(body)).encode()), (b"connection", b"close")]})
         await send({"type": "http.response.body", "body": body})
 
 

@@ -15,7 +15,7 @@ from server.api.routes import health, lqr, robot, runs, scenarios, share
 from server.body_limit import BodySizeLimit
 from server.config import Settings, package_version
 from server.dashboard import dashboard_router
-from server.errors import install_error_handlers
+from server.errors import document_problems, install_error_handlers
 from server.service import TunerService
 from server.store import FILENAME, RunStore, StoreError
 
@@ -63,12 +63,14 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
         summary="LQR / ZMP tuning of the KDMR-1 rapid mobile manipulator",
         version=package_version(),
         lifespan=lifespan,
+        generate_unique_id_function=lambda route: route.name,  # operationIds: get_run, ...
     )
     app.state.settings = settings
     app.state.store = store
     app.state.service = service
     app.state.dashboard_enabled = dashboard
     install_error_handlers(app)
+    document_problems(app)
     for module in (health, scenarios, lqr, runs, robot, share):
         app.include_router(module.router)
     if dashboard:

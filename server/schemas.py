@@ -149,10 +149,22 @@ class ErrorDetail(BaseModel):
 
 
 class ErrorOut(BaseModel):
-    """Error answer (404, 422): a message a person can act on, and the details."""
+    """An error answer: RFC 9457 problem details (``application/problem+json``), extended.
 
-    message: str = Field(description="every problem, '<field>: <rule>', joined by '; '")
-    detail: list[ErrorDetail] = Field(description="one entry per problem")
+    ``type``, ``title``, ``status``, ``detail`` and ``instance`` are the RFC's members;
+    ``errors`` lists every problem with the field it concerns, and ``message`` repeats
+    ``detail`` for the clients of the first API version.
+    """
+
+    type: str = Field(description="URI naming the kind of problem, e.g. "
+                                  "urn:kdmr:problem:parameter_error",
+                      examples=["urn:kdmr:problem:parameter_error"])
+    title: str = Field(description="a short summary of the kind of problem")
+    status: int = Field(ge=400, le=599, description="the HTTP status code")
+    detail: str = Field(description="every problem, '<field>: <rule>', joined by '; '")
+    instance: str = Field(description="the path (and query) of the request that failed")
+    message: str = Field(description="the same as detail")
+    errors: list[ErrorDetail] = Field(description="one entry per problem, naming its field")
 
 
 class Preset(BaseModel):

@@ -78,7 +78,11 @@ class TunerService:
             return run_id(scenario, MODEL_VERSION), run_scenario(scenario)
 
     def create_run(self, request: ScenarioIn, bounded: bool = True) -> StoredRun:
-        """Resolve ``request`` and return its stored run, running and storing it if new.
+        """Resolve ``request`` and return its stored run, running and storing it if new."""
+        return self.store_run(request, bounded)[0]
+
+    def store_run(self, request: ScenarioIn, bounded: bool = True) -> tuple[StoredRun, bool]:
+        """Resolve ``request``; its stored run, and whether this call ran and stored it.
 
         The id is content-addressed, so a stored run with the same id is the same run; it is
         returned as stored (first ``created_at`` and preset label) without running again.
@@ -92,16 +96,23 @@ class TunerService:
         scenario = resolve(request)
         rid = run_id(scenario, MODEL_VERSION)
         stored = self.runs.get(rid)
-        if stored is None:
-            self.runs.check_writable()  # before spending a slot on a run it cannot keep
-            with self.admission.slot(bounded):
-                parts = result_parts(run_scenario(scenario))
-            stored = self.runs.save(rid, MODEL_VERSION, *parts)
-        return stored
+        if stored is not None:
+            return stored, False
+        self.runs.check_writable()  # before spending a slot on a run it cannot keep
+        with self.admission.slot(bounded):
+            parts = result_parts(run_scenario(scenario))
+        return self.runs.insert(rid, MODEL_VERSION, *parts)
 
     def run_body(self, request: ScenarioIn, output_hz: float | None = None) -> RunResponse:
-        """``create_run`` as the body of ``POST /api/v1/runs``."""
-        return self.stored_body(self.create_run(request), output_hz)
+        """The body of ``POST /api/v1/runs`` (:meth:`post_body` without the flag)."""
+        return self.post_body(request, output_hz)[0]
+
+    def post_body(self, request: ScenarioIn,
+                  output_hz: float | None = None) -> tuple[RunResponse, bool]:
+        """:meth:`store_run` as a body, and whether the run is new (201) or was stored (200)."""
+        stored, created = self.store_run(request)
+        return self.stored_body(stored, output_hz), created
+
 
     def get_run(self, rid: str) -> StoredRun:
         """The stored run ``rid``.
@@ -113,6 +124,15 @@ class TunerService:
         if stored is None:
             raise RunNotFoundError(rid)
         return stored
+
+    def check_run(self, rid: str) -> None:
+        """Raise unless run ``rid`` is stored (cheaper than reading it).
+
+        Raises:
+            RunNotFoundError: no run has this id.
+        """
+        if not self.runs.exists(rid):
+            raise RunNotFoundError(rid)
 
     def get_body(self, rid: str, output_hz: float | None = None) -> RunResponse:
         """The body of ``GET /api/v1/runs/{id}``: the same as the POST that stored it."""

@@ -62,7 +62,7 @@ SERIES = ["v_mps", "v_des_mps", "accel_mps2", "phi_rad", "f_n", "tau_nm", "zmp_n
 
 def test_default_run_has_the_contract_fields(api: httpx.Client) -> None:
     r = api.post("/api/v1/runs", json={})
-    assert r.status_code == 200
+    assert r.status_code in (200, 201)  # new, or posted by an earlier test of this session
     body = r.json()
     assert body["id"] and body["scenario"]["plant"]["m_c_kg"] > 0
     for axis in ("pitch", "roll"):
@@ -124,7 +124,7 @@ def test_bad_input_is_422_naming_the_field(api: httpx.Client, path: str, body: d
     r = api.post(path, json=body)
     assert r.status_code == 422, r.text
     answer = r.json()
-    assert field in [e["field"] for e in answer["detail"]]
+    assert field in [e["field"] for e in answer["errors"]]
     assert field in answer["message"]
 
 

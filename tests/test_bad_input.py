@@ -32,7 +32,7 @@ def _diag(*values: float) -> list[list[float]]:
 RUNS, LQR = "/api/v1/runs", "/api/v1/lqr"
 MANY = [[0.001 * i, 1.0] for i in range(limits.BREAKPOINTS_MAX + 1)]
 
-#: (name, method, path, body, status, field named in detail[*].field)
+#: (name, method, path, body, status, field named in errors[*].field)
 CORPUS: list[tuple[str, str, str, object, int, str]] = [
     # NaN and infinities (JSON has none; Python's parser takes the literals)
     ("nan duration", "POST", RUNS, Raw('{"duration_s": NaN}'), 422, "duration_s"),
@@ -151,7 +151,7 @@ def test_bad_input_is_refused_naming_the_field(api: httpx.Client, name: str, met
     r = _send(api, method, path, body)
     assert r.status_code == status, r.text
     answer = ErrorOut.model_validate(r.json())
-    assert field in [e.field for e in answer.detail], answer
+    assert field in [e.field for e in answer.errors], answer
     assert field in answer.message
     assert "root:" not in r.text  # nothing of /etc/passwd, ever
 

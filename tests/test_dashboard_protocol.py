@@ -123,7 +123,7 @@ def test_share_route_serves_the_dashboard_told_which_run_and_view(api: httpx.Cli
     for bad in ("1,2,3", "1,2,3,4,5,6,x", '1,2,3,4,5,6,7");alert(1);("'):
         r = api.get(f"/r/{rid}", params={"view": bad})
         assert r.status_code == 422
-        assert r.json()["detail"][0]["field"] == "view"
+        assert r.json()["errors"][0]["field"] == "view"
 
 
 def test_cct_gain_slider_runs_the_arm_like_rest(dash: ViserTestClient,

@@ -74,7 +74,7 @@ def test_cors_allows_only_the_configured_origins(tmp_path: Path) -> None:
 def _assert_413(r: httpx.Response) -> None:
     assert r.status_code == 413, r.text[:200]
     error = ErrorOut.model_validate(r.json())
-    assert error.detail[0].field == "body" and str(LIMIT) in error.message
+    assert error.errors[0].field == "body" and str(LIMIT) in error.message
 
 
 def test_declared_length_over_the_limit_is_413(live_api: httpx.Client) -> None:
@@ -105,7 +105,7 @@ def test_bodies_within_the_limit_pass_whole(live_api: httpx.Client) -> None:
     for content in (padded, iter([padded[:1000], padded[1000:]])):
         r = live_api.post("/api/v1/runs", content=content,
                      headers={"content-type": "application/json"})
-        assert r.status_code == 200, r.text[:200]
+        assert r.status_code in (200, 201), r.text[:200]  # new, then stored already
         assert r.json()["scenario"]["duration_s"] == 0.25
     health = live_api.get("/healthz")  # a GET without a body is untouched
     assert health.status_code == 200

@@ -134,8 +134,9 @@ def test_read_only_data_dir_serves_reads_and_refuses_writes_clearly(tmp_path: Pa
             assert listed == [p["id"] for p in reversed(posted)]
             r = api.post("/api/v1/runs", json=short(99))
             assert r.status_code == 503, r.text
+            assert r.headers["content-type"] == "application/problem+json"
             error = ErrorOut.model_validate(r.json())
-            assert error.detail[0].field == "store" and "read-only" in error.message
+            assert error.errors[0].field == "store" and "read-only" in error.message
             assert "Retry-After" in r.headers
     finally:
         server.stop()
@@ -168,7 +169,7 @@ def test_full_disk_is_a_clear_503_and_reads_keep_working(tmp_path: Path) -> None
             assert refusal is not None, "the tiny disk never filled"
             assert refusal.status_code == 503, refusal.text
             error = ErrorOut.model_validate(refusal.json())
-            assert error.detail[0].field == "store" and "disk is full" in error.message
+            assert error.errors[0].field == "store" and "disk is full" in error.message
             assert len(stored) >= 1
             assert api.get("/healthz").status_code == 200
             for posted in stored:  # every acknowledged run reads back whole

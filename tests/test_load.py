@@ -55,17 +55,18 @@ def test_saturated_server_answers_503_with_retry_after_then_recovers(tmp_path: P
             assert during.status_code == 200 and pending > 0
             Health.model_validate(during.json())
             codes = sorted(r.status_code for r in answers)
-            assert set(codes) == {200, 503}, codes
-            assert codes.count(200) >= 1 and codes.count(503) >= 1
+            assert set(codes) == {201, 503}, codes
+            assert codes.count(201) >= 1 and codes.count(503) >= 1
             refused = [i for i, r in enumerate(answers) if r.status_code == 503]
             for i in refused:
                 r = answers[i]
                 assert int(r.headers["retry-after"]) >= 1
+                assert r.headers["content-type"] == "application/problem+json"
                 error = ErrorOut.model_validate(r.json())
-                assert error.detail[0].field == "server" and "busy" in error.message
+                assert error.errors[0].field == "server" and "busy" in error.message
             for i in refused:  # recovery: the same runs go through one at a time
                 again = api.post("/api/v1/runs", json=heavy(i), params={"output_hz": 1})
-                assert again.status_code == 200, again.text
+                assert again.status_code == 201, again.text
             idle = Health.model_validate(api.get("/healthz").json())
             assert (idle.runs_running, idle.runs_queued) == (0, 0)
     finally:

@@ -29,7 +29,8 @@ SHORT = {"duration_s": 1.5, "pitch": {"v_des": [[0.5, 1.0]]}, "roll": {"v_des": 
 
 def post(api: httpx.Client, body: dict, **params: object) -> dict:
     r = api.post("/api/v1/runs", json=body, params=params)
-    assert r.status_code == 200, r.text
+    assert r.status_code in (200, 201), r.text  # new (201) or stored already (200)
+    assert r.headers["location"] == f"/api/v1/runs/{r.json()['id']}"
     return r.json()
 
 
@@ -115,7 +116,7 @@ def test_bad_output_hz_is_422(api: httpx.Client, value: str) -> None:
     for r in (api.post("/api/v1/runs", json=SHORT, params={"output_hz": value}),
               api.get(f"/api/v1/runs/{rid}", params={"output_hz": value})):
         assert r.status_code == 422, (value, r.text)
-        assert [e["field"] for e in r.json()["detail"]] == ["output_hz"]
+        assert [e["field"] for e in r.json()["errors"]] == ["output_hz"]
         assert "output_hz" in r.json()["message"]
 
 
@@ -128,7 +129,7 @@ def test_unknown_id_is_404_naming_it(api: httpx.Client, path: str) -> None:
     r = api.get(path.format(UNKNOWN))
     assert r.status_code == 404
     assert UNKNOWN in r.json()["message"]
-    assert r.json()["detail"][0]["field"] == "run_id"
+    assert r.json()["errors"][0]["field"] == "run_id"
 
 
 @pytest.mark.parametrize("bad", ["abc", "A" * 16, "aaaaaaaaaaaaaaa1", "a" * 17,
@@ -137,7 +138,7 @@ def test_unknown_id_is_404_naming_it(api: httpx.Client, path: str) -> None:
 def test_malformed_id_is_422(api: httpx.Client, path: str, bad: str) -> None:
     r = api.get(path.format(bad))
     assert r.status_code == 422, r.text
-    assert r.json()["detail"][0]["field"] == "run_id"
+    assert r.json()["errors"][0]["field"] == "run_id"
     assert "run_id" in r.json()["message"]
 
 
@@ -175,13 +176,13 @@ def test_listing_pages_newest_first(api: httpx.Client) -> None:
 def test_bad_listing_parameters_are_422(api: httpx.Client, params: dict, field: str) -> None:
     r = api.get("/api/v1/runs", params=params)
     assert r.status_code == 422
-    assert [e["field"] for e in r.json()["detail"]] == [field]
+    assert [e["field"] for e in r.json()["errors"]] == [field]
 
 
 def test_unknown_cursor_is_404(api: httpx.Client) -> None:
     r = api.get("/api/v1/runs", params={"before": UNKNOWN})
     assert r.status_code == 404
-    assert UNKNOWN in r.json()["message"] and r.json()["detail"][0]["field"] == "before"
+    assert UNKNOWN in r.json()["message"] and r.json()["errors"][0]["field"] == "before"
 
 
 def test_concurrent_posts_from_threads_all_land(live_api: httpx.Client,
@@ -198,7 +199,7 @@ def test_concurrent_posts_from_threads_all_land(live_api: httpx.Client,
                 if r.status_code != 503:
                     break
                 time.sleep(float(r.headers["Retry-After"]))
-            assert r.status_code == 200, r.text
+            assert r.status_code == 201, r.text  # each body is a new run
             return r.json()
 
     with ThreadPoolExecutor(max_workers=8) as pool:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from fastapi import Path, Query
 
@@ -34,3 +34,8 @@ BeforeQuery = Annotated[str | None, Query(
     description="cursor: list the runs stored before this run id (the previous page's "
                 "next_before); leave out for the newest",
     examples=[RUN_ID_EXAMPLE])]
+
+FormatQuery = Annotated[Literal["json", "npz"], Query(
+    description="json: the body as JSON; npz: a NumPy archive of the series (float64, one "
+                "array per series name) with the rest of the body as JSON in its `run` entry "
+                "(numpy.load reads it; see README)")]

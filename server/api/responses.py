@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from server.schemas import ErrorOut
+from server.schemas import ErrorOut, RunResponse
 
 #: Bad input: 422 with ``message`` and ``detail[*].field`` naming the field and the rule.
 BAD_INPUT: dict[int | str, dict[str, Any]] = {
@@ -23,3 +23,10 @@ UNAVAILABLE: dict[int | str, dict[str, Any]] = {
                                             "retry after Retry-After seconds",
           "headers": {"Retry-After": {"description": "seconds to wait before retrying",
                                       "schema": {"type": "integer"}}}}}
+
+
+def run_bodies(**descriptions: str) -> dict[int | str, dict[str, Any]]:
+    """Run bodies by status (``s200=...``): JSON, or with ``format=npz`` a NumPy archive."""
+    return {int(code[1:]): {"model": RunResponse, "description": text,
+                            "content": {"application/x-npz": {}}}
+            for code, text in descriptions.items()}

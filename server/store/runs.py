@@ -13,10 +13,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
+from kdmr_core.arrays import frozen
 from server.store.codec import SERIES_CODEC, decode_series, dumps, encode_series
 from server.store.database import Database, transaction
 from server.store.errors import RunConflictError, RunNotFoundError, StoreError
@@ -97,7 +99,13 @@ class RunStore:
     def save(self, run_id: str, model_version: str, scenario: dict[str, Any],
              designs: dict[str, Any], metrics: dict[str, Any],
              series: Mapping[str, np.ndarray]) -> StoredRun:
-        """Store a run once; saving an id again returns the stored run unchanged.
+        """Store a run once; saving an id again returns the stored run (:meth:`insert`)."""
+        return self.insert(run_id, model_version, scenario, designs, metrics, series)[0]
+
+    def insert(self, run_id: str, model_version: str, scenario: dict[str, Any],
+               designs: dict[str, Any], metrics: dict[str, Any],
+               series: Mapping[str, np.ndarray]) -> tuple[StoredRun, bool]:
+        """Store a run once; the stored run, and True if this call stored it.
 
         The commit is durable (on disk) when this returns.
 
@@ -126,14 +134,24 @@ class RunStore:
         if inserted:
             return StoredRun(run_id, model_version, created_at, json.loads(row[4]),
                              json.loads(row[5]), json.loads(row[6]),
-                             decode_series(names, lengths, SERIES_CODEC, blob))
+                             _read_only_copies(series)), True
         stored = self.get(run_id)
         assert stored is not None, "runs are never deleted"
         if stored.model_version != model_version or _physics(stored.scenario) != _physics(
                 scenario):
             raise RunConflictError(f"run {run_id!r} is stored with another model version or "
                                    "scenario; keeping the stored one")
-        return stored
+        return stored, False
+
+    def exists(self, run_id: str) -> bool:
+        """Whether a run is stored under ``run_id`` (without reading it).
+
+        Raises:
+            StoreError: the database failed.
+        """
+        with self.database.errors():
+            return self.database.connection().execute(
+                "SELECT 1 FROM runs WHERE id = ?", (run_id,)).fetchone() is not None
 
     def get(self, run_id: str) -> StoredRun | None:
         """The run stored under ``run_id``, or None.
@@ -177,6 +195,11 @@ class RunStore:
                 for r in rows]
 
 
+
+
+def _read_only_copies(series: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+    """The series as stored (float64, read-only), without decoding the blob just written."""
+    return MappingProxyType({name: frozen(values) for name, values in series.items()})
 
 
 def _physics(scenario: dict[str, Any]) -> dict[str, Any]:

@@ -13,7 +13,7 @@ router = APIRouter()
 
 
 @router.get("/healthz", response_model=Health, tags=["health"])
-async def healthz(service: ServiceDep) -> Health:
+async def get_health(service: ServiceDep) -> Health:
     """Answer 200 while the server is up, at once even when every simulation slot is busy.
 
     It runs on the event loop (``async``), never in the thread pool the simulations use.

@@ -13,6 +13,6 @@ router = APIRouter(prefix="/api/v1", tags=["lqr"], responses={**BAD_INPUT, **TOO
 
 
 @router.post("/lqr", response_model=LqrResponse)
-def design(request: LqrRequest, service: ServiceDep) -> ModelResponse:
+def design_lqr(request: LqrRequest, service: ServiceDep) -> ModelResponse:
     """Solve the Riccati equation for ``axis`` and return K, S, the poles and the zeros."""
     return ModelResponse(service.design(request))

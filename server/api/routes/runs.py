@@ -2,27 +2,42 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from fastapi.responses import Response, StreamingResponse
 
 from kdmr_core.scenario import ScenarioIn
+from server.api.caching import IMMUTABLE, REVALIDATE, conditional, etag, representation
 from server.api.deps import ServiceDep
 from server.api.encoding import ModelResponse
-from server.api.params import BeforeQuery, LimitQuery, OutputHzQuery, RunIdPath
-from server.api.responses import BAD_INPUT, NOT_FOUND, TOO_LARGE, UNAVAILABLE
+from server.api.npz import MEDIA_TYPE as NPZ
+from server.api.npz import run_npz
+from server.api.params import BeforeQuery, FormatQuery, LimitQuery, OutputHzQuery, RunIdPath
+from server.api.responses import BAD_INPUT, NOT_FOUND, TOO_LARGE, UNAVAILABLE, run_bodies
 from server.schemas import RunPage, RunResponse
 
 router = APIRouter(prefix="/api/v1", tags=["runs"], responses={**BAD_INPUT, **UNAVAILABLE})
 
 
-@router.post("/runs", response_model=RunResponse, responses=TOO_LARGE)
+def _body(body: RunResponse, form: str, **kwargs: object) -> Response:
+    if form == "npz":
+        return Response(run_npz(body), media_type=NPZ, **kwargs)  # type: ignore[arg-type]
+    return ModelResponse(body, **kwargs)  # type: ignore[arg-type]
+
+
+@router.post("/runs", response_model=RunResponse, status_code=201,
+             responses={**TOO_LARGE, **run_bodies(
+                 s201="the new run, stored (Location: its URL)",
+                 s200="the identical run was already stored: that run, as stored")})
 def create_run(service: ServiceDep, scenario: ScenarioIn | None = None,
-               output_hz: OutputHzQuery = None) -> ModelResponse:
+               output_hz: OutputHzQuery = None, format: FormatQuery = "json") -> Response:
     """Run a scenario and store it; every field is optional and missing ones take the defaults.
 
-    Posting the same scenario again returns the stored run (same id, same ``created_at``).
+    A new run is 201 Created with its ``Location``; posting the same scenario again returns
+    the stored run (200, same id, same ``created_at``).
     """
-    return ModelResponse(service.run_body(scenario or ScenarioIn(), output_hz))
+    body, created = service.post_body(scenario or ScenarioIn(), output_hz)
+    return _body(body, format, status_code=201 if created else 200,
+                 headers={"Location": f"/api/v1/runs/{body.id}"})
 
 
 @router.get("/runs", response_model=RunPage, responses=NOT_FOUND)
@@ -32,22 +47,33 @@ def list_runs(service: ServiceDep, limit: LimitQuery = 20,
     return ModelResponse(service.recent_runs(limit, before))
 
 
-@router.get("/runs/{run_id}", response_model=RunResponse, responses=NOT_FOUND)
-def get_run(run_id: RunIdPath, service: ServiceDep,
-            output_hz: OutputHzQuery = None) -> ModelResponse:
-    """A stored run: the same body as the POST that stored it."""
-    return ModelResponse(service.get_body(run_id, output_hz))
+@router.get("/runs/{run_id}", response_model=RunResponse,
+            responses={**NOT_FOUND, **run_bodies(s200="the stored run")})
+def get_run(run_id: RunIdPath, service: ServiceDep, request: Request,
+            output_hz: OutputHzQuery = None, format: FormatQuery = "json") -> Response:
+    """A stored run: the same body as the POST that stored it.
+
+    Its ETag covers the run and the server address its share link is built from; send it
+    back as ``If-None-Match`` to get 304 when nothing changed.
+    """
+    service.check_run(run_id)
+    tag = etag(run_id, representation(request), service.share_url(run_id))
+    return conditional(request, tag, REVALIDATE,
+                       lambda: _body(service.get_body(run_id, output_hz), format))
 
 
 @router.get("/runs/{run_id}/series.csv", response_class=StreamingResponse,
             responses={200: {"content": {"text/csv": {}},
                              "description": "header row of series names, one row per sample"},
                        **NOT_FOUND})
-def get_series_csv(run_id: RunIdPath, service: ServiceDep) -> StreamingResponse:
+def get_series_csv(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
     """The run's series at full rate as CSV; numbers round-trip exactly (repr precision)."""
-    chunks = service.series_csv(run_id)
-    return StreamingResponse(chunks, media_type="text/csv; charset=utf-8", headers={
-        "content-disposition": f'attachment; filename="kdmr-run-{run_id}.csv"'})
+    service.check_run(run_id)
+    return conditional(request, etag(run_id, representation(request)), IMMUTABLE,
+                       lambda: StreamingResponse(
+                           service.series_csv(run_id), media_type="text/csv; charset=utf-8",
+                           headers={"content-disposition":
+                                    f'attachment; filename="kdmr-run-{run_id}.csv"'}))
 
 
 @router.get("/runs/{run_id}/metrics.csv", response_class=Response,
@@ -55,17 +81,25 @@ def get_series_csv(run_id: RunIdPath, service: ServiceDep) -> StreamingResponse:
                              "description": "a header row of metric names (pitch.peak_accel_g, "
                                             "arm.voltage_peak_v, ...) and one row of values"},
                        **NOT_FOUND})
-def get_metrics_csv(run_id: RunIdPath, service: ServiceDep) -> Response:
+def get_metrics_csv(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
     """The run's scalar metrics as CSV, by the names REST and study tables use."""
-    return Response(service.metrics_csv(run_id), media_type="text/csv; charset=utf-8", headers={
-        "content-disposition": f'attachment; filename="kdmr-run-{run_id}-metrics.csv"'})
+    service.check_run(run_id)
+    return conditional(request, etag(run_id, representation(request)), IMMUTABLE,
+                       lambda: Response(service.metrics_csv(run_id),
+                                        media_type="text/csv; charset=utf-8", headers={
+                                            "content-disposition": f'attachment; filename='
+                                            f'"kdmr-run-{run_id}-metrics.csv"'}))
 
 
 @router.get("/runs/{run_id}/scenario.yaml", response_class=Response,
             responses={200: {"content": {"application/yaml": {}},
                              "description": "the run's full scenario, for `kdmr run`"},
                        **NOT_FOUND})
-def get_scenario_yaml(run_id: RunIdPath, service: ServiceDep) -> Response:
+def get_scenario_yaml(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
     """The run's complete scenario (tuned gains included) as YAML that `kdmr run` reads back."""
-    return Response(service.scenario_yaml(run_id), media_type="application/yaml", headers={
-        "content-disposition": f'attachment; filename="kdmr-{run_id}.yaml"'})
+    service.check_run(run_id)
+    return conditional(request, etag(run_id, representation(request)), IMMUTABLE,
+                       lambda: Response(service.scenario_yaml(run_id),
+                                        media_type="application/yaml", headers={
+                                            "content-disposition":
+                                            f'attachment; filename="kdmr-{run_id}.yaml"'}))

@@ -13,12 +13,12 @@ router = APIRouter(prefix="/api/v1", tags=["scenarios"])
 
 
 @router.get("/presets", response_model=list[Preset])
-def presets(service: ServiceDep) -> ModelResponse:
+def list_presets(service: ServiceDep) -> ModelResponse:
     """Named presets: the paper's weights (fixed-zmp, relaxed-zmp) and its scenarios."""
     return ModelResponse(service.presets())
 
 
 @router.get("/defaults", response_model=Scenario)
-def defaults(service: ServiceDep) -> ModelResponse:
+def get_defaults(service: ServiceDep) -> ModelResponse:
     """The full default scenario that fills every field a request leaves out."""
     return ModelResponse(service.defaults())

@@ -29,7 +29,7 @@ HTML_PAGE: dict[int | str, dict[str, Any]] = {
 
 
 @router.get("/r/{run_id}", responses=HTML_PAGE)
-def share_page(run_id: RunIdPath, service: ServiceDep, request: Request,
+def open_run_page(run_id: RunIdPath, service: ServiceDep, request: Request,
                view: ViewQuery = None) -> HTMLResponse:
     """What ``share_url`` opens: the dashboard showing the stored run with its sliders set.
 
@@ -42,6 +42,6 @@ def share_page(run_id: RunIdPath, service: ServiceDep, request: Request,
 
 
 @router.get("/r/{run_id}/summary", responses=HTML_PAGE)
-def summary_page(run_id: RunIdPath, service: ServiceDep) -> HTMLResponse:
+def get_run_summary(run_id: RunIdPath, service: ServiceDep) -> HTMLResponse:
     """A stored run's scenario, metrics and main curves as a plain page (no WebGL needed)."""
     return HTMLResponse(render_share_page(service.get_run(run_id)))
