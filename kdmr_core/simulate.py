@@ -74,7 +74,7 @@ def _zoh(Acl: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarr
     return e[:n, :n], e[:n, n]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _propagate(Phi, Gamma, r, special, P_s, q_s, x):  # noqa: ANN001, ANN202
     """x[k+1] = Phi x[k] + Gamma r[k], or the affine map (P_s, q_s)[special[k]] if >= 0."""
     for k in range(x.shape[0] - 1):

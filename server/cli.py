@@ -227,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="simulations at once (default one a core, $KDMR_MAX_RUNNING)")
     serve.add_argument("--max-queued", type=int, default=None,
                        help="requests that may wait for a slot before new runs are refused "
-                            "with 503 (default 4, $KDMR_MAX_QUEUED)")
+                            "with 503 (default 16, $KDMR_MAX_QUEUED)")
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)

@@ -35,7 +35,7 @@ class Settings(BaseSettings):
                                             "larger ones are refused with 413")
     max_running: int | None = Field(default=None, ge=1, le=256,
                                     description="simulations run at once; default one a core")
-    max_queued: int = Field(default=4, ge=0, le=1024,
+    max_queued: int = Field(default=16, ge=0, le=1024,
                             description="requests that may wait for a simulation slot; "
                                         "more are refused with 503 and Retry-After")
 

@@ -49,7 +49,7 @@ class TunerService:
         store: where runs are kept (built by the composition root); None for a service
             that only runs and designs (``kdmr lqr``).
         public_url: base of share links, e.g. ``http://127.0.0.1:8000`` (no trailing /).
-        admission: the gate every simulation passes; default one slot a core, 4 waiting.
+        admission: the gate every simulation passes; default one slot a core, 16 waiting.
     """
 
     model_version = MODEL_VERSION
@@ -58,7 +58,7 @@ class TunerService:
                  admission: Admission | None = None) -> None:
         self.store = store
         self.public_url = public_url.rstrip("/")
-        self.admission = admission or Admission(cores(), 4)
+        self.admission = admission or Admission(cores(), 16)
 
     @property
     def runs(self) -> RunStore:

@@ -9,6 +9,7 @@ import sqlite3
 import subprocess
 import sys
 import threading
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from unusable_stores import UNUSABLE
 from server.store import (
     APPLICATION_ID,
     SCHEMA_VERSION,
+    SERIES_CODEC,
     RunConflictError,
     RunNotFoundError,
     RunStore,
@@ -91,10 +93,20 @@ def test_series_round_trip_bit_for_bit(store: RunStore) -> None:
 def test_codec_inverts_itself(series: dict[str, np.ndarray]) -> None:
     """decode(encode(s)) gives every name, in order, and every float bit for bit."""
     names, lengths, blob = encode_series(series)
-    back = decode_series(names, lengths, "f8le-shuffle-zlib", blob)
+    back = decode_series(names, lengths, SERIES_CODEC, blob)
     assert list(back) == list(series)
     for name, values in series.items():
         assert np.array_equal(bits(back[name]), bits(values))
+
+
+def test_runs_stored_with_the_first_codec_still_read() -> None:
+    """Series written by the first version (shuffle + zlib) decode bit for bit."""
+    values = np.sin(np.linspace(0, 7, 500))
+    shuffled = values.astype("<f8").view(np.uint8).reshape(-1, 8).T.tobytes()
+    back = decode_series('["s"]', "[500]", "f8le-shuffle-zlib", zlib.compress(shuffled, 6))
+    assert np.array_equal(bits(back["s"]), bits(values))
+    with pytest.raises(ValueError, match="codec"):
+        decode_series('["s"]', "[500]", "f8le-other", b"")
 
 
 def test_codec_is_compact_on_smooth_series() -> None:

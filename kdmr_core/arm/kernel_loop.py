@@ -87,7 +87,7 @@ def kernel_fingerprint() -> str:
 def _loop(fingerprint: str):  # noqa: ANN202
     """The loop kernel, its cache tied to ``fingerprint`` (see the module docstring)."""
 
-    @njit(cache=True, fastmath=FAST, error_model="numpy")
+    @njit(cache=True, fastmath=FAST, error_model="numpy", nogil=True)
     def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, stride, hold,
                  a_base, xd, xd_dot, xd_ddot, theta0, qd0, out_theta, out_qd, out_tau, out_volt,
                  out_x, out_zmp, stats):  # noqa: ANN001, ANN201
