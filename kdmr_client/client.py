@@ -1,0 +1,141 @@
+"""The client: one method per use, httpx underneath, the server's models on top."""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+from collections.abc import Iterator
+from types import TracebackType
+from typing import Any
+
+import httpx
+import numpy as np
+
+from server.schemas import ErrorOut, LqrResponse, RunPage, RunResponse, RunSummary
+
+
+class ApiError(RuntimeError):
+    """The server refused a request: its problem details, with the fields it names.
+
+    Attributes:
+        status: the HTTP status.
+        problem: the RFC 9457 body (``type``, ``title``, ``detail``, ``errors`` ...).
+    """
+
+    def __init__(self, status: int, problem: ErrorOut) -> None:
+        self.status = status
+        self.problem = problem
+        super().__init__(f"{status} {problem.title}: {problem.detail}")
+
+    @property
+    def fields(self) -> list[str]:
+        """The fields the server named (``pitch.R``, ``duration_s``, ...)."""
+        return [e.field for e in self.problem.errors]
+
+
+class Run(RunResponse):
+    """A run as the server stores it; ``series`` are numpy arrays."""
+
+    def metric(self, name: str) -> Any:
+        """A metric by its dotted name, e.g. ``pitch.settling_time_s`` or ``arm.status``."""
+        group, key = name.split(".", 1)
+        values = getattr(self.metrics, group).model_dump()
+        if key not in values:
+            raise KeyError(f"no metric {name!r}")
+        return values[key]
+
+
+class Client:
+    """The REST API of one KDMR Tuner server.
+
+    Args:
+        url: the server, e.g. ``http://127.0.0.1:8000``.
+        timeout_s: the longest a request may take [s].
+        retries: how often a busy server's 503 is retried, waiting its ``Retry-After``.
+        http: an httpx client to use instead of making one (its base URL is the server's).
+    """
+
+    def __init__(self, url: str = "http://127.0.0.1:8000", timeout_s: float = 120.0,
+                 retries: int = 5, http: httpx.Client | None = None) -> None:
+        self._http = http or httpx.Client(base_url=url.rstrip("/"), timeout=timeout_s)
+        self._owns = http is None
+        self.retries = retries
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the connection pool (if this client made it)."""
+        if self._owns:
+            self._http.close()
+
+    def _send(self, method: str, path: str, **kwargs: Any) -> httpx.Response:
+        for attempt in range(self.retries + 1):
+            response = self._http.request(method, path, **kwargs)
+            if response.status_code == 503 and attempt < self.retries:
+                time.sleep(min(float(response.headers.get("retry-after", 1)), 5.0))
+                continue
+            if response.status_code >= 400:
+                raise ApiError(response.status_code, ErrorOut.model_validate(response.json()))
+            return response
+        raise AssertionError("unreachable")
+
+    def run(self, scenario: dict[str, Any] | None = None, *, output_hz: float | None = None,
+            **fields: Any) -> Run:
+        """Run (or fetch, if stored) a scenario: ``scenario`` and ``fields`` are its fields.
+
+        ``kdmr.run(preset="paper-fig6", arm={"kp_x": 300})`` is ``POST /api/v1/runs`` of that
+        body; missing fields take the server's defaults.
+
+        Raises:
+            ApiError: the server refused it (e.g. 422 naming the field).
+        """
+        params: dict[str, Any] = {"format": "npz"}
+        if output_hz is not None:
+            params["output_hz"] = output_hz
+        answer = self._send("POST", "/api/v1/runs", json={**(scenario or {}), **fields},
+                            params=params)
+        return _run_of_archive(answer.content)
+
+    def get(self, run_id: str, output_hz: float | None = None) -> Run:
+        """A stored run by its id (``GET /api/v1/runs/{id}``)."""
+        params: dict[str, Any] = {"format": "npz"}
+        if output_hz is not None:
+            params["output_hz"] = output_hz
+        return _run_of_archive(self._send("GET", f"/api/v1/runs/{run_id}",
+                                          params=params).content)
+
+    def list(self, limit: int = 20) -> Iterator[RunSummary]:
+        """Stored runs, newest first, following the pages for as long as you iterate."""
+        before: str | None = None
+        while True:
+            params: dict[str, Any] = {"limit": min(limit, 100)}
+            if before is not None:
+                params["before"] = before
+            page = RunPage.model_validate(self._send("GET", "/api/v1/runs",
+                                                     params=params).json())
+            yield from page.items
+            if page.next_before is None:
+                return
+            before = page.next_before
+
+    def lqr(self, axis: str = "pitch", **fields: Any) -> LqrResponse:
+        """An LQR design of one axis (``POST /api/v1/lqr``): ``preset``, ``Q``, ``R``, ``plant``."""
+        return LqrResponse.model_validate(self._send("POST", "/api/v1/lqr",
+                                                     json={"axis": axis, **fields}).json())
+
+    def series_csv(self, run_id: str) -> str:
+        """A run's full-rate series as the CSV the server exports."""
+        return self._send("GET", f"/api/v1/runs/{run_id}/series.csv").text
+
+
+def _run_of_archive(content: bytes) -> Run:
+    archive = np.load(io.BytesIO(content))
+    body = json.loads(archive["run"].item())
+    series = {name: archive[name] for name in archive.files if name != "run"}
+    return Run.model_validate({**body, "series": series})
