@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Mapping
 from contextlib import asynccontextmanager
 
+import numpy as np
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import RedirectResponse
 from threadpoolctl import threadpool_limits
 
+from kdmr_core.plant import Plant
 from server.admission import Admission, cores
 from server.api.routes import health, lqr, robot, runs, scenarios, share
 from server.body_limit import BodySizeLimit
@@ -18,6 +20,13 @@ from server.dashboard import dashboard_router
 from server.errors import document_problems, install_error_handlers
 from server.service import TunerService
 from server.store import FILENAME, RunStore, StoreError
+
+
+def offline_playback(series: Mapping[str, np.ndarray], plant: Plant) -> str:
+    """A run's 3D playback as viser's standalone page (the dashboard layer renders it)."""
+    from web.offline import playback_html  # viser loads only when a copy is made
+
+    return playback_html(series, plant)
 
 
 def create_app(settings: Settings | None = None, dashboard: bool = True) -> FastAPI:
@@ -38,7 +47,7 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
                          f"its folder cannot be created ({exc.strerror})") from exc
     store = RunStore(settings.data_dir / FILENAME)
     admission = Admission(settings.max_running or cores(), settings.max_queued)
-    service = TunerService(store, settings.base_url, admission)
+    service = TunerService(store, settings.base_url, admission, playback=offline_playback)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:

@@ -8,11 +8,14 @@ the dashboard both call them, so they cannot disagree.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Mapping
 from datetime import UTC, datetime
+
+import numpy as np
 
 from kdmr_core.errors import KdmrError
 from kdmr_core.lqr import design_axis
+from kdmr_core.plant import Plant
 from kdmr_core.presets import PRESETS
 from kdmr_core.run import MODEL_VERSION, RunResult, arm_model, run_scenario
 from kdmr_core.scenario import (
@@ -34,9 +37,13 @@ from server.bodies import (
     run_body,
     summary_body,
 )
+from server.offline_page import render_offline_page
 from server.scenario_files import scenario_yaml
 from server.schemas import LqrRequest, LqrResponse, Preset, RunPage, RunResponse
 from server.store import RunNotFoundError, RunStore, StoredRun
+
+#: Renders a run's 3D playback (its series, its plant) as a standalone HTML page.
+PlaybackRenderer = Callable[[Mapping[str, np.ndarray], Plant], str]
 
 #: The creation time of a result that is not stored (its body still has the field).
 _NOT_STORED = datetime.fromtimestamp(0, UTC)
@@ -50,15 +57,20 @@ class TunerService:
             that only runs and designs (``kdmr lqr``).
         public_url: base of share links, e.g. ``http://127.0.0.1:8000`` (no trailing /).
         admission: the gate every simulation passes; default one slot a core, 16 waiting.
+        playback: renders a run's 3D playback as a standalone page (the dashboard layer's
+            :func:`web.offline.playback_html`, handed in by the composition root); None for
+            a service without offline copies.
     """
 
     model_version = MODEL_VERSION
 
     def __init__(self, store: RunStore | None, public_url: str,
-                 admission: Admission | None = None) -> None:
+                 admission: Admission | None = None,
+                 playback: PlaybackRenderer | None = None) -> None:
         self.store = store
         self.public_url = public_url.rstrip("/")
         self.admission = admission or Admission(cores(), 16)
+        self.playback = playback
 
     @property
     def runs(self) -> RunStore:
@@ -196,6 +208,19 @@ class TunerService:
             RunNotFoundError: no run has this id.
         """
         return metrics_csv(self.get_run(rid).metrics)
+
+    def offline_copy(self, rid: str) -> str:
+        """Run ``rid`` as one self-contained HTML file (3D playback, charts, metrics).
+
+        Raises:
+            RunNotFoundError: no run has this id.
+            KdmrError: this service has no playback renderer.
+        """
+        if self.playback is None:
+            raise KdmrError("this server makes no offline copies (no playback renderer)")
+        run = self.get_run(rid)
+        plant = Scenario.model_validate(run.scenario).plant
+        return render_offline_page(run, self.playback(run.series, plant))
 
     def scenario_yaml(self, rid: str) -> str:
         """The full scenario of run ``rid`` as YAML that ``kdmr run`` reads back.

@@ -7,7 +7,7 @@ that comes from the run is escaped; the page needs no script and no other file.
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from html import escape
 from typing import Any
 
@@ -25,7 +25,7 @@ PLOTS = (
 _COLOURS = ("#999999", "#1f6fb4")
 _WIDTH, _HEIGHT, _POINTS_MAX = 640, 160, 640
 
-_STYLE = """
+STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2rem auto; max-width: 60rem; color: #222; }
 table { border-collapse: collapse; } td, th { padding: 0.2rem 0.8rem; text-align: right; }
 th:first-child, td:first-child { text-align: left; } tr:nth-child(even) { background: #f4f4f4; }
@@ -40,7 +40,8 @@ def _cell(value: Any) -> str:
     return escape(json.dumps(value) if not isinstance(value, str) else value)
 
 
-def _metrics_table(metrics: dict[str, Any]) -> str:
+def metrics_table(metrics: dict[str, Any]) -> str:
+    """Every scalar metric the run stored, one column a group (pitch, roll, arm, ...)."""
     groups = [g for g, v in metrics.items() if isinstance(v, dict)]
     names = list(dict.fromkeys(
         k for g in groups for k, v in metrics[g].items() if not isinstance(v, list | dict)))
@@ -69,18 +70,23 @@ def _plot(title: str, t_s: np.ndarray, curves: Sequence[np.ndarray]) -> str:
             f'{"".join(lines)}</svg>')
 
 
+def plots_html(series: Mapping[str, np.ndarray],
+               plots: Sequence[tuple[str, tuple[str, ...]]] = PLOTS) -> str:
+    """The plots (title, series drawn) of the run that has all of their series, as SVG."""
+    t = series.get("t_s")
+    return "".join(_plot(title, t, [series[n] for n in names]) for title, names in plots
+                   if t is not None and t.size and all(n in series for n in names))
+
+
 def render_share_page(run: StoredRun) -> str:
     """The HTML page of ``run``: header, links, metrics, curves and the full scenario."""
     rid = escape(run.id)
-    plots = "".join(
-        _plot(title, run.series["t_s"], [run.series[n] for n in names])
-        for title, names in PLOTS
-        if "t_s" in run.series and run.series["t_s"].size and all(n in run.series for n in names))
+    plots = plots_html(run.series)
     scenario = escape(json.dumps(run.scenario, indent=2))
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">
-<title>KDMR Tuner run {rid}</title><style>{_STYLE}</style></head>
+<title>KDMR Tuner run {rid}</title><style>{STYLE}</style></head>
 <body>
 <h1>KDMR Tuner run <code>{rid}</code></h1>
 <p>preset <b>{escape(run.preset or "none")}</b> &middot; model version
@@ -89,7 +95,7 @@ def render_share_page(run: StoredRun) -> str:
 <a href="/api/v1/runs/{rid}/series.csv">series as CSV</a> &middot;
 <a href="/docs">API docs</a></p>
 <h2>Metrics</h2>
-{_metrics_table(run.metrics)}
+{metrics_table(run.metrics)}
 <h2>Curves</h2>
 {plots}
 <h2>Scenario</h2>

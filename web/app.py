@@ -8,6 +8,7 @@ import viser
 
 from kdmr_core import ScenarioIn, resolve
 from web.protocol import RunService
+from web.scene import CAMERA_LOOK_AT_M, CAMERA_POSITION_M
 from web.session import ClientSession
 
 #: localStorage key (under viser's prefix) through which a share page names its run.
@@ -27,8 +28,8 @@ class Dashboard:
         server.on_client_disconnect(self._disconnect)
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        client.camera.position = (-1.4, -1.7, 1.4)
-        client.camera.look_at = (0.1, 0.0, 0.3)
+        client.camera.position = CAMERA_POSITION_M
+        client.camera.look_at = CAMERA_LOOK_AT_M
         session = ClientSession(client, self.service, resolve(ScenarioIn(preset="paper-fig5")))
         with self._lock:
             self.sessions[client.client_id] = session

@@ -15,6 +15,7 @@ and the CCT's desired end-effector position (a small cross-hair sphere).
 from __future__ import annotations
 
 import io
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
 
@@ -24,9 +25,12 @@ import yourdfpy
 from scipy.integrate import cumulative_trapezoid
 from viser.extras import ViserUrdf
 
-from kdmr_core import RunResult, robot_urdf
+from kdmr_core import Plant, RunResult, robot_urdf
 from kdmr_core.urdf import BODY_CENTRE_M, BODY_SIZE_M, PIVOT_HEIGHT_M
 
+#: Where the camera starts (position, look-at) [m]: the robot from behind its left shoulder.
+CAMERA_POSITION_M = (-1.4, -1.7, 1.4)
+CAMERA_LOOK_AT_M = (0.1, 0.0, 0.3)
 TRAIL_SAMPLES = 60
 #: Segments of the drawn base path. Fat-line segments are what a software-rendered browser
 #: pays most for (README, "Latency"); the path is smooth, and 60 chords of a 6 s run are
@@ -72,8 +76,16 @@ class Frames:
 
     @classmethod
     def from_run(cls, run: RunResult) -> Frames:
-        """Integrate the base path and collect the ZMPs, pendulum and arm poses."""
-        s, t, p = run.series(), run.t_s, run.scenario.plant
+        """The frames of a run just computed."""
+        return cls.from_series(run.series(), run.scenario.plant)
+
+    @classmethod
+    def from_series(cls, s: Mapping[str, np.ndarray], p: Plant) -> Frames:
+        """Frames from a run's series (as a run or the store holds them) on its plant.
+
+        Integrates the base path and collects the ZMPs, pendulum and arm poses.
+        """
+        t = s["t_s"]
         spans = np.array([p.half_span_pitch_m, p.half_span_roll_m])
         base = np.column_stack([cumulative_trapezoid(s["pitch.v_mps"], t, initial=0.0),
                                 cumulative_trapezoid(s["roll.v_mps"], t, initial=0.0)])
@@ -90,10 +102,10 @@ class Frames:
 
 
 class RobotScene:
-    """Scene nodes of one client and their per-frame update."""
+    """Scene nodes of one client (or of a server, to record them) and their per-frame update."""
 
-    def __init__(self, client: viser.ClientHandle) -> None:
-        scene = client.scene
+    def __init__(self, target: viser.ClientHandle | viser.ViserServer) -> None:
+        scene = target.scene
         scene.set_up_direction("+z")
         # no shadow maps: on a software-rendered browser they cost most of every frame
         scene.configure_default_lights(cast_shadow=False)
@@ -109,7 +121,7 @@ class RobotScene:
         self.base = scene.add_frame("/base", show_axes=False)
         self.root = scene.add_frame("/base/robot", show_axes=False,
                                     position=(0.0, 0.0, PIVOT_HEIGHT_M))
-        self.robot = ViserUrdf(client, yourdfpy.URDF.load(io.StringIO(_urdf_text())),
+        self.robot = ViserUrdf(target, yourdfpy.URDF.load(io.StringIO(_urdf_text())),
                                root_node_name="/base/robot")
         scene.add_box("/base/robot/body", color=(64, 69, 77), dimensions=BODY_SIZE_M,
                       position=BODY_CENTRE_M, opacity=0.45)  # see-through: ZMP below

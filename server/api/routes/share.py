@@ -5,8 +5,9 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request
-from fastapi.responses import HTMLResponse
+from fastapi.responses import HTMLResponse, Response
 
+from server.api.caching import IMMUTABLE, conditional, etag, representation
 from server.api.deps import ServiceDep
 from server.api.params import RunIdPath
 from server.api.responses import BAD_INPUT, NOT_FOUND, UNAVAILABLE
@@ -39,6 +40,19 @@ def open_run_page(run_id: RunIdPath, service: ServiceDep, request: Request,
     if getattr(request.app.state, "dashboard_enabled", False):
         return HTMLResponse(page_for_run(run.id, view))
     return HTMLResponse(render_share_page(run))
+
+
+@router.get("/r/{run_id}/offline.html", responses=HTML_PAGE)
+def get_offline_copy(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
+    """The run as one self-contained HTML file: 3D playback, charts and metrics.
+
+    It opens from disk or any static host, with no KDMR server and no request leaving it.
+    """
+    service.check_run(run_id)
+    return conditional(request, etag(run_id, representation(request)), IMMUTABLE,
+                       lambda: HTMLResponse(service.offline_copy(run_id), headers={
+                           "content-disposition":
+                           f'attachment; filename="kdmr-run-{run_id}.html"'}))
 
 
 @router.get("/r/{run_id}/summary", responses=HTML_PAGE)
