@@ -32,7 +32,8 @@ def test_offline_copy_opens_from_disk_with_the_server_stopped(tmp_path: Path) ->
         page.goto(path.as_uri())
         text = page.inner_text("#panel")
         assert posted["id"] in text and "offline copy" in text
-        assert "peak_accel_g" in text and f"{posted['metrics']['pitch']['peak_accel_g']:.6g}" in text
+        peak = posted["metrics"]["pitch"]["peak_accel_g"]
+        assert "peak_accel_g" in text and f"{peak:.6g}" in text
         assert page.locator("#panel svg polyline").count() >= 8  # the charts are drawn
         view = page.frame_locator("#view")
         view.locator("canvas").first.wait_for(timeout=60_000)  # viser's 3D view, from the file
