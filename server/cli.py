@@ -141,7 +141,7 @@ def _run(args: argparse.Namespace) -> None:
     except (KdmrError, StoreError, OSError) as exc:
         sys.exit(f"kdmr run: {exc}")
     try:
-        service = TunerService(store, settings.base_url)
+        service = TunerService(store, settings.public_url, fallback_url=settings.base_url)
         with _progress("running"):
             stored = service.create_run(request)
         out: Path | None = args.output
@@ -167,7 +167,7 @@ def _lqr(args: argparse.Namespace) -> None:
     from server.service import TunerService
 
     try:
-        body = TunerService(None, "").design(LqrRequest(axis=args.axis, preset=args.preset))
+        body = TunerService(None, None).design(LqrRequest(axis=args.axis, preset=args.preset))
     except KdmrError as exc:
         sys.exit(f"kdmr lqr: {exc}")
     if args.json:
@@ -199,7 +199,7 @@ def _warm_up(args: argparse.Namespace) -> None:
     from server.service import TunerService
 
     start = time.monotonic()
-    TunerService(None, "").warm_up()
+    TunerService(None, None).warm_up()
     print(f"kernels ready in {time.monotonic() - start:.1f} s "
           f"(numba cache: {os.environ.get('NUMBA_CACHE_DIR') or 'beside the sources'})")
 

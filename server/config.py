@@ -9,6 +9,8 @@ from pathlib import Path
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from server.forwarded import TrustedProxies, clean_root_path
+
 
 class Settings(BaseSettings):
     """Where to listen, where to keep data, and how links to runs are spelled.
@@ -24,8 +26,15 @@ class Settings(BaseSettings):
     port: int = Field(default=8000, ge=0, le=65535, description="TCP port of the API")
     data_dir: Path = Field(default=Path("data"), description="folder of the run store")
     public_url: str | None = Field(
-        default=None, description="base URL of share links; default http://HOST:PORT",
+        default=None, description="base URL of share links; default: the address each reader "
+                                  "used (the request's, through trusted proxies)",
         examples=["https://kdmr.example.org"])
+    forwarded_allow_ips: list[str] = Field(
+        default_factory=lambda: ["127.0.0.1"],
+        description="proxies (addresses, CIDR networks or *) whose X-Forwarded-Proto, -Host, "
+                    "-For and -Prefix headers are honoured; from anyone else they are ignored")
+    root_path: str = Field(default="", description="URL path the app is served under behind a "
+                                                   "proxy, e.g. /kdmr", examples=["/kdmr"])
     cors_origins: list[str] = Field(
         default_factory=list, description="origins whose pages may call the API from a "
                                           "browser (CORS); none by default",
@@ -47,6 +56,17 @@ class Settings(BaseSettings):
                 raise ValueError(f"{origin!r}: an origin is http(s)://host[:port] or *")
         return [origin.rstrip("/") for origin in value]
 
+    @field_validator("forwarded_allow_ips")
+    @classmethod
+    def _proxies(cls, value: list[str]) -> list[str]:
+        TrustedProxies(value)  # raises ValueError naming a bad entry
+        return value
+
+    @field_validator("root_path")
+    @classmethod
+    def _root(cls, value: str) -> str:
+        return clean_root_path(value)
+
     @field_validator("public_url")
     @classmethod
     def _http_url(cls, value: str | None) -> str | None:
@@ -56,11 +76,11 @@ class Settings(BaseSettings):
 
     @property
     def base_url(self) -> str:
-        """Base of share links: ``public_url``, else ``http://HOST:PORT`` (no trailing /)."""
+        """Base of links made outside a request: ``public_url``, else the bound address."""
         if self.public_url is not None:
             return self.public_url
         host = f"[{self.host}]" if ":" in self.host else self.host
-        return f"http://{host}:{self.port}"
+        return f"http://{host}:{self.port}{self.root_path}"
 
 
 @cache

@@ -18,6 +18,7 @@ from server.body_limit import BodySizeLimit
 from server.config import Settings, package_version
 from server.dashboard import dashboard_router
 from server.errors import document_problems, install_error_handlers
+from server.forwarded import ForwardedHeaders, TrustedProxies
 from server.service import TunerService
 from server.store import FILENAME, RunStore, StoreError
 
@@ -47,7 +48,8 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
                          f"its folder cannot be created ({exc.strerror})") from exc
     store = RunStore(settings.data_dir / FILENAME)
     admission = Admission(settings.max_running or cores(), settings.max_queued)
-    service = TunerService(store, settings.base_url, admission, playback=offline_playback)
+    service = TunerService(store, settings.public_url, admission, playback=offline_playback,
+                           fallback_url=settings.base_url)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -89,9 +91,12 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
         def index() -> RedirectResponse:
             return RedirectResponse("/docs")
 
-    # the last added is the outermost: CORS headers go on a 413 too
+    # the last added is the outermost: CORS headers go on a 413 too, and the forwarded
+    # headers are applied before anything reads the request's address
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     if settings.cors_origins:  # off unless configured
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["GET", "POST"], allow_headers=["content-type"])
+    app.add_middleware(ForwardedHeaders, trusted=TrustedProxies(settings.forwarded_allow_ips),
+                       root_path=settings.root_path)
     return app

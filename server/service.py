@@ -55,8 +55,12 @@ class TunerService:
     Args:
         store: where runs are kept (built by the composition root); None for a service
             that only runs and designs (``kdmr lqr``).
-        public_url: base of share links, e.g. ``http://127.0.0.1:8000`` (no trailing /).
+        public_url: base of share links (``--public-url``), e.g. ``https://kdmr.example.org``;
+            None: each link is built from the address its reader used (``base`` of the
+            methods that make links), else from ``fallback_url``.
         admission: the gate every simulation passes; default one slot a core, 16 waiting.
+        fallback_url: base of links made without a request (no public URL, no reader's
+            address), e.g. ``http://127.0.0.1:8000``.
         playback: renders a run's 3D playback as a standalone page (the dashboard layer's
             :func:`web.offline.playback_html`, handed in by the composition root); None for
             a service without offline copies.
@@ -64,11 +68,12 @@ class TunerService:
 
     model_version = MODEL_VERSION
 
-    def __init__(self, store: RunStore | None, public_url: str,
+    def __init__(self, store: RunStore | None, public_url: str | None,
                  admission: Admission | None = None,
-                 playback: PlaybackRenderer | None = None) -> None:
+                 playback: PlaybackRenderer | None = None, fallback_url: str = "") -> None:
         self.store = store
-        self.public_url = public_url.rstrip("/")
+        self.public_url = public_url.rstrip("/") if public_url else None
+        self.fallback_url = fallback_url.rstrip("/")
         self.admission = admission or Admission(cores(), 16)
         self.playback = playback
 
@@ -115,15 +120,16 @@ class TunerService:
             parts = result_parts(run_scenario(scenario))
         return self.runs.insert(rid, MODEL_VERSION, *parts)
 
-    def run_body(self, request: ScenarioIn, output_hz: float | None = None) -> RunResponse:
+    def run_body(self, request: ScenarioIn, output_hz: float | None = None,
+                 base: str | None = None) -> RunResponse:
         """The body of ``POST /api/v1/runs`` (:meth:`post_body` without the flag)."""
-        return self.post_body(request, output_hz)[0]
+        return self.post_body(request, output_hz, base)[0]
 
-    def post_body(self, request: ScenarioIn,
-                  output_hz: float | None = None) -> tuple[RunResponse, bool]:
+    def post_body(self, request: ScenarioIn, output_hz: float | None = None,
+                  base: str | None = None) -> tuple[RunResponse, bool]:
         """:meth:`store_run` as a body, and whether the run is new (201) or was stored (200)."""
         stored, created = self.store_run(request)
-        return self.stored_body(stored, output_hz), created
+        return self.stored_body(stored, output_hz, base), created
 
 
     def get_run(self, rid: str) -> StoredRun:
@@ -146,20 +152,26 @@ class TunerService:
         if not self.runs.exists(rid):
             raise RunNotFoundError(rid)
 
-    def get_body(self, rid: str, output_hz: float | None = None) -> RunResponse:
+    def get_body(self, rid: str, output_hz: float | None = None,
+                 base: str | None = None) -> RunResponse:
         """The body of ``GET /api/v1/runs/{id}``: the same as the POST that stored it."""
-        return self.stored_body(self.get_run(rid), output_hz)
+        return self.stored_body(self.get_run(rid), output_hz, base)
 
-    def share_url(self, rid: str) -> str:
-        """Absolute link to the page of run ``rid``."""
-        return f"{self.public_url}/r/{rid}"
+    def link_base(self, base: str | None = None) -> str:
+        """The base of links: the public URL, else ``base`` (the reader's), else the fallback."""
+        return self.public_url or (base.rstrip("/") if base else None) or self.fallback_url
 
-    def share(self, request: ScenarioIn) -> str:
+    def share_url(self, rid: str, base: str | None = None) -> str:
+        """Absolute link to the page of run ``rid`` (see :meth:`link_base`)."""
+        return f"{self.link_base(base)}/r/{rid}"
+
+    def share(self, request: ScenarioIn, base: str | None = None) -> str:
         """Store the run of ``request`` (if new) and return its share link.
 
-        Waits for a simulation slot: the dashboard's Share button calls it.
+        Waits for a simulation slot: the dashboard's Share button calls it, with ``base`` the
+        address its page was opened at.
         """
-        return self.share_url(self.create_run(request, bounded=False).id)
+        return self.share_url(self.create_run(request, bounded=False).id, base)
 
     def stored_scenario(self, rid: str) -> tuple[Scenario, str] | None:
         """The full scenario of stored run ``rid`` and the model version that made it.
@@ -173,9 +185,10 @@ class TunerService:
             return None
         return Scenario.model_validate(stored.scenario), stored.model_version
 
-    def stored_body(self, run: StoredRun, output_hz: float | None = None) -> RunResponse:
+    def stored_body(self, run: StoredRun, output_hz: float | None = None,
+                    base: str | None = None) -> RunResponse:
         """The body of a stored run, series decimated to at most ``output_hz``."""
-        return run_body(run, self.share_url(run.id), output_hz)
+        return run_body(run, self.share_url(run.id, base), output_hz)
 
     def result_body(self, rid: str, result: RunResult) -> RunResponse:
         """The body a result would be stored and read back as (full rate; not stored)."""
@@ -183,14 +196,15 @@ class TunerService:
         run = StoredRun(rid, MODEL_VERSION, _NOT_STORED, scenario, designs, metrics, series)
         return run_body(run, self.share_url(rid))
 
-    def recent_runs(self, limit: int, before: str | None = None) -> RunPage:
+    def recent_runs(self, limit: int, before: str | None = None,
+                    base: str | None = None) -> RunPage:
         """A page of the run listing, newest first.
 
         Raises:
             RunNotFoundError: ``before`` is not a stored run.
         """
         runs = self.runs.recent(limit + 1, before)
-        items = [summary_body(r, self.share_url(r.id)) for r in runs[:limit]]
+        items = [summary_body(r, self.share_url(r.id, base)) for r in runs[:limit]]
         return RunPage(items=items, next_before=items[-1].id if len(runs) > limit else None)
 
     def series_csv(self, rid: str) -> Iterator[str]:

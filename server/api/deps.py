@@ -17,3 +17,15 @@ def get_service(request: Request) -> TunerService:
 
 #: The service, as a route parameter type.
 ServiceDep = Annotated[TunerService, Depends(get_service)]
+
+
+def get_link_base(request: Request) -> str:
+    """The address this request was made at: scheme, host and root path (no trailing /).
+
+    Forwarded headers count only from trusted proxies (:mod:`server.forwarded`).
+    """
+    return str(request.base_url).rstrip("/")
+
+
+#: The reader's address, the base of the links in an answer (a public URL wins).
+LinkBaseDep = Annotated[str, Depends(get_link_base)]

@@ -7,7 +7,7 @@ from fastapi.responses import Response, StreamingResponse
 
 from kdmr_core.scenario import ScenarioIn
 from server.api.caching import IMMUTABLE, REVALIDATE, conditional, etag, representation
-from server.api.deps import ServiceDep
+from server.api.deps import LinkBaseDep, ServiceDep
 from server.api.encoding import ModelResponse
 from server.api.npz import MEDIA_TYPE as NPZ
 from server.api.npz import run_npz
@@ -28,28 +28,28 @@ def _body(body: RunResponse, form: str, **kwargs: object) -> Response:
              responses={**TOO_LARGE, **run_bodies(
                  s201="the new run, stored (Location: its URL)",
                  s200="the identical run was already stored: that run, as stored")})
-def create_run(service: ServiceDep, scenario: ScenarioIn | None = None,
+def create_run(service: ServiceDep, base: LinkBaseDep, scenario: ScenarioIn | None = None,
                output_hz: OutputHzQuery = None, format: FormatQuery = "json") -> Response:
     """Run a scenario and store it; every field is optional and missing ones take the defaults.
 
     A new run is 201 Created with its ``Location``; posting the same scenario again returns
     the stored run (200, same id, same ``created_at``).
     """
-    body, created = service.post_body(scenario or ScenarioIn(), output_hz)
+    body, created = service.post_body(scenario or ScenarioIn(), output_hz, base)
     return _body(body, format, status_code=201 if created else 200,
                  headers={"Location": f"/api/v1/runs/{body.id}"})
 
 
 @router.get("/runs", response_model=RunPage, responses=NOT_FOUND)
-def list_runs(service: ServiceDep, limit: LimitQuery = 20,
+def list_runs(service: ServiceDep, base: LinkBaseDep, limit: LimitQuery = 20,
               before: BeforeQuery = None) -> ModelResponse:
     """Stored runs, newest first; follow ``next_before`` for older pages."""
-    return ModelResponse(service.recent_runs(limit, before))
+    return ModelResponse(service.recent_runs(limit, before, base))
 
 
 @router.get("/runs/{run_id}", response_model=RunResponse,
             responses={**NOT_FOUND, **run_bodies(s200="the stored run")})
-def get_run(run_id: RunIdPath, service: ServiceDep, request: Request,
+def get_run(run_id: RunIdPath, service: ServiceDep, request: Request, base: LinkBaseDep,
             output_hz: OutputHzQuery = None, format: FormatQuery = "json") -> Response:
     """A stored run: the same body as the POST that stored it.
 
@@ -57,9 +57,9 @@ def get_run(run_id: RunIdPath, service: ServiceDep, request: Request,
     back as ``If-None-Match`` to get 304 when nothing changed.
     """
     service.check_run(run_id)
-    tag = etag(run_id, representation(request), service.share_url(run_id))
+    tag = etag(run_id, representation(request), service.share_url(run_id, base))
     return conditional(request, tag, REVALIDATE,
-                       lambda: _body(service.get_body(run_id, output_hz), format))
+                       lambda: _body(service.get_body(run_id, output_hz, base), format))
 
 
 @router.get("/runs/{run_id}/series.csv", response_class=StreamingResponse,
