@@ -38,3 +38,8 @@ CONTROL_RATE_MIN_HZ = 100.0
 CONTROL_RATE_MAX_HZ = 10_000.0
 #: Most CCT steps (duration_s x control_rate_hz) of one run: ~1 us each, 60 s at 2 kHz.
 CONTROL_STEPS_MAX = 120_000
+#: The payload (docs/model.md, section 16): up to 20 kg, its centre of mass from 0.15 m before
+#: to 0.2 m beyond the end-effector along the tool (a nominal posture exists over all of it).
+PAYLOAD_MAX_KG = 20.0
+PAYLOAD_OFFSET_MIN_M = -0.15
+PAYLOAD_OFFSET_MAX_M = 0.2

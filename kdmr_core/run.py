@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 import numpy as np
 
@@ -19,7 +20,9 @@ from kdmr_core.simulate import AxisResponse, simulate_axis, time_grid
 
 #: Bumped whenever a change alters results, so that stored ids stay honest.
 #: 2: the arm in the loop (CCT, whole-system ZMP, motor voltages).
-MODEL_VERSION = "2"
+#: 3: the payload in the scenario (arm.payload_kg, arm.payload_offset_m); results at the
+#: default payload are unchanged, but every scenario (so every id) has the two new fields.
+MODEL_VERSION = "3"
 
 #: Series of each axis in a run's output, name suffix -> AxisResponse attribute.
 AXIS_SERIES = (
@@ -116,11 +119,22 @@ def run_scenario(scenario: Scenario, compiled: bool = True) -> RunResult:
                              axis_metrics(response, command, plant.g_mps2,
                                           plant.half_span_m(axis)))
         on_loop_grid[axis] = fine
-    arm = run_arm(arm_of(), plant, scenario.arm, t, runs["pitch"].response,
+    arm = run_arm(arm_of(scenario.arm.arm_params), plant, scenario.arm, t,
+                  runs["pitch"].response,
                   runs["roll"].response, (on_loop_grid["pitch"], on_loop_grid["roll"]),
                   compiled=compiled)
     check_finite_arm(arm)
     return RunResult(scenario, runs["pitch"], runs["roll"], arm)
+
+
+def result_metrics(result: RunResult) -> dict[str, dict[str, Any]]:
+    """A run's metrics in their JSON form by group (``pitch``, ``roll``, ``arm``).
+
+    What a stored run and a study member carry, so the two are equal.
+    """
+    metrics = {axis: result.axis(axis).metrics.as_json() for axis in AXES}
+    metrics["arm"] = result.arm.metrics.as_json()
+    return metrics
 
 
 def every(response: AxisResponse, stride: int, t_s: np.ndarray) -> AxisResponse:

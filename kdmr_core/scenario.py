@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 from pydantic import AfterValidator, Field
 
 from kdmr_core import limits
+from kdmr_core.arm.params import pendulum_of_payload
 from kdmr_core.arm.settings import ArmScenario
 from kdmr_core.defaults import default_plant
 from kdmr_core.errors import ParameterError
@@ -67,8 +68,9 @@ class AxisScenario(CoreModel):
     """One axis' LQR weights and velocity command."""
 
     Q: StateWeight = Field(description="3x3 state weight on [v_mps, phi_rad, phi_dot_radps], "
-                                       "symmetric PSD")
-    R: InputWeight = Field(description="2x2 input weight on [f_n, tau_nm], symmetric PD")
+                                       "symmetric PSD", json_schema_extra={"symmetric": True})
+    R: InputWeight = Field(description="2x2 input weight on [f_n, tau_nm], symmetric PD",
+                           json_schema_extra={"symmetric": True})
     v_des: Command = Field(description="velocity command as breakpoints [[t_s, v_mps], ...]; "
                                        "see the array's own description")
 
@@ -147,14 +149,38 @@ def resolve(request: ScenarioIn) -> Scenario:
     """
     given = request.model_dump(exclude_none=True)
     full = default_scenario().model_dump()
+    explicit_plant = set(given.get("plant", {}))
     if (preset := given.get("preset")) is not None:
         if preset not in PRESETS:
             raise ParameterError("preset", f"unknown preset {preset!r}; one of {sorted(PRESETS)}")
         full = _merge(full, PRESETS[preset][1])
+        explicit_plant |= set(PRESETS[preset][1].get("plant", {}))
     full = _merge(full, given)
+    _pendulum_follows_payload(full, explicit_plant)
     scenario = Scenario.model_validate(full)
     check_cost(scenario)
     return scenario
+
+
+def _pendulum_follows_payload(full: dict[str, Any], explicit: set[str]) -> None:
+    """Set the plant's m_p and l from the arm's payload, unless the plant sets them.
+
+    An explicit ``plant.m_p_kg`` or ``plant.l_m`` (in the request or its preset) wins; the
+    one not given follows the payload (docs/model.md, section 16). m_c is not touched.
+    """
+    arm = full.get("arm", {})
+    defaults = ArmScenario()
+    payload = (arm.get("payload_kg", defaults.payload_kg),
+               arm.get("payload_offset_m", defaults.payload_offset_m))
+    if payload == (defaults.payload_kg, defaults.payload_offset_m):
+        return  # the default plant already is the default payload's
+    m_p, length = pendulum_of_payload(float(payload[0]), float(payload[1]))
+    plant = dict(full["plant"])
+    if "m_p_kg" not in explicit:
+        plant["m_p_kg"] = m_p
+    if "l_m" not in explicit:
+        plant["l_m"] = length
+    full["plant"] = plant
 
 
 def check_cost(scenario: Scenario) -> None:

@@ -123,7 +123,7 @@ def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float | None = None,
         f'<joint name="tool" type="fixed"><parent link="link5"/><child link="payload"/>'
         f'<origin xyz="{_v(m.tool_m)}" rpy="0 0 0"/></joint>',
         '<link name="payload">'
-        + _inertial(m.payload_kg, np.zeros(3), np.zeros((3, 3)))
+        + _inertial(m.payload_kg, m.payload_point_m - m.tool_m, np.zeros((3, 3)))
         + _visual('<box size="0.1 0.1 0.06"/>', [0, 0, 0.03], material="payload")
         + "</link>",
         "</robot>",

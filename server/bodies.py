@@ -22,7 +22,7 @@ from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import LqrDesign
 from kdmr_core.metric_catalog import METRIC_GROUPS
 from kdmr_core.plant import AXES, Axis, Plant, linear_model
-from kdmr_core.run import RunResult
+from kdmr_core.run import RunResult, result_metrics
 from server.schemas import LqrResponse, RunResponse, RunSummary
 from server.store import RunSummary as StoredSummary
 from server.store import StoredRun
@@ -75,9 +75,7 @@ def result_parts(result: RunResult) -> tuple[dict[str, Any], dict[str, Any], dic
     lqr = {axis: lqr_body(axis, result.axis(axis).design, scenario.plant,
                           getattr(scenario, axis).Q, getattr(scenario, axis).R)
            .model_dump(mode="json") for axis in AXES}
-    metrics: dict[str, Any] = {axis: result.axis(axis).metrics.as_json() for axis in AXES}
-    metrics["arm"] = result.arm.metrics.as_json()
-    return scenario.model_dump(mode="json"), {"lqr": lqr}, metrics, result.series()
+    return scenario.model_dump(mode="json"), {"lqr": lqr}, result_metrics(result), result.series()
 
 
 def run_body(run: StoredRun, share_url: str, output_hz: float | None = None) -> RunResponse:

@@ -66,7 +66,8 @@ class ArmModel:
         link_masses_kg: (5,) Table 1's m_i.
         link_coms_m: (5, 3) link centres of mass in their joint frames [m].
         link_inertias_kgm2: (5, 3, 3) link inertia tensors about their CoM, joint frame.
-        payload_kg: point mass at the end-effector [kg].
+        payload_kg: point mass on the tool axis [kg].
+        payload_offset_m: its distance beyond the end-effector T along the tool axis [m].
         tool_m: (3,) end-effector T in frame 5 [m].
         gear_ratio, drive_inertia_kgm2, drive_damping_nms: (5,) Table 1's n, Jm, Bm.
         theta_nominal_rad: (5,) the nominal posture (tool level, T 0.48 m above S).
@@ -83,6 +84,7 @@ class ArmModel:
     drive_inertia_kgm2: np.ndarray
     drive_damping_nms: np.ndarray
     theta_nominal_rad: np.ndarray
+    payload_offset_m: float = 0.0
     params: ArmParams = field(default_factory=ArmParams, compare=False)
 
     @classmethod
@@ -119,10 +121,16 @@ class ArmModel:
             drive_inertia_kgm2=frozen([x.motor_inertia_kgm2 for x in j]),
             drive_damping_nms=frozen([x.motor_damping_nms for x in j]),
             theta_nominal_rad=frozen([0.0, t2, t3, -(t2 + t3), 0.0]),
+            payload_offset_m=float(p.payload_offset_m),
             params=p,
         )
 
     # -- bodies as the dynamics see them: link 5 and the payload are one rigid body ----------
+    @cached_property
+    def payload_point_m(self) -> np.ndarray:
+        """(3,) the payload's centre of mass in frame 5: T plus the offset along the tool."""
+        return frozen(self.tool_m + np.array([self.payload_offset_m, 0.0, 0.0]))
+
     @cached_property
     def body_masses_kg(self) -> np.ndarray:
         """(5,) masses of the moving bodies, the payload merged into body 5."""
@@ -135,7 +143,7 @@ class ArmModel:
         """(5, 3) body centres of mass in their joint frames."""
         c = np.array(self.link_coms_m)
         m5 = self.link_masses_kg[4]
-        c[4] = (m5 * c[4] + self.payload_kg * self.tool_m) / (m5 + self.payload_kg)
+        c[4] = (m5 * c[4] + self.payload_kg * self.payload_point_m) / (m5 + self.payload_kg)
         return frozen(c)
 
     @cached_property
@@ -144,7 +152,7 @@ class ArmModel:
         inertia = np.array(self.link_inertias_kgm2)
         c5 = self.body_coms_m[4]
         for mass, point in ((self.link_masses_kg[4], self.link_coms_m[4]),
-                            (self.payload_kg, self.tool_m)):
+                            (self.payload_kg, self.payload_point_m)):
             d = point - c5
             inertia[4] += mass * (d @ d * np.eye(3) - np.outer(d, d))
         return frozen(inertia)

@@ -22,7 +22,7 @@ assumes. Each link's centre of mass is taken at its midpoint.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy.optimize import root
@@ -94,11 +94,19 @@ class SagittalPosture:
 
 @dataclass(frozen=True)
 class ArmParams:
-    """The 5-DOF arm: Table 1, the payload and the nominal end-effector height."""
+    """The 5-DOF arm: Table 1, the payload and the nominal end-effector height.
+
+    Attributes:
+        joints: Table 1.
+        payload_mass_kg: the payload, a point mass on the tool axis [kg] (Table 1's 6 kg).
+        ee_height_m: height of the end-effector T above the shoulder, nominal posture [m].
+        payload_offset_m: the payload's centre of mass beyond T along the tool axis [m].
+    """
 
     joints: tuple[JointParams, ...] = TABLE1
     payload_mass_kg: float = 6.0
     ee_height_m: float = 0.48
+    payload_offset_m: float = 0.0
 
     def sagittal(self, theta2_rad: float, theta3_rad: float) -> SagittalPosture:
         """Planar forward kinematics with a level tool axis (the nominal wrist)."""
@@ -111,8 +119,9 @@ class ArmParams:
         wrist = elbow + l3 * u3
         joint5 = wrist + l4 * tool_axis
         tool = joint5 + l5 * tool_axis
+        payload = tool + self.payload_offset_m * tool_axis
         centres = np.array([elbow / 2, (elbow + wrist) / 2, (wrist + joint5) / 2,
-                            (joint5 + tool) / 2, tool])
+                            (joint5 + tool) / 2, payload])
         masses = np.array([j.link_mass_kg for j in self.joints[1:]] + [self.payload_mass_kg])
         return SagittalPosture(theta2_rad, theta3_rad, elbow, wrist, tool, masses, centres)
 
@@ -132,9 +141,10 @@ class ArmParams:
         posture = self.sagittal(float(sol.x[0]), float(sol.x[1]))
         if not sol.success or np.max(np.abs(conditions(sol.x))) > 1e-9 or posture.theta3_rad >= 0:
             raise ParameterError(
-                "arm.ee_height_m",
-                f"no elbow-forward posture puts the end-effector {self.ee_height_m} m high "
-                "with the centre of mass above the base",
+                "arm.payload_kg",
+                f"no elbow-forward posture puts the end-effector ee_height_m = "
+                f"{self.ee_height_m} m high with the centre of mass above the base for a "
+                f"{self.payload_mass_kg:g} kg payload {self.payload_offset_m:g} m beyond the tool",
             )
         return posture
 
@@ -147,3 +157,14 @@ class ArmParams:
     def pendulum_length_m(self) -> float:
         """L: height of their centre of mass above the pivot in the nominal posture [m]."""
         return float(self.nominal.com_m[1])
+
+
+@lru_cache(maxsize=4096)
+def pendulum_of_payload(payload_kg: float, payload_offset_m: float) -> tuple[float, float]:
+    """m_p [kg] and l [m] of the pendulum model for a payload (docs/model.md, section 16).
+
+    The mass of links 2..5 and the payload, and the height of their centre of mass in the
+    nominal posture of that payload (cached per value: studies draw many).
+    """
+    arm = ArmParams(payload_mass_kg=payload_kg, payload_offset_m=payload_offset_m)
+    return arm.pendulum_mass_kg, arm.pendulum_length_m

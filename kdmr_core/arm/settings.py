@@ -11,6 +11,7 @@ from __future__ import annotations
 from pydantic import Field
 
 from kdmr_core import limits
+from kdmr_core.arm.params import ArmParams
 from kdmr_core.fields import CoreModel, quantity
 
 #: Paper gains (Section III.A): X 200/20, Y 30/8, Z 30/7 [1/s^2], [1/s].
@@ -55,10 +56,21 @@ class ArmScenario(CoreModel):
                                default=48.0, gt=0.0, le=limits.SUPPLY_MAX_V)
     saturate: bool = Field(default=False, strict=True, description="clip the voltages at the "
                                                                    "supply (else only flag them)")
+    payload_kg: float = quantity(
+        "payload on the tool (Table 1: 6 kg); plant.m_p_kg and plant.l_m follow from it "
+        "unless the plant sets them", "kg", default=6.0, ge=0.0, le=limits.PAYLOAD_MAX_KG)
+    payload_offset_m: float = quantity(
+        "payload centre of mass beyond the end-effector along the tool axis", "m",
+        default=0.0, ge=limits.PAYLOAD_OFFSET_MIN_M, le=limits.PAYLOAD_OFFSET_MAX_M)
     control_rate_hz: float = quantity(
         f"CCT loop rate: a whole multiple or a whole fraction of 1 / dt_s, at most "
         f"{limits.CONTROL_STEPS_MAX} integration steps in duration_s", "Hz", default=1000.0,
         ge=limits.CONTROL_RATE_MIN_HZ, le=limits.CONTROL_RATE_MAX_HZ)
+
+    @property
+    def arm_params(self) -> ArmParams:
+        """The arm these settings carry: Table 1 with this payload."""
+        return ArmParams(payload_mass_kg=self.payload_kg, payload_offset_m=self.payload_offset_m)
 
     @property
     def kp(self) -> tuple[float, float, float]:
