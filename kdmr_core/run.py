@@ -132,7 +132,8 @@ def result_metrics(result: RunResult) -> dict[str, dict[str, Any]]:
 
     What a stored run and a study member carry, so the two are equal.
     """
-    metrics = {axis: result.axis(axis).metrics.as_json() for axis in AXES}
+    metrics: dict[str, dict[str, Any]] = {axis: result.axis(axis).metrics.as_json()
+                                           for axis in AXES}
     metrics["arm"] = result.arm.metrics.as_json()
     return metrics
 

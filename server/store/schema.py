@@ -23,6 +23,13 @@ series_lengths TEXT    JSON list of their lengths [samples]
 series_codec   TEXT    how ``series_blob`` is encoded (:mod:`server.store.codec`)
 series_blob    BLOB    the series, compressed
 ============== ======= ===============================================================
+
+Tables ``studies`` and ``study_members`` (version 2, :mod:`server.store.studies`): a study's
+spec, status, progress (members ``total``, ``done``, ``failed``), time spent running, and its
+result (best / Pareto members, summary) as JSON; one row per finished member with its
+parameter values (in the spec's path order), status, reason and scalar metrics by dotted
+name. A tune's optimizer is rebuilt on resume from its stored members (the spec and seed
+are in ``spec_json``), so nothing else needs keeping.
 """
 
 from __future__ import annotations
@@ -53,8 +60,39 @@ def _create_v1(db: sqlite3.Connection) -> None:
         )""")
 
 
+def _studies_v2(db: sqlite3.Connection) -> None:
+    """Design studies (issue 12): one row a study, one row a member."""
+    db.execute("""
+        CREATE TABLE studies (
+            seq          INTEGER PRIMARY KEY AUTOINCREMENT,
+            id           TEXT    NOT NULL UNIQUE,
+            created_at   TEXT    NOT NULL,
+            updated_at   TEXT    NOT NULL,
+            kind         TEXT    NOT NULL,
+            spec_json    TEXT    NOT NULL,
+            status       TEXT    NOT NULL,
+            total        INTEGER NOT NULL,
+            done         INTEGER NOT NULL,
+            failed       INTEGER NOT NULL,
+            elapsed_s    REAL    NOT NULL,
+            result_json  TEXT    NOT NULL,
+            error        TEXT
+        )""")
+    db.execute("""
+        CREATE TABLE study_members (
+            study_id     TEXT    NOT NULL,
+            idx          INTEGER NOT NULL,
+            trial        INTEGER,
+            status       TEXT    NOT NULL,
+            reason       TEXT,
+            values_json  TEXT    NOT NULL,
+            metrics_json TEXT    NOT NULL,
+            PRIMARY KEY (study_id, idx)
+        ) WITHOUT ROWID""")
+
+
 #: ``MIGRATIONS[v]`` takes the schema from version v to v + 1.
-MIGRATIONS: tuple[Callable[[sqlite3.Connection], None], ...] = (_create_v1,)
+MIGRATIONS: tuple[Callable[[sqlite3.Connection], None], ...] = (_create_v1, _studies_v2)
 #: The current ``PRAGMA user_version``.
 SCHEMA_VERSION = len(MIGRATIONS)
 
@@ -63,4 +101,8 @@ TABLES: dict[str, tuple[str, ...]] = {
     "runs": ("seq", "id", "created_at", "model_version", "preset", "scenario_json",
              "designs_json", "metrics_json", "series_names", "series_lengths", "series_codec",
              "series_blob"),
+    "studies": ("seq", "id", "created_at", "updated_at", "kind", "spec_json", "status",
+                "total", "done", "failed", "elapsed_s", "result_json", "error"),
+    "study_members": ("study_id", "idx", "trial", "status", "reason", "values_json",
+                      "metrics_json"),
 }

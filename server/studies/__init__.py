@@ -1,0 +1,1 @@
+"""Design studies on Dask distributed: the cluster, the runner, optuna, the service."""

@@ -1,0 +1,105 @@
+"""The Dask cluster studies run on: an embedded LocalCluster, or an existing scheduler.
+
+Without ``--scheduler`` the server starts a ``distributed.LocalCluster`` of worker processes,
+one single-threaded worker per core (``--workers N``), the first time a study needs it (so
+start-up to ``/healthz`` stays fast); with ``--scheduler tcp://HOST:8786``
+(``KDMR_SCHEDULER``) it connects a ``distributed.Client`` to that scheduler instead. Either
+way studies submit the same tasks (:func:`kdmr_core.study.members.evaluate_batch`), so a
+worker needs only ``kdmr_core`` and its dependencies installed.
+
+An unreachable scheduler is :class:`ClusterUnavailableError` within ``connect_timeout_s``
+(the API answers 503 with the reason), never a hang.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+from server.admission import cores
+
+
+class ClusterUnavailableError(RuntimeError):
+    """The Dask cluster cannot be reached or started (answered 503 with the reason)."""
+
+
+class Cluster:
+    """A lazily started Dask client (thread-safe).
+
+    Args:
+        scheduler: address of an existing scheduler (``tcp://host:8786``); None starts a
+            LocalCluster.
+        workers: LocalCluster workers (default one a core).
+        connect_timeout_s: how long a connection to ``scheduler`` may take [s].
+    """
+
+    def __init__(self, scheduler: str | None = None, workers: int | None = None,
+                 connect_timeout_s: float = 5.0) -> None:
+        self.scheduler = scheduler
+        self.workers = workers or cores()
+        self.connect_timeout_s = connect_timeout_s
+        self._lock = threading.Lock()
+        self._client: Any = None
+        self._local: Any = None
+        self._closed = False
+
+    @property
+    def started(self) -> bool:
+        """Whether a client is connected."""
+        return self._client is not None
+
+    def client(self) -> Any:
+        """The ``distributed.Client``, connecting or starting the cluster on first use.
+
+        Raises:
+            ClusterUnavailableError: the scheduler is unreachable or the cluster cannot start.
+        """
+        with self._lock:
+            if self._closed:
+                raise ClusterUnavailableError("the server is shutting down")
+            if self._client is None:
+                self._client = self._connect()
+            return self._client
+
+    def _connect(self) -> Any:
+        from distributed import Client, LocalCluster
+
+        if self.scheduler is not None:
+            try:
+                return Client(self.scheduler, timeout=self.connect_timeout_s,
+                              set_as_default=False)
+            except (OSError, TimeoutError) as exc:
+                raise ClusterUnavailableError(
+                    f"the Dask scheduler {self.scheduler} cannot be reached within "
+                    f"{self.connect_timeout_s:g} s ({type(exc).__name__}: {exc})") from exc
+        try:
+            self._local = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                       processes=True, dashboard_address=None,
+                                       silence_logs=40)
+            return Client(self._local, set_as_default=False)
+        except Exception as exc:  # start-up failures of any kind: say why, answer 503
+            if self._local is not None:
+                self._local.close()
+                self._local = None
+            raise ClusterUnavailableError(f"the local Dask cluster did not start: {exc}") \
+                from exc
+
+    def worker_count(self) -> int:
+        """Workers connected now (0 before the cluster started)."""
+        if self._client is None:
+            return 0
+        try:
+            return len(self._client.scheduler_info(n_workers=-1)["workers"])
+        except Exception:  # a scheduler gone away: no workers
+            return 0
+
+    def close(self) -> None:
+        """Close the client and, if embedded, the LocalCluster and its worker processes."""
+        with self._lock:
+            self._closed = True
+            client, local = self._client, self._local
+            self._client = self._local = None
+        if client is not None:
+            client.close()
+        if local is not None:
+            local.close()
