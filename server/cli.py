@@ -21,7 +21,7 @@ def settings_from_args(args: argparse.Namespace) -> Any:
     from server.config import Settings
 
     names = ("host", "port", "data_dir", "public_url", "cors_origins", "max_running",
-             "max_queued")
+             "max_queued", "scheduler", "workers")
     given = {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
     try:
         return Settings(**given)
@@ -161,6 +161,31 @@ def _run(args: argparse.Namespace) -> None:
           + (f"\nwrote {args.output}" if args.output else ""))
 
 
+def _study(args: argparse.Namespace) -> None:
+    settings = settings_from_args(args)
+    _use_numba_cache(settings.data_dir)
+
+    from server.main import study_service
+    from server.service import TunerService
+    from server.store import FILENAME, RunStore, StoreError
+    from server.studies.cli import run_study
+
+    try:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        store = RunStore(settings.data_dir / FILENAME)
+    except (StoreError, OSError) as exc:
+        sys.exit(f"kdmr study: {exc}")
+    service = TunerService(store, settings.base_url)
+    studies = study_service(store, service, settings)
+    try:
+        code = run_study(studies, args.spec, args.output)
+    finally:
+        studies.runner.shutdown()
+        studies.runner.cluster.close()
+        store.close()
+    sys.exit(code)
+
+
 def _lqr(args: argparse.Namespace) -> None:
     from kdmr_core.errors import KdmrError
     from server.schemas import LqrRequest
@@ -204,6 +229,15 @@ def _warm_up(args: argparse.Namespace) -> None:
           f"(numba cache: {os.environ.get('NUMBA_CACHE_DIR') or 'beside the sources'})")
 
 
+def _cluster_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scheduler", default=None, metavar="ADDR",
+                        help="run studies on this Dask scheduler, e.g. tcp://host:8786 "
+                             "(default $KDMR_SCHEDULER, else an embedded LocalCluster)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="LocalCluster worker processes (default $KDMR_WORKERS, else one "
+                             "a core)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Argument parser of ``kdmr``."""
     parser = argparse.ArgumentParser(prog="kdmr", description="KDMR Tuner")
@@ -228,6 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--max-queued", type=int, default=None,
                        help="requests that may wait for a slot before new runs are refused "
                             "with 503 (default 4, $KDMR_MAX_QUEUED)")
+    _cluster_options(serve)
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)
@@ -240,6 +275,18 @@ def build_parser() -> argparse.ArgumentParser:
                      help="run store to keep it in (default $KDMR_DATA_DIR, else ./data)")
     run.add_argument("--public-url", default=None, help="base URL of the printed share link")
     run.set_defaults(func=_run)
+
+    study = sub.add_parser("study", help="run a design study (sweep, robustness, tune) from "
+                                         "a YAML or JSON spec")
+    study.add_argument("spec", type=Path, help="study.yaml | study.json")
+    study.add_argument("-o", "--output", type=Path, default=None,
+                       help="write the member table as CSV")
+    study.add_argument("--data-dir", type=Path, default=None,
+                       help="store to keep the study and its runs in (default "
+                            "$KDMR_DATA_DIR, else ./data)")
+    study.add_argument("--public-url", default=None, help="base URL of the printed links")
+    _cluster_options(study)
+    study.set_defaults(func=_study)
 
     lqr = sub.add_parser("lqr", help="LQR gains, poles and zeros of one axis")
     lqr.add_argument("--axis", choices=["pitch", "roll"], default="pitch")

@@ -15,7 +15,8 @@ class Settings(BaseSettings):
 
     Each field can be set by the environment: ``KDMR_HOST``, ``KDMR_PORT``,
     ``KDMR_DATA_DIR``, ``KDMR_PUBLIC_URL``, ``KDMR_CORS_ORIGINS`` (a JSON list),
-    ``KDMR_MAX_BODY_BYTES``, ``KDMR_MAX_RUNNING``, ``KDMR_MAX_QUEUED``.
+    ``KDMR_MAX_BODY_BYTES``, ``KDMR_MAX_RUNNING``, ``KDMR_MAX_QUEUED``, ``KDMR_SCHEDULER``,
+    ``KDMR_WORKERS``, ``KDMR_STUDY_MEMBERS_MAX``.
     """
 
     model_config = SettingsConfigDict(env_prefix="KDMR_")
@@ -38,6 +39,16 @@ class Settings(BaseSettings):
     max_queued: int = Field(default=4, ge=0, le=1024,
                             description="requests that may wait for a simulation slot; "
                                         "more are refused with 503 and Retry-After")
+
+    scheduler: str | None = Field(
+        default=None, description="Dask scheduler studies run on, e.g. tcp://host:8786; "
+                                  "default an embedded LocalCluster",
+        examples=["tcp://10.0.0.5:8786"])
+    workers: int | None = Field(default=None, ge=1, le=256,
+                                description="LocalCluster worker processes; default one a "
+                                            "core")
+    study_members_max: int = Field(default=100_000, ge=1, le=10_000_000,
+                                   description="most members one study may have")
 
     @field_validator("cors_origins")
     @classmethod

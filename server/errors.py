@@ -20,6 +20,8 @@ from starlette.exceptions import HTTPException
 from kdmr_core.errors import KdmrError, ParameterError
 from server.admission import ServerBusyError
 from server.store import RunConflictError, RunNotFoundError, StoreError
+from server.store.studies import StudyNotFoundError
+from server.studies.cluster import ClusterUnavailableError
 
 log = logging.getLogger(__name__)
 
@@ -82,6 +84,20 @@ async def _store_error(_: Request, exc: Exception) -> JSONResponse:
     return answer
 
 
+async def _study_not_found(_: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, StudyNotFoundError)
+    where = "query" if exc.field == "before" else "path"
+    return _answer(404, [{"field": exc.field, "loc": [where, exc.field], "msg": str(exc),
+                          "type": "not_found"}])
+
+
+async def _cluster_unavailable(_: Request, exc: Exception) -> JSONResponse:
+    answer = _answer(503, [{"field": "scheduler", "loc": [], "msg": str(exc),
+                            "type": "cluster_unavailable"}])
+    answer.headers["Retry-After"] = "5"
+    return answer
+
+
 async def _busy(_: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ServerBusyError)
     answer = _answer(503, [{"field": "server", "loc": [], "msg": str(exc), "type": "busy"}])
@@ -125,3 +141,5 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(RunNotFoundError, _run_not_found)
     app.add_exception_handler(RunConflictError, _run_conflict)
     app.add_exception_handler(StoreError, _store_error)
+    app.add_exception_handler(StudyNotFoundError, _study_not_found)
+    app.add_exception_handler(ClusterUnavailableError, _cluster_unavailable)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from typing import Any
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
@@ -12,12 +13,17 @@ from threadpoolctl import threadpool_limits
 
 from server.admission import Admission, cores
 from server.api.routes import health, lqr, robot, runs, scenarios, share
+from server.api.routes import studies as study_routes
 from server.body_limit import BodySizeLimit
 from server.config import Settings, package_version
 from server.dashboard import dashboard_router
 from server.errors import install_error_handlers
 from server.service import TunerService
 from server.store import FILENAME, RunStore, StoreError
+from server.store.studies import StudyStore
+from server.studies.cluster import Cluster
+from server.studies.runner import StudyRunner
+from server.studies.service import StudyService
 
 
 def create_app(settings: Settings | None = None, dashboard: bool = True) -> FastAPI:
@@ -39,6 +45,7 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
     store = RunStore(settings.data_dir / FILENAME)
     admission = Admission(settings.max_running or cores(), settings.max_queued)
     service = TunerService(store, settings.base_url, admission)
+    studies = study_service(store, service, settings)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -54,6 +61,8 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
         try:
             yield
         finally:
+            studies.runner.shutdown()
+            studies.runner.cluster.close()
             if viser_server is not None:
                 viser_server.stop()
             store.close()
@@ -67,9 +76,10 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
     app.state.settings = settings
     app.state.store = store
     app.state.service = service
+    app.state.studies = studies
     app.state.dashboard_enabled = dashboard
     install_error_handlers(app)
-    for module in (health, scenarios, lqr, runs, robot, share):
+    for module in (health, scenarios, lqr, runs, robot, share, study_routes):
         app.include_router(module.router)
     if dashboard:
         app.include_router(dashboard_router())
@@ -84,3 +94,22 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["GET", "POST"], allow_headers=["content-type"])
     return app
+
+
+def study_service(store: RunStore, service: TunerService, settings: Settings) -> StudyService:
+    """The study service on the run store's database and the configured Dask cluster.
+
+    Studies a previous server left queued or running are marked ``interrupted`` here.
+    """
+    from kdmr_core.metric_catalog import flat_metrics
+    from kdmr_core.scenario import ScenarioIn
+
+    def record_run(request: dict[str, Any]) -> tuple[str, str, dict[str, Any]]:
+        stored = service.create_run(ScenarioIn.model_validate(request), bounded=False)
+        return stored.id, service.share_url(stored.id), flat_metrics(stored.metrics)
+
+    study_store = StudyStore(store.database)
+    study_store.interrupt_all()
+    cluster = Cluster(settings.scheduler, settings.workers)
+    runner = StudyRunner(study_store, cluster, record_run, settings.study_members_max)
+    return StudyService(runner, settings.base_url)

@@ -10,14 +10,15 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import yaml
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from kdmr_core.errors import ParameterError
 from kdmr_core.scenario import Scenario, ScenarioIn
 
+M = TypeVar("M", bound=BaseModel)
 SUFFIXES = (".yaml", ".yml", ".json")
 
 
@@ -42,6 +43,15 @@ def parse_scenario(text: str, suffix: str) -> ScenarioIn:
     Raises:
         ParameterError: unreadable text, or a field that breaks the schema (named).
     """
+    return parse_document(text, suffix, ScenarioIn)
+
+
+def parse_document(text: str, suffix: str, model: type[M]) -> M:
+    """A ``model`` (a run request, a study spec) from YAML or JSON text.
+
+    Raises:
+        ParameterError: unreadable text, or a field that breaks the schema (named).
+    """
     try:
         data: Any = (json.loads(text, parse_constant=_reject_constant) if suffix == ".json"
                      else yaml.load(text, Loader=_Loader))  # noqa: S506 - a SafeLoader
@@ -50,9 +60,9 @@ def parse_scenario(text: str, suffix: str) -> ScenarioIn:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ParameterError("file", "must hold one object (a mapping of scenario fields)")
+        raise ParameterError("file", "must hold one object (a mapping of fields)")
     try:
-        return ScenarioIn.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
         field = ".".join(str(p) for p in err["loc"]) or "file"
@@ -65,13 +75,22 @@ def read_scenario(path: Path) -> ScenarioIn:
     Raises:
         ParameterError: wrong suffix, unreadable file or a bad field (named).
     """
+    return read_document(path, ScenarioIn)
+
+
+def read_document(path: Path, model: type[M]) -> M:
+    """A ``model`` from a ``.yaml``, ``.yml`` or ``.json`` file.
+
+    Raises:
+        ParameterError: wrong suffix, unreadable file or a bad field (named).
+    """
     if path.suffix.lower() not in SUFFIXES:
         raise ParameterError("file", f"must end in one of {', '.join(SUFFIXES)}: {path}")
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ParameterError("file", f"cannot be read: {exc}") from exc
-    return parse_scenario(text, path.suffix.lower())
+    return parse_document(text, path.suffix.lower(), model)
 
 
 def scenario_yaml(scenario: Scenario, comment: str = "") -> str:

@@ -70,14 +70,14 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
     def submit(chunk: list[MemberTask]) -> Any:
         return client.submit(evaluate_batch, *args, chunk, pure=False)
 
-    pending = as_completed([submit(c) for c, _ in zip(chunks, range(
-        workers * IN_FLIGHT_PER_WORKER), strict=False)])
+    first = [submit(c) for c, _ in zip(chunks, range(workers * IN_FLIGHT_PER_WORKER),
+                                       strict=False)]
+    pending = as_completed(first, loop=client.loop)
     try:
         for future in pending:
             if control.stopped:
                 raise StudyStoppedError
             rows = future.result()
-            future.release()
             nxt = next(chunks, None)
             if nxt is not None:
                 pending.add(submit(nxt))

@@ -1,6 +1,6 @@
 """Constrained auto-tuning with optuna, as batched ask / tell on the cluster.
 
-The sampler is optuna's TPE (``constraints_func`` for the constraints, ``constant_liar`` for
+The sampler is optuna's TPE (``Trial.set_constraint`` for the constraints, ``constant_liar`` for
 the trials of one batch that run at once; multi-objective when the objective is a list, and
 then ``best_trials`` is the Pareto front). Each batch of ``spec.batch`` trials is asked,
 evaluated in parallel on the cluster (each trial under its robust draws), and told in trial
@@ -22,10 +22,6 @@ from kdmr_core.study.spec import StudyPlan
 from server.studies.trials import Candidate, candidate
 
 
-def _constraints(trial: Any) -> Sequence[float]:
-    return trial.user_attrs.get("violations", ())
-
-
 def make_study(plan: StudyPlan) -> Any:
     """An in-memory optuna study with the spec's directions and a seeded TPE sampler."""
     import optuna
@@ -33,8 +29,7 @@ def make_study(plan: StudyPlan) -> Any:
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.TPESampler(
         seed=plan.spec.seed, constant_liar=True, multivariate=True,
-        n_startup_trials=min(10, max(1, plan.trials // 5)),
-        constraints_func=_constraints if plan.spec.constraints else None)
+        n_startup_trials=min(10, max(1, plan.trials // 5)))
     return optuna.create_study(directions=[o.goal for o in plan.objectives], sampler=sampler)
 
 
@@ -54,7 +49,8 @@ def tell(study: Any, trial: Any, found: Candidate) -> None:
         trial.set_user_attr("reason", found.reason or "an objective is missing")
         study.tell(trial, state=optuna.trial.TrialState.FAIL)
         return
-    trial.set_user_attr("violations", list(found.violations))
+    for k, v in enumerate(found.violations):
+        trial.set_constraint(f"c{k}", float(v))
     study.tell(trial, [float(v) for v in found.objectives if v is not None])
 
 
@@ -69,7 +65,7 @@ def replay(study: Any, plan: StudyPlan, found: Sequence[Candidate]) -> None:
             params=c.parameters, distributions=space,
             values=[float(v) for v in c.objectives if v is not None] if ok else None,
             state=optuna.trial.TrialState.COMPLETE if ok else optuna.trial.TrialState.FAIL,
-            user_attrs={"violations": list(c.violations)}))
+            constraints={f"c{k}": float(v) for k, v in enumerate(c.violations)} if ok else None))
 
 
 def tune(plan: StudyPlan, done: Sequence[Candidate],

@@ -1,0 +1,88 @@
+"""Design studies: sweeps, robustness analyses and constrained tuning on the Dask cluster."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, Path, Request
+from fastapi.responses import HTMLResponse, StreamingResponse
+
+from kdmr_core.scenario import RUN_ID_LENGTH, RUN_ID_PATTERN
+from kdmr_core.study.spec import StudySpec
+from server.api.encoding import ModelResponse
+from server.api.params import LimitQuery
+from server.api.responses import BAD_INPUT, NOT_FOUND, UNAVAILABLE
+from server.studies.page import render_study_page
+from server.studies.schemas import STUDY_ID_DESCRIPTION, StudyPage, StudyResponse
+from server.studies.service import StudyService
+
+StudyIdPath = Annotated[str, Path(min_length=RUN_ID_LENGTH, max_length=RUN_ID_LENGTH,
+                                  pattern=RUN_ID_PATTERN, description=STUDY_ID_DESCRIPTION)]
+
+
+def get_studies(request: Request) -> StudyService:
+    """The app's study service."""
+    service: StudyService = request.app.state.studies
+    return service
+
+
+StudiesDep = Annotated[StudyService, Depends(get_studies)]
+router = APIRouter(tags=["studies"], responses={**BAD_INPUT, **UNAVAILABLE})
+
+
+@router.post("/api/v1/studies", status_code=202, response_model=StudyResponse)
+def create_study(spec: StudySpec, studies: StudiesDep) -> ModelResponse:
+    """Start a study; 202 with ``Location`` of the study to poll."""
+    body = studies.create(spec)
+    return ModelResponse(body, status_code=202,
+                         headers={"Location": f"/api/v1/studies/{body.id}"})
+
+
+@router.get("/api/v1/studies", response_model=StudyPage, responses=NOT_FOUND)
+def list_studies(studies: StudiesDep, limit: LimitQuery = 20,
+                 before: StudyIdPath | None = None) -> ModelResponse:
+    """Studies, newest first; follow ``next_before`` for older pages."""
+    return ModelResponse(studies.recent(limit, before))
+
+
+@router.get("/api/v1/studies/{study_id}", response_model=StudyResponse, responses=NOT_FOUND)
+def get_study(study_id: StudyIdPath, studies: StudiesDep) -> ModelResponse:
+    """A study's status, progress and answer."""
+    return ModelResponse(studies.get(study_id))
+
+
+@router.get("/api/v1/studies/{study_id}/members.csv", response_class=StreamingResponse,
+            responses={200: {"content": {"text/csv": {}}}, **NOT_FOUND})
+def members_csv(study_id: StudyIdPath, studies: StudiesDep) -> StreamingResponse:
+    """One row per member: its parameter values by path, status, reason, metrics by name."""
+    return StreamingResponse(studies.members_csv(study_id), media_type="text/csv; "
+                             "charset=utf-8", headers={"content-disposition":
+                             f'attachment; filename="kdmr-study-{study_id}.csv"'})
+
+
+@router.get("/api/v1/studies/{study_id}/events", response_class=StreamingResponse,
+            responses={200: {"content": {"text/event-stream": {}}}, **NOT_FOUND})
+async def study_events(study_id: StudyIdPath, studies: StudiesDep) -> StreamingResponse:
+    """Server-sent events: ``progress`` on every change, ``end`` when the study stops."""
+    return StreamingResponse(studies.events(study_id), media_type="text/event-stream",
+                             headers={"cache-control": "no-cache"})
+
+
+@router.post("/api/v1/studies/{study_id}/cancel", response_model=StudyResponse,
+             responses=NOT_FOUND)
+def cancel_study(study_id: StudyIdPath, studies: StudiesDep) -> ModelResponse:
+    """Stop a study; its finished members are kept."""
+    return ModelResponse(studies.cancel(study_id))
+
+
+@router.post("/api/v1/studies/{study_id}/resume", response_model=StudyResponse,
+             responses=NOT_FOUND)
+def resume_study(study_id: StudyIdPath, studies: StudiesDep) -> ModelResponse:
+    """Continue an interrupted, cancelled or failed study from its stored members."""
+    return ModelResponse(studies.resume(study_id))
+
+
+@router.get("/s/{study_id}", responses={200: {"content": {"text/html": {}}}, **NOT_FOUND})
+def study_page(study_id: StudyIdPath, studies: StudiesDep) -> HTMLResponse:
+    """The study's share link: a plain page until the dashboard's Study tab exists."""
+    return HTMLResponse(render_study_page(studies.get(study_id)))
