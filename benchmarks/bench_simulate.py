@@ -23,8 +23,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import control as ct  # noqa: E402
 import numpy as np  # noqa: E402
-from threadpoolctl import threadpool_limits  # noqa: E402
-
 from kdmr_core.arm_run import arm_metrics, cct_params, pendulum_motion  # noqa: E402
 from kdmr_core.arm_sim import (  # noqa: E402
     ArmInputs,
@@ -32,6 +30,8 @@ from kdmr_core.arm_sim import (  # noqa: E402
     level_tool_ik,
     simulate_reference,
 )
+from threadpoolctl import threadpool_limits  # noqa: E402
+
 from kdmr_core.command import VelocityCommand  # noqa: E402
 from kdmr_core.metrics import axis_metrics  # noqa: E402
 from kdmr_core.plant import linear_model, zmp_m  # noqa: E402

@@ -11,8 +11,8 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-
 from conftest import LiveServer, free_port
+
 from kdmr_core.metric_catalog import flat_metrics
 from kdmr_core.presets import MODEL1_R
 

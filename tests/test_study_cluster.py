@@ -17,7 +17,6 @@ from pathlib import Path
 
 import httpx
 import pytest
-
 from conftest import LiveServer, free_port
 
 pytestmark = pytest.mark.server
