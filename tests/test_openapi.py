@@ -46,7 +46,10 @@ def check(spec: dict[str, Any], template: str, method: str, r: httpx.Response) -
 
 
 def test_every_route_is_covered(spec: dict[str, Any]) -> None:
-    assert {p for p in spec["paths"]} == {t for t, _, _ in CALLS}
+    from test_study_openapi import STUDY_CALLS  # the study routes' own schema checks
+
+    assert {p for p in spec["paths"]} == {t for t, _, _ in CALLS} | {
+        t for t, _, _ in STUDY_CALLS}
 
 
 CALLS: list[tuple[str, str, Any]] = [

@@ -83,9 +83,16 @@ class StudyService:
         names = [m.name for m in scalar_metrics()]
         return _csv(self.runner.store.members(study_id), paths, names, rows_per_chunk)
 
-    async def events(self, study_id: str, interval_s: float = 0.5) -> AsyncIterator[str]:
-        """Server-sent events: a ``progress`` event on every change, then ``end``."""
+    def events(self, study_id: str, interval_s: float = 0.5) -> AsyncIterator[str]:
+        """Server-sent events: a ``progress`` event on every change, then ``end``.
+
+        Raises:
+            StudyNotFoundError: at once (before the stream starts) for an unknown id.
+        """
         self.runner.get(study_id)
+        return self._events(study_id, interval_s)
+
+    async def _events(self, study_id: str, interval_s: float) -> AsyncIterator[str]:
         last = None
         while True:
             s = await asyncio.to_thread(self.runner.get, study_id)
