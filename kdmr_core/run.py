@@ -20,9 +20,9 @@ from kdmr_core.simulate import AxisResponse, simulate_axis, time_grid
 
 #: Bumped whenever a change alters results, so that stored ids stay honest.
 #: 2: the arm in the loop (CCT, whole-system ZMP, motor voltages).
-#: 3: the payload in the scenario (arm.payload_kg, arm.payload_offset_m); results at the
-#: default payload are unchanged, but every scenario (so every id) has the two new fields.
-MODEL_VERSION = "3"
+#: (The payload fields, arm.payload_kg and arm.payload_offset_m, left results at their
+#: defaults unchanged and are left out of the id at their defaults: still version 2.)
+MODEL_VERSION = "2"
 
 #: Series of each axis in a run's output, name suffix -> AxisResponse attribute.
 AXIS_SERIES = (

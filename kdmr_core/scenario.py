@@ -199,14 +199,23 @@ def check_cost(scenario: Scenario) -> None:
                           f"{limits.SAMPLES_MAX} (shorten the run or raise dt_s)")
 
 
+#: Fields added after model version 2 whose defaults leave every result unchanged: at their
+#: defaults they are left out of the id, so the ids (and links) of earlier runs still hold.
+ID_NEUTRAL_DEFAULTS = {"arm": {"payload_kg": 6.0, "payload_offset_m": 0.0}}
+
+
 def canonical_json(scenario: Scenario) -> str:
     """The physics of a scenario as canonical JSON (sorted keys, no spaces, no preset label).
 
     Equal scenarios give equal text; the preset name is left out because it is only a label of
-    where the values came from.
+    where the values came from, and so are :data:`ID_NEUTRAL_DEFAULTS` at their defaults.
     """
-    return json.dumps(scenario.model_dump(mode="json", exclude={"preset"}), sort_keys=True,
-                      separators=(",", ":"))
+    data = scenario.model_dump(mode="json", exclude={"preset"})
+    for section, defaults in ID_NEUTRAL_DEFAULTS.items():
+        for key, value in defaults.items():
+            if data[section].get(key) == value:
+                del data[section][key]
+    return json.dumps(data, sort_keys=True, separators=(",", ":"))
 
 
 #: Every id :func:`run_id` makes: 16 characters of lowercase RFC 4648 base32 (80 bits).

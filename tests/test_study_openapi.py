@@ -7,7 +7,6 @@ from typing import Any
 
 import httpx
 import pytest
-
 from test_openapi import check
 
 SPEC = {"kind": "sweep", "base": {"duration_s": 0.2}, "grid": [2],
