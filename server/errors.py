@@ -66,7 +66,7 @@ async def _kdmr_error(_: Request, exc: Exception) -> JSONResponse:
 
 
 async def _run_not_found(_: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, RunNotFoundError)
+    assert isinstance(exc, RunNotFoundError | StudyNotFoundError)
     where = "query" if exc.field == "before" else "path"
     return _answer(404, [{"field": exc.field, "loc": [where, exc.field], "msg": str(exc),
                           "type": "not_found"}])
@@ -78,22 +78,17 @@ async def _run_conflict(_: Request, exc: Exception) -> JSONResponse:
 
 
 async def _store_error(_: Request, exc: Exception) -> JSONResponse:
-    answer = _answer(503, [{"field": "store", "loc": [], "msg": str(exc),
-                            "type": "store_error"}])
-    answer.headers["Retry-After"] = "5"
-    return answer
-
-
-async def _study_not_found(_: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, StudyNotFoundError)
-    where = "query" if exc.field == "before" else "path"
-    return _answer(404, [{"field": exc.field, "loc": [where, exc.field], "msg": str(exc),
-                          "type": "not_found"}])
+    return _retry_later(_answer(503, [{"field": "store", "loc": [], "msg": str(exc),
+                                       "type": "store_error"}]))
 
 
 async def _cluster_unavailable(_: Request, exc: Exception) -> JSONResponse:
-    answer = _answer(503, [{"field": "scheduler", "loc": [], "msg": str(exc),
-                            "type": "cluster_unavailable"}])
+    """An unreachable Dask scheduler: 503 naming it (``field`` scheduler)."""
+    return _retry_later(_answer(503, [{"field": "scheduler", "loc": [], "msg": str(exc),
+                                       "type": "cluster_unavailable"}]))
+
+
+def _retry_later(answer: JSONResponse) -> JSONResponse:
     answer.headers["Retry-After"] = "5"
     return answer
 
@@ -141,5 +136,5 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(RunNotFoundError, _run_not_found)
     app.add_exception_handler(RunConflictError, _run_conflict)
     app.add_exception_handler(StoreError, _store_error)
-    app.add_exception_handler(StudyNotFoundError, _study_not_found)
+    app.add_exception_handler(StudyNotFoundError, _run_not_found)
     app.add_exception_handler(ClusterUnavailableError, _cluster_unavailable)

@@ -157,6 +157,19 @@ class Database:
                                "were")
             raise StoreError(self.path, problem) from exc
 
+    @contextmanager
+    def writing(self, what: str) -> Iterator[sqlite3.Connection]:
+        """A write transaction on this thread's connection, failures as StoreError.
+
+        Args:
+            what: what the write stores, for the messages (``"the study"``).
+        """
+        self.check_writable()
+        with self.errors(writing=what):
+            db = self.connection()
+            with transaction(db):
+                yield db
+
     def check_writable(self) -> None:
         """Raise at once if writes cannot work (a read-only store), before work is done.
 
@@ -166,6 +179,17 @@ class Database:
         if self.read_only:
             raise StoreError(self.path, "is read-only (its data folder cannot be written): "
                                         "stored runs can be read, new ones cannot be stored")
+
+
+def cursor_seq(db: sqlite3.Connection, table: str, before: str | None) -> int | None:
+    """The ``seq`` of row ``before`` of ``table``: a listing's cursor.
+
+    The largest seq when ``before`` is None; None when no row has that id.
+    """
+    if before is None:
+        return 2**63 - 1
+    found = db.execute(f"SELECT seq FROM {table} WHERE id = ?", (before,)).fetchone()
+    return None if found is None else int(found[0])
 
 
 @contextmanager

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from server.store.codec import SERIES_CODEC, decode_series, dumps, encode_series
-from server.store.database import Database, transaction
+from server.store.database import Database, cursor_seq, transaction
 from server.store.errors import RunConflictError, RunNotFoundError, StoreError
 
 
@@ -164,12 +164,9 @@ class RunStore:
         """
         with self.database.errors():
             db = self.database.connection()
-            seq = 2**63 - 1
-            if before is not None:
-                found = db.execute("SELECT seq FROM runs WHERE id = ?", (before,)).fetchone()
-                if found is None:
-                    raise RunNotFoundError(before, field="before")
-                seq = found[0]
+            seq = cursor_seq(db, "runs", before)
+            if seq is None:
+                raise RunNotFoundError(str(before), field="before")
             rows = db.execute(
                 "SELECT id, model_version, created_at, preset, metrics_json FROM runs "
                 "WHERE seq < ? ORDER BY seq DESC LIMIT ?", (seq, limit)).fetchall()

@@ -17,7 +17,7 @@ from datetime import UTC, datetime
 from typing import Any
 
 from server.store.codec import dumps
-from server.store.database import Database, transaction
+from server.store.database import Database, cursor_seq
 from server.store.errors import StoreError
 
 #: Every state a study can be in; the last four are final until a resume.
@@ -65,6 +65,11 @@ _COLUMNS = ("id, created_at, updated_at, kind, spec_json, status, total, done, f
             "elapsed_s, result_json, error")
 
 
+_RECOUNT = ("UPDATE studies SET done = (SELECT count(*) FROM study_members WHERE study_id = ?1), "
+            "failed = (SELECT count(*) FROM study_members WHERE study_id = ?1 AND status = "
+            "'failed') WHERE id = ?1")
+
+
 def _study(row: Sequence[Any]) -> StoredStudy:
     return StoredStudy(row[0], datetime.fromisoformat(row[1]), datetime.fromisoformat(row[2]),
                        row[3], json.loads(row[4]), row[5], row[6], row[7], row[8], row[9],
@@ -78,11 +83,8 @@ class StudyStore:
         self.database = database
 
     def _write(self, what: str, sql: str, params: Sequence[Any]) -> int:
-        self.database.check_writable()
-        with self.database.errors(writing=what):
-            db = self.database.connection()
-            with transaction(db):
-                return int(db.execute(sql, params).rowcount)
+        with self.database.writing(what) as db:
+            return int(db.execute(sql, params).rowcount)
 
     def create(self, kind: str, spec: dict[str, Any], total: int) -> StoredStudy:
         """Store a new ``queued`` study and return it."""
@@ -126,37 +128,25 @@ class StudyStore:
         data = [(study_id, r["index"], r["trial"], r["status"], r["reason"],
                  dumps(r["values"]), dumps(r["metrics"])) for r in rows]
         failed = sum(r["status"] == "failed" for r in rows)
-        self.database.check_writable()
-        with self.database.errors(writing="the study's members"):
-            db = self.database.connection()
-            with transaction(db):
-                added = db.executemany(
-                    "INSERT OR IGNORE INTO study_members (study_id, idx, trial, status, "
-                    "reason, values_json, metrics_json) VALUES (?, ?, ?, ?, ?, ?, ?)",
-                    data).rowcount
-                if added != len(rows):  # a member stored twice (a rescheduled task): recount
-                    db.execute("UPDATE studies SET done = (SELECT count(*) FROM study_members "
-                               "WHERE study_id = ?1), failed = (SELECT count(*) FROM "
-                               "study_members WHERE study_id = ?1 AND status = 'failed') "
-                               "WHERE id = ?1", (study_id,))
-                else:
-                    db.execute("UPDATE studies SET done = done + ?, failed = failed + ? "
-                               "WHERE id = ?", (added, failed, study_id))
-                db.execute("UPDATE studies SET elapsed_s = ?, updated_at = ? WHERE id = ?",
-                           (elapsed_s, datetime.now(UTC).isoformat(), study_id))
+        with self.database.writing("the study's members") as db:
+            added = db.executemany(
+                "INSERT OR IGNORE INTO study_members (study_id, idx, trial, status, "
+                "reason, values_json, metrics_json) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                data).rowcount
+            if added != len(rows):  # a member stored twice (a rescheduled task): recount
+                db.execute(_RECOUNT, (study_id,))
+            else:
+                db.execute("UPDATE studies SET done = done + ?, failed = failed + ? "
+                           "WHERE id = ?", (added, failed, study_id))
+            db.execute("UPDATE studies SET elapsed_s = ?, updated_at = ? WHERE id = ?",
+                       (elapsed_s, datetime.now(UTC).isoformat(), study_id))
 
     def delete_members(self, study_id: str, indices: Sequence[int]) -> None:
         """Drop members (a resumed tune's unfinished trials) and recount the progress."""
-        self.database.check_writable()
-        with self.database.errors(writing="the study"):
-            db = self.database.connection()
-            with transaction(db):
-                db.executemany("DELETE FROM study_members WHERE study_id = ? AND idx = ?",
-                               [(study_id, i) for i in indices])
-                db.execute("UPDATE studies SET done = (SELECT count(*) FROM study_members "
-                           "WHERE study_id = ?1), failed = (SELECT count(*) FROM "
-                           "study_members WHERE study_id = ?1 AND status = 'failed') "
-                           "WHERE id = ?1", (study_id,))
+        with self.database.writing("the study") as db:
+            db.executemany("DELETE FROM study_members WHERE study_id = ? AND idx = ?",
+                           [(study_id, i) for i in indices])
+            db.execute(_RECOUNT, (study_id,))
 
     def member_indices(self, study_id: str) -> set[int]:
         """Indices of the members stored so far."""
@@ -185,12 +175,9 @@ class StudyStore:
         """Up to ``limit`` studies, newest first, created before study ``before``."""
         with self.database.errors():
             db = self.database.connection()
-            seq = 2**63 - 1
-            if before is not None:
-                found = db.execute("SELECT seq FROM studies WHERE id = ?", (before,)).fetchone()
-                if found is None:
-                    raise StudyNotFoundError(before, field="before")
-                seq = found[0]
+            seq = cursor_seq(db, "studies", before)
+            if seq is None:
+                raise StudyNotFoundError(str(before), field="before")
             rows = db.execute(f"SELECT {_COLUMNS} FROM studies WHERE seq < ? ORDER BY seq "
                               "DESC LIMIT ?", (seq, limit)).fetchall()
         return [_study(r) for r in rows]

@@ -55,15 +55,11 @@ class StudyRunner:
         self._shutdown = threading.Event()
 
     def get(self, study_id: str) -> StoredStudy:
-        """The stored study ``study_id``.
-
-        Raises:
-            StudyNotFoundError: no study has this id.
-        """
+        """The stored study ``study_id`` (StudyNotFoundError if none)."""
         found = self.store.get(study_id)
-        if found is None:
-            raise StudyNotFoundError(study_id)
-        return found
+        if found is not None:
+            return found
+        raise StudyNotFoundError(study_id)
 
     def create(self, spec: StudySpec) -> StoredStudy:
         """Check ``spec``, store the study and start it.
