@@ -26,6 +26,8 @@ from kdmr_core.errors import KdmrError, ParameterError
 from kdmr_core.fields import dotted
 from server.admission import ServerBusyError
 from server.store import RunConflictError, RunNotFoundError, StoreError
+from server.store.studies import StudyNotFoundError
+from server.studies.cluster import ClusterUnavailableError
 
 log = logging.getLogger(__name__)
 
@@ -39,6 +41,7 @@ TITLES: Mapping[str, str] = {
     "not_found": "Not found",
     "conflict": "Conflict with a stored run",
     "store_error": "The run store cannot be used",
+    "cluster_unavailable": "The study cluster cannot be reached",
     "busy": "The server is busy",
     "too_large": "The request body is too large",
     "http_error": "HTTP error",
@@ -104,7 +107,7 @@ async def _kdmr_error(request: Request, exc: Exception) -> JSONResponse:
 
 
 async def _run_not_found(request: Request, exc: Exception) -> JSONResponse:
-    assert isinstance(exc, RunNotFoundError)
+    assert isinstance(exc, RunNotFoundError | StudyNotFoundError)
     where = "query" if exc.field == "before" else "path"
     return _answer(request, 404, "not_found", [{"field": exc.field, "loc": [where, exc.field],
                                                 "msg": str(exc), "type": "not_found"}])
@@ -119,6 +122,13 @@ async def _store_error(request: Request, exc: Exception) -> JSONResponse:
     return _answer(request, 503, "store_error", [{"field": "store", "loc": [], "msg": str(exc),
                                                   "type": "store_error"}],
                    {"Retry-After": "5"})
+
+
+async def _cluster_unavailable(request: Request, exc: Exception) -> JSONResponse:
+    """An unreachable Dask scheduler: 503 naming it (``field`` scheduler)."""
+    return _answer(request, 503, "cluster_unavailable", [{
+        "field": "scheduler", "loc": [], "msg": str(exc), "type": "cluster_unavailable"}],
+        {"Retry-After": "5"})
 
 
 async def _busy(request: Request, exc: Exception) -> JSONResponse:
@@ -183,3 +193,5 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(RunNotFoundError, _run_not_found)
     app.add_exception_handler(RunConflictError, _run_conflict)
     app.add_exception_handler(StoreError, _store_error)
+    app.add_exception_handler(StudyNotFoundError, _run_not_found)
+    app.add_exception_handler(ClusterUnavailableError, _cluster_unavailable)
