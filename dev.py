@@ -2,7 +2,7 @@
 """Set up and run KDMR Tuner with nothing but Python 3.11+.
 
     python3 dev.py serve [kdmr serve options]   # venv + install, then start API and dashboard
-    python3 dev.py test [pytest options]        # venv + install (+ Chromium), then every test
+    python3 dev.py test [pytest options]        # venv + install (+ chromium, nginx), all tests
 
 The virtual environment lives in ``.venv``; it is (re)installed when pyproject.toml changes.
 """
@@ -41,17 +41,23 @@ def ensure_venv() -> None:
     STAMP.write_text(wanted)
 
 
-def ensure_chromium() -> None:
-    """Install Debian's chromium for the browser tests if it is missing and we may."""
-    if shutil.which("chromium") or Path("/usr/bin/chromium").exists():
+#: Debian packages the tests drive: the browser tests' Chromium, the proxy tests' nginx.
+SYSTEM_TOOLS = {"chromium": "/usr/bin/chromium", "nginx": "/usr/sbin/nginx"}
+
+
+def ensure_system_tools() -> None:
+    """Install the Debian packages of :data:`SYSTEM_TOOLS` that are missing, when we may."""
+    missing = [name for name, path in SYSTEM_TOOLS.items()
+               if not (shutil.which(name) or Path(path).exists())]
+    if not missing:
         return
     if shutil.which("apt-get") and os.geteuid() == 0:
         env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
         _run("apt-get", "update", env=env)
-        _run("apt-get", "install", "-y", "--no-install-recommends", "chromium", env=env)
+        _run("apt-get", "install", "-y", "--no-install-recommends", *missing, env=env)
     else:
-        print("! Debian's chromium is missing: the browser tests will fail "
-              "(apt-get install chromium)", file=sys.stderr)
+        print(f"! Debian's {' and '.join(missing)} missing: the tests that drive them will "
+              f"fail (apt-get install {' '.join(missing)})", file=sys.stderr)
 
 
 def main(argv: list[str]) -> int:
@@ -63,7 +69,7 @@ def main(argv: list[str]) -> int:
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     if argv[0] == "serve":
         return subprocess.call([str(BIN / "kdmr"), "serve", *argv[1:]], cwd=ROOT, env=env)
-    ensure_chromium()
+    ensure_system_tools()
     return subprocess.call([str(BIN / "python"), "-m", "pytest", *argv[1:]], cwd=ROOT, env=env)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import time
 from collections.abc import Iterator
 from types import TracebackType
@@ -54,11 +55,19 @@ class Client:
         timeout_s: the longest a request may take [s].
         retries: how often a busy server's 503 is retried, waiting its ``Retry-After``.
         http: an httpx client to use instead of making one (its base URL is the server's).
+        token: the server's access token (sent as ``Authorization: Bearer``); default
+            ``$KDMR_TOKEN``, none if unset.
     """
 
     def __init__(self, url: str = "http://127.0.0.1:8000", timeout_s: float = 120.0,
-                 retries: int = 5, http: httpx.Client | None = None) -> None:
-        self._http = http or httpx.Client(base_url=url.rstrip("/"), timeout=timeout_s)
+                 retries: int = 5, http: httpx.Client | None = None,
+                 token: str | None = None) -> None:
+        token = token if token is not None else os.environ.get("KDMR_TOKEN")
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        self._http = http or httpx.Client(base_url=url.rstrip("/"), timeout=timeout_s,
+                                          headers=headers)
+        if http is not None:
+            http.headers.update(headers)
         self._owns = http is None
         self.retries = retries
 

@@ -78,12 +78,14 @@ def result_parts(result: RunResult) -> tuple[dict[str, Any], dict[str, Any], dic
     return scenario.model_dump(mode="json"), {"lqr": lqr}, result_metrics(result), result.series()
 
 
-def run_body(run: StoredRun, share_url: str, output_hz: float | None = None) -> RunResponse:
+def run_body(run: StoredRun, share_url: str, output_hz: float | None = None,
+             read_only_url: str | None = None) -> RunResponse:
     """The body of a stored run, its series decimated to at most ``output_hz``."""
     dt_s = float(run.scenario["dt_s"])
     stride = decimation_stride(dt_s, output_hz)
     return RunResponse.model_validate({
-        "id": run.id, "share_url": share_url, "created_at": run.created_at,
+        "id": run.id, "share_url": share_url, "read_only_url": read_only_url,
+        "created_at": run.created_at,
         "model_version": run.model_version, "scenario": run.scenario,
         "lqr": run.designs["lqr"], "metrics": run.metrics, "series_stride": stride,
         "series_hz": 1.0 / (dt_s * stride),

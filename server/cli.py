@@ -21,7 +21,8 @@ def settings_from_args(args: argparse.Namespace) -> Any:
     from server.config import Settings
 
     names = ("host", "port", "data_dir", "public_url", "cors_origins", "max_running",
-             "max_queued", "scheduler", "workers")
+             "max_queued", "scheduler", "workers", "forwarded_allow_ips", "root_path",
+             "auth_token", "auth_token_file", "share_keys")
     given = {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
     try:
         return Settings(**given)
@@ -63,8 +64,12 @@ def _serve(args: argparse.Namespace) -> None:
 
     try:
         app = create_app(settings)
-    except StoreError as exc:
+    except (StoreError, ValueError) as exc:
         sys.exit(f"kdmr serve: {exc}")
+    if not settings.loopback and not app.state.auth.on:
+        print(f"kdmr serve: WARNING: {settings.host} is reachable from other machines and no "
+              "access token is set: anyone who reaches the port can run, read and store runs "
+              "(set --auth-token or KDMR_AUTH_TOKEN)", file=sys.stderr)
     # calibrate m_c and load the compiled kernels before the first request pays for them
     app.state.service.warm_up()
     # simulations hold the GIL in short numpy steps; handing it over more often keeps
@@ -72,8 +77,10 @@ def _serve(args: argparse.Namespace) -> None:
     sys.setswitchinterval(0.001)
     # the only websocket is the dashboard's relay, whose frames viser already compressed
     # (zstd) or that are raw float buffers: deflating them again costs the GIL for nothing
+    # forwarded headers are applied by the app itself, from trusted proxies only
+    # (server/forwarded.py), so uvicorn's own handling is off
     uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level,
-                ws_per_message_deflate=False)
+                ws_per_message_deflate=False, proxy_headers=False)
 
 
 @contextmanager
@@ -229,6 +236,24 @@ def _warm_up(args: argparse.Namespace) -> None:
           f"(numba cache: {os.environ.get('NUMBA_CACHE_DIR') or 'beside the sources'})")
 
 
+def _access_options(serve: argparse.ArgumentParser) -> None:
+    serve.add_argument("--forwarded-allow-ips", action="append", default=None,
+                       metavar="ADDR", help="a proxy (address, CIDR network or *) whose "
+                                            "X-Forwarded-* headers count; repeat for more "
+                                            "(default 127.0.0.1, $KDMR_FORWARDED_ALLOW_IPS)")
+    serve.add_argument("--root-path", default=None, metavar="PATH",
+                       help="serve under this path behind a proxy, e.g. /kdmr "
+                            "($KDMR_ROOT_PATH)")
+    serve.add_argument("--auth-token", action="append", default=None, metavar="TOKEN",
+                       help="want this access token (16+ characters) on every route and the "
+                            "dashboard; repeat for more ($KDMR_AUTH_TOKEN)")
+    serve.add_argument("--auth-token-file", type=Path, default=None, metavar="FILE",
+                       help="a file of access tokens, one a line ($KDMR_AUTH_TOKEN_FILE)")
+    serve.add_argument("--share-keys", action="store_true", default=None,
+                       help="read-only share links that open one run without a token "
+                            "($KDMR_SHARE_KEYS)")
+
+
 def _cluster_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", default=None, metavar="ADDR",
                         help="run studies on this Dask scheduler, e.g. tcp://host:8786 "
@@ -263,6 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="requests that may wait for a slot before new runs are refused "
                             "with 503 (default 16, $KDMR_MAX_QUEUED)")
     _cluster_options(serve)
+    _access_options(serve)
     serve.add_argument("--log-level", default="info",
                        choices=["critical", "error", "warning", "info", "debug"])
     serve.set_defaults(func=_serve)

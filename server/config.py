@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import json
 from functools import cache
 from importlib.metadata import version
 from pathlib import Path
+from typing import Annotated
 
 from pydantic import Field, field_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
+from server.auth import read_tokens
 from server.forwarded import TrustedProxies, clean_root_path
 
 
@@ -18,7 +21,8 @@ class Settings(BaseSettings):
     Each field can be set by the environment: ``KDMR_HOST``, ``KDMR_PORT``,
     ``KDMR_DATA_DIR``, ``KDMR_PUBLIC_URL``, ``KDMR_CORS_ORIGINS`` (a JSON list),
     ``KDMR_MAX_BODY_BYTES``, ``KDMR_MAX_RUNNING``, ``KDMR_MAX_QUEUED``, ``KDMR_SCHEDULER``,
-    ``KDMR_WORKERS``, ``KDMR_STUDY_MEMBERS_MAX``.
+    ``KDMR_WORKERS``, ``KDMR_STUDY_MEMBERS_MAX``, ``KDMR_FORWARDED_ALLOW_IPS``,
+    ``KDMR_ROOT_PATH``, ``KDMR_AUTH_TOKEN``, ``KDMR_AUTH_TOKEN_FILE``, ``KDMR_SHARE_KEYS``.
     """
 
     model_config = SettingsConfigDict(env_prefix="KDMR_")
@@ -58,6 +62,37 @@ class Settings(BaseSettings):
                                             "core")
     study_members_max: int = Field(default=100_000, ge=1, le=10_000_000,
                                    description="most members one study may have")
+    auth_token: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="access tokens: with any, every route and the "
+                                          "dashboard want one (Authorization: Bearer, or the "
+                                          "login cookie); KDMR_AUTH_TOKEN is a JSON list or "
+                                          "one token", repr=False)
+    auth_token_file: Path | None = Field(default=None, description="a file of tokens, one a "
+                                                                   "line (# comments)")
+    share_keys: bool = Field(default=False, description="read-only share links "
+                                                        "(/r/{id}?key=...) that open one run "
+                                                        "without a token")
+
+    @field_validator("auth_token", mode="before")
+    @classmethod
+    def _one_token(cls, value: object) -> object:
+        if isinstance(value, str):  # KDMR_AUTH_TOKEN: one token, or a JSON list of them
+            return json.loads(value) if value.lstrip().startswith("[") else [value]
+        return value
+
+    @property
+    def tokens(self) -> list[str]:
+        """Every configured token (:func:`server.auth.read_tokens`).
+
+        Raises:
+            ValueError: a token too short, or an unreadable token file.
+        """
+        return read_tokens(self.auth_token, self.auth_token_file)
+
+    @property
+    def loopback(self) -> bool:
+        """True when the server binds a loopback address only."""
+        return self.host in ("127.0.0.1", "localhost", "::1") or self.host.startswith("127.")
 
     @field_validator("cors_origins")
     @classmethod

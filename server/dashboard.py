@@ -69,12 +69,32 @@ SLIDER_KEYS_JS = """document.addEventListener("keydown", (event) => {
 });"""
 
 
+#: The address the page was opened at (origin and the path the app is served under, without
+#: a run's or a study's part), for the links the dashboard makes (viser's ClientHandle does
+#: not see the page's URL, so it reads this from localStorage, as it reads a shared run).
+LINK_BASE_JS = """localStorage.setItem("viser-user:base", window.location.origin +
+  window.location.pathname.replace(/\\/(r|s)\\/[a-z2-7]{16}.*$/, "").replace(/\\/+$/, ""));"""
+
+
+#: viser's client connects its websocket to the page's address without its trailing slash:
+#: under a sub-path (``/kdmr/``) that is ``/kdmr``, which a proxy's usual ``location /kdmr/``
+#: answers with a redirect a websocket cannot follow. Its documented ``?websocket=`` keeps the
+#: slash; viser drops it from the address bar again once connected to this same host.
+WEBSOCKET_SLASH_JS = """(() => {
+  const page = window.location;
+  const query = new URLSearchParams(page.search);
+  if (page.pathname === "/" || !page.pathname.endsWith("/") || query.has("websocket")) return;
+  query.set("websocket", (page.origin + page.pathname).replace(/^http/, "ws"));
+  window.history.replaceState(null, "", page.pathname + "?" + query.toString() + page.hash);
+})();"""
+
+
 @cache
 def client_html() -> str:
-    """The built client page of viser, with our first scripts (render profile, slider keys)."""
+    """The built client page of viser, with our first scripts (render profile, keys, address)."""
     page = (files("viser") / "client" / "build" / "index.html").read_text(encoding="utf-8")
-    return page.replace("<head>", f"<head><script>{RENDER_PROFILE_JS}\n{SLIDER_KEYS_JS}</script>",
-                        1)
+    first = f"{RENDER_PROFILE_JS}\n{SLIDER_KEYS_JS}\n{LINK_BASE_JS}\n{WEBSOCKET_SLASH_JS}"
+    return page.replace("<head>", f"<head><script>{first}</script>", 1)
 
 
 def page_for_run(rid: str, view: str | None = None) -> str:

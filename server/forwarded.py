@@ -81,7 +81,7 @@ class ForwardedHeaders:
             client = scope.get("client")
             if client and client[0] in self.trusted:
                 headers = {k: v.decode("latin-1") for k, v in scope.get("headers", [])}
-                prefix = self._apply(scope, headers) + prefix
+                prefix = self._apply(scope, headers, self.trusted) + prefix
             if prefix:
                 scope["root_path"] = prefix
                 if not scope["path"].startswith(prefix + "/") and scope["path"] != prefix:
@@ -89,7 +89,7 @@ class ForwardedHeaders:
         await self.app(scope, receive, send)
 
     @staticmethod
-    def _apply(scope: Scope, headers: dict[Any, str]) -> str:
+    def _apply(scope: Scope, headers: dict[Any, str], trusted: TrustedProxies) -> str:
         """Apply the trusted headers to ``scope``; return the forwarded prefix ("" if none)."""
         proto = headers.get(b"x-forwarded-proto", "").split(",")[0].strip().lower()
         if proto in ("http", "https"):
@@ -98,7 +98,9 @@ class ForwardedHeaders:
         if host and _HOST.match(host):
             scope["headers"] = [(k, v) for k, v in scope["headers"] if k != b"host"] + [
                 (b"host", host.encode("latin-1"))]
-        origin = headers.get(b"x-forwarded-for", "").split(",")[0].strip()
+        # the client is the last hop no trusted proxy vouches for (earlier ones are its claim)
+        hops = [h.strip() for h in headers.get(b"x-forwarded-for", "").split(",") if h.strip()]
+        origin = next((h for h in reversed(hops) if h not in trusted), hops[0] if hops else "")
         if origin:
             scope["client"] = (origin, 0)
         prefix = headers.get(b"x-forwarded-prefix", "").strip()

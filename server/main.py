@@ -14,8 +14,9 @@ from threadpoolctl import threadpool_limits
 
 from kdmr_core.plant import Plant
 from server.admission import Admission, cores
-from server.api.routes import health, lqr, robot, runs, scenarios, share
+from server.api.routes import health, login, lqr, robot, runs, scenarios, share
 from server.api.routes import studies as study_routes
+from server.auth import Authenticator, TokenAuth, share_secret
 from server.body_limit import BodySizeLimit
 from server.config import Settings, package_version
 from server.dashboard import dashboard_router
@@ -36,6 +37,17 @@ def offline_playback(series: Mapping[str, np.ndarray], plant: Plant) -> str:
     return playback_html(series, plant)
 
 
+def _share_secret(settings: Settings) -> bytes | None:
+    """The read-only keys' secret when they are on (kept in the data folder)."""
+    if not settings.share_keys:
+        return None
+    try:
+        return share_secret(settings.data_dir)
+    except OSError as exc:
+        raise ValueError(f"share keys need a secret in {settings.data_dir}, which cannot be "
+                         f"written ({exc.strerror})") from exc
+
+
 def create_app(settings: Settings | None = None, dashboard: bool = True) -> FastAPI:
     """The KDMR Tuner app: REST API, run store and (unless ``dashboard=False``) the dashboard.
 
@@ -43,6 +55,8 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
         server.store.StoreError: the store file in ``settings.data_dir`` is unusable
             (corrupt, another program's, a newer schema) or cannot be created; it is left
             untouched. A read-only folder with a store in it opens the store read-only.
+        ValueError: the access settings are unusable (a short token, an unreadable token
+            file, share keys in a data folder that cannot keep their secret).
     """
     settings = settings or Settings()
     # 3x3 problems: a multithreaded BLAS only adds contention on two cores (~20x slower)
@@ -53,9 +67,10 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
         raise StoreError(settings.data_dir / FILENAME,
                          f"its folder cannot be created ({exc.strerror})") from exc
     store = RunStore(settings.data_dir / FILENAME)
+    auth = Authenticator(settings.tokens, _share_secret(settings))
     admission = Admission(settings.max_running or cores(), settings.max_queued)
     service = TunerService(store, settings.public_url, admission, playback=offline_playback,
-                           fallback_url=settings.base_url)
+                           fallback_url=settings.base_url, share_secret=auth.secret)
     studies = study_service(store, service, settings)
 
     @asynccontextmanager
@@ -92,7 +107,8 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
     app.state.dashboard_enabled = dashboard
     install_error_handlers(app)
     document_problems(app)
-    for module in (health, scenarios, lqr, runs, robot, share, study_routes):
+    app.state.auth = auth
+    for module in (health, scenarios, lqr, runs, robot, share, study_routes, login):
         app.include_router(module.router)
     if dashboard:
         app.include_router(dashboard_router())
@@ -104,6 +120,7 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
     # the last added is the outermost: CORS headers go on a 413 too, and the forwarded
     # headers are applied before anything reads the request's address
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(TokenAuth, auth=auth)
     if settings.cors_origins:  # off unless configured
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["GET", "POST"], allow_headers=["content-type"])

@@ -91,6 +91,10 @@ class RunResponse(BaseModel):
     share_url: str = Field(description="absolute link to the run's page, built from the "
                                        "server's public URL; opens the same run anywhere",
                            examples=[f"http://127.0.0.1:8000/r/{RUN_ID_EXAMPLE}"])
+    read_only_url: str | None = Field(
+        default=None, description="a link that opens this run (read-only: its 3D playback, "
+                                  "charts, metrics, JSON and CSV) without an access token; "
+                                  "null unless the server has share keys on")
     created_at: datetime = Field(description="when the run was first stored (UTC)")
     model_version: str = Field(description="version of the model that computed the run; "
                                            "part of the id")

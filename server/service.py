@@ -29,6 +29,7 @@ from kdmr_core.scenario import (
 )
 from kdmr_core.urdf import robot_urdf
 from server.admission import Admission, cores
+from server.auth import share_key
 from server.bodies import (
     csv_chunks,
     lqr_body,
@@ -61,6 +62,7 @@ class TunerService:
         admission: the gate every simulation passes; default one slot a core, 16 waiting.
         fallback_url: base of links made without a request (no public URL, no reader's
             address), e.g. ``http://127.0.0.1:8000``.
+        share_secret: the read-only keys' secret when they are on (``--share-keys``).
         playback: renders a run's 3D playback as a standalone page (the dashboard layer's
             :func:`web.offline.playback_html`, handed in by the composition root); None for
             a service without offline copies.
@@ -70,10 +72,12 @@ class TunerService:
 
     def __init__(self, store: RunStore | None, public_url: str | None,
                  admission: Admission | None = None,
-                 playback: PlaybackRenderer | None = None, fallback_url: str = "") -> None:
+                 playback: PlaybackRenderer | None = None, fallback_url: str = "",
+                 share_secret: bytes | None = None) -> None:
         self.store = store
         self.public_url = public_url.rstrip("/") if public_url else None
         self.fallback_url = fallback_url.rstrip("/")
+        self.share_secret = share_secret
         self.admission = admission or Admission(cores(), 16)
         self.playback = playback
 
@@ -165,6 +169,12 @@ class TunerService:
         """Absolute link to the page of run ``rid`` (see :meth:`link_base`)."""
         return f"{self.link_base(base)}/r/{rid}"
 
+    def read_only_url(self, rid: str, base: str | None = None) -> str | None:
+        """The read-only link of run ``rid`` (opens it without a token); None if keys are off."""
+        if self.share_secret is None:
+            return None
+        return f"{self.share_url(rid, base)}?key={share_key(self.share_secret, rid)}"
+
     def share(self, request: ScenarioIn, base: str | None = None) -> str:
         """Store the run of ``request`` (if new) and return its share link.
 
@@ -188,7 +198,8 @@ class TunerService:
     def stored_body(self, run: StoredRun, output_hz: float | None = None,
                     base: str | None = None) -> RunResponse:
         """The body of a stored run, series decimated to at most ``output_hz``."""
-        return run_body(run, self.share_url(run.id, base), output_hz)
+        return run_body(run, self.share_url(run.id, base), output_hz,
+                        self.read_only_url(run.id, base))
 
     def result_body(self, rid: str, result: RunResult) -> RunResponse:
         """The body a result would be stored and read back as (full rate; not stored)."""

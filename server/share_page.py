@@ -78,9 +78,16 @@ def plots_html(series: Mapping[str, np.ndarray],
                    if t is not None and t.size and all(n in series for n in names))
 
 
-def render_share_page(run: StoredRun) -> str:
-    """The HTML page of ``run``: header, links, metrics, curves and the full scenario."""
+def render_share_page(run: StoredRun, base: str, key: str | None = None) -> str:
+    """The HTML page of ``run``: header, links, metrics, curves and the full scenario.
+
+    Its links start at ``base`` (the reader's address, a proxy's prefix included) and carry
+    the read-only ``key`` the page was opened with, if any.
+    """
     rid = escape(run.id)
+    api = f"{escape(base)}/api/v1/runs/{rid}"
+    q = f"?key={escape(key)}" if key else ""
+    docs = "" if key else f' &middot; <a href="{escape(base)}/docs">API docs</a>'
     plots = plots_html(run.series)
     scenario = escape(json.dumps(run.scenario, indent=2))
     return f"""<!doctype html>
@@ -91,9 +98,11 @@ def render_share_page(run: StoredRun) -> str:
 <h1>KDMR Tuner run <code>{rid}</code></h1>
 <p>preset <b>{escape(run.preset or "none")}</b> &middot; model version
 {escape(run.model_version)} &middot; stored {escape(run.created_at.isoformat())}</p>
-<p><a href="/api/v1/runs/{rid}">JSON</a> &middot;
-<a href="/api/v1/runs/{rid}/series.csv">series as CSV</a> &middot;
-<a href="/docs">API docs</a></p>
+<p><a href="{api}{q}">JSON</a> &middot;
+<a href="{api}/series.csv{q}">series as CSV</a> &middot;
+<a href="{api}/metrics.csv{q}">metrics as CSV</a> &middot;
+<a href="{api}/scenario.yaml{q}">scenario as YAML</a> &middot;
+<a href="{escape(base)}/r/{rid}/offline.html{q}">offline copy</a>{docs}</p>
 <h2>Metrics</h2>
 {metrics_table(run.metrics)}
 <h2>Curves</h2>

@@ -84,3 +84,13 @@ def view_canvas(page: Page) -> dict:
         return {cssWidth: c.clientWidth, width: c.width, antialias: attrs.antialias,
                 url: location.href};
     }""")
+
+
+def share(page: Page) -> str:
+    """Press Share link; the new link the panel shows."""
+    box = slider_input_by_label(page, "link")
+    old = box.input_value()
+    page.get_by_role("button", name="Share link").click()
+    page.wait_for_function("([el, old]) => el.value.includes('/r/') && el.value !== old",
+                           arg=[box.element_handle(), old])
+    return box.input_value()

@@ -4,6 +4,7 @@ server itself (exposure, faults, load, the dashboard's websocket, browsers)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 import subprocess
@@ -47,19 +48,21 @@ class LiveServer:
         prefix: a command the server runs under, e.g. ``unshare`` with a mount step that
             execs the rest (``"$@"``); the process is still ``kdmr`` itself.
         env: variables to add to the environment.
+        stderr: a file its standard error goes to (default: the test's).
     """
 
     def __init__(self, data_dir: Path, *extra: str, prefix: Sequence[str] = (),
-                 env: Mapping[str, str] | None = None) -> None:
+                 env: Mapping[str, str] | None = None, stderr: Path | None = None) -> None:
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.data_dir = data_dir
         exe = Path(sys.executable).with_name("kdmr")
-        self.proc = subprocess.Popen(
-            [*prefix, str(exe), "serve", "--port", str(self.port), "--data-dir", str(data_dir),
-             "--log-level", "warning", *extra],
-            env={**os.environ, "OPENBLAS_NUM_THREADS": "1", **(env or {})},
-        )
+        with contextlib.ExitStack() as files:
+            err = files.enter_context(stderr.open("wb")) if stderr is not None else None
+            self.proc = subprocess.Popen(
+                [*prefix, str(exe), "serve", "--port", str(self.port), "--data-dir",
+                 str(data_dir), "--log-level", "warning", *extra],
+                env={**os.environ, "OPENBLAS_NUM_THREADS": "1", **(env or {})}, stderr=err)
         self.wait_ready()
 
     def wait_ready(self, timeout_s: float = 60.0) -> None:

@@ -11,8 +11,8 @@ from browser import (
     metric,
     ready_run,
     set_slider,
+    share,
     slider_input,
-    slider_input_by_label,
     slider_thumb,
     view_canvas,
 )
@@ -39,16 +39,6 @@ def test_change_a_gain_and_see_the_metric_change(live_server: LiveServer,
         page.wait_for_function("t => document.body.innerText.includes(t)", arg=expected)
         assert metric(page, "peak |a| [g]") == expected
         page.screenshot(path=str(SHOTS / "dashboard.png"))
-
-
-def share(page: Page) -> str:
-    """Press Share link; the new link the panel shows."""
-    box = slider_input_by_label(page, "link")
-    old = box.input_value()
-    page.get_by_role("button", name="Share link").click()
-    page.wait_for_function("([el, old]) => el.value.includes('/r/') && el.value !== old",
-                           arg=[box.element_handle(), old])
-    return box.input_value()
 
 
 def shared_view(page: Page) -> list[float]:

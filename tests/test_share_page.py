@@ -38,7 +38,7 @@ def test_hostile_text_is_escaped() -> None:
     run = run_with({"preset": HOSTILE, "note": HOSTILE},
                    {HOSTILE: {HOSTILE: HOSTILE, "steps": []}}, {})
     page = Collector()
-    page.feed(render_share_page(run))
+    page.feed(render_share_page(run, f'https://x.example/{HOSTILE}', key=HOSTILE))
     assert "script" not in page.tags
     assert sum(HOSTILE in t for t in page.text) >= 3  # preset, metric name/value, scenario
 
@@ -47,6 +47,7 @@ def test_page_plots_the_series_it_has() -> None:
     t = np.linspace(0, 1, 5001)
     series = {"t_s": t, "pitch.v_des_mps": t, "pitch.v_mps": t**2, "pitch.zmp_norm": -t}
     html = render_share_page(run_with({"preset": None}, {"pitch": {"peak_accel_g": 0.5}},
-                                      series))
+                                      series), "https://tools.example.org/kdmr")
+    assert 'href="https://tools.example.org/kdmr/api/v1/runs/abcdefghijklmnop/series.csv"' in html
     assert html.count("<polyline") == 3  # roll series absent: no roll plots
     assert "<td>peak_accel_g</td><td>0.5</td>" in html

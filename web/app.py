@@ -14,6 +14,8 @@ from web.session import ClientSession
 #: localStorage key (under viser's prefix) through which a share page names its run.
 RUN_KEY = "run"
 VIEW_KEY = "view"
+#: localStorage key where the page leaves the address it was opened at (links are built on it).
+BASE_KEY = "base"
 
 
 class Dashboard:
@@ -34,6 +36,7 @@ class Dashboard:
         with self._lock:
             self.sessions[client.client_id] = session
         try:  # a share page (/r/{id}) leaves the run's id in this browser's localStorage
+            session.link_base = client.local_storage.get_item(BASE_KEY, timeout=15) or None
             rid = client.local_storage.get_item(RUN_KEY, timeout=15)
             view = client.local_storage.get_item(VIEW_KEY, timeout=15) if rid else None
         except (RuntimeError, TimeoutError):

@@ -21,8 +21,11 @@ class RunService(Protocol):
         """Resolve and run ``request``; return its id and result."""
         ...
 
-    def share(self, request: ScenarioIn) -> str:
-        """Store the run of ``request`` and return the absolute link that reopens it."""
+    def share(self, request: ScenarioIn, base: str | None = None) -> str:
+        """Store the run of ``request`` and return the absolute link that reopens it.
+
+        ``base`` is the address the reader's page was opened at (used without a public URL).
+        """
         ...
 
     def stored_scenario(self, rid: str) -> tuple[Scenario, str] | None:

@@ -48,6 +48,8 @@ class ClientSession:
         self.shown: Shown | None = None
         self.reference: RunResult | None = None
         self.notice = ""
+        #: The address this client's page was opened at (the base of its links); None: unknown.
+        self.link_base: str | None = None
         gui = client.gui
         gui.configure_theme(control_width="medium", show_share_button=False,
                             brand_color=(47, 84, 150))
@@ -140,7 +142,7 @@ class ClientSession:
         """Store the run on screen; its link, with this client's camera and playback time."""
         assert self.shown is not None
         request = ScenarioIn.model_validate(self.shown.run.scenario.model_dump())
-        url = self.service.share(request)
+        url = self.service.share(request, self.link_base)
         cam = self.client.camera
         view = View(tuple(cam.position), tuple(cam.look_at), self.playback.t_s)  # type: ignore[arg-type]
         return f"{url}?view={view.text()}"

@@ -30,6 +30,7 @@ def _chosen(rows: list[dict[str, Any]]) -> str:
 def render_study_page(study: StudyResponse) -> str:
     """The page of ``study``."""
     sid = escape(study.id)
+    api = escape(study.share_url.rsplit("/s/", 1)[0])  # the reader's address (a proxy's too)
     p = study.progress
     answer = ""
     if study.best:
@@ -56,8 +57,8 @@ pre {{ background: #f4f4f4; padding: 1rem; }}</style></head><body>
 <h1>KDMR Tuner study <code>{sid}</code></h1>
 <p>{escape(study.kind)} &middot; <b>{escape(study.status)}</b> &middot; {p.done} / {p.total}
 members ({p.failed} failed) &middot; {study.elapsed_s:.1f} s</p>
-<p><a href="/api/v1/studies/{sid}">JSON</a> &middot;
-<a href="/api/v1/studies/{sid}/members.csv">members as CSV</a></p>
+<p><a href="{api}/api/v1/studies/{sid}">JSON</a> &middot;
+<a href="{api}/api/v1/studies/{sid}/members.csv">members as CSV</a></p>
 {answer}
 <h2>Violations</h2><table><tr><th>violation</th><th>probability</th></tr>{viol}</table>
 <h2>Statistics</h2><table><tr><th>metric</th><th>mean</th><th>p5</th><th>p50</th><th>p95</th>

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query, Request
 from fastapi.responses import HTMLResponse, Response
 
 from server.api.caching import IMMUTABLE, conditional, etag, representation
-from server.api.deps import ServiceDep
+from server.api.deps import LinkBaseDep, ServiceDep
 from server.api.params import RunIdPath
 from server.api.responses import BAD_INPUT, NOT_FOUND, UNAVAILABLE
 from server.dashboard import VIEW_PATTERN, page_for_run
@@ -30,16 +30,20 @@ HTML_PAGE: dict[int | str, dict[str, Any]] = {
 
 
 @router.get("/r/{run_id}", responses=HTML_PAGE)
-def open_run_page(run_id: RunIdPath, service: ServiceDep, request: Request,
-               view: ViewQuery = None) -> HTMLResponse:
+def open_run_page(run_id: RunIdPath, service: ServiceDep, request: Request, base: LinkBaseDep,
+                  view: ViewQuery = None) -> HTMLResponse:
     """What ``share_url`` opens: the dashboard showing the stored run with its sliders set.
 
+    Opened with a read-only key instead of a token (``read_only_url``) it is the run's
+    offline page: its 3D playback, charts and metrics, and nothing else of the server's.
     Without the dashboard (``dashboard=False``) it is the summary page.
     """
     run = service.get_run(run_id)  # 404 before any page is served
+    if _keyed(request):
+        return HTMLResponse(service.offline_copy(run.id))
     if getattr(request.app.state, "dashboard_enabled", False):
         return HTMLResponse(page_for_run(run.id, view))
-    return HTMLResponse(render_share_page(run))
+    return HTMLResponse(render_share_page(run, service.link_base(base)))
 
 
 @router.get("/r/{run_id}/offline.html", responses=HTML_PAGE)
@@ -56,6 +60,13 @@ def get_offline_copy(run_id: RunIdPath, service: ServiceDep, request: Request) -
 
 
 @router.get("/r/{run_id}/summary", responses=HTML_PAGE)
-def get_run_summary(run_id: RunIdPath, service: ServiceDep) -> HTMLResponse:
+def get_run_summary(run_id: RunIdPath, service: ServiceDep, request: Request,
+                    base: LinkBaseDep) -> HTMLResponse:
     """A stored run's scenario, metrics and main curves as a plain page (no WebGL needed)."""
-    return HTMLResponse(render_share_page(service.get_run(run_id)))
+    key = request.query_params.get("key") if _keyed(request) else None
+    return HTMLResponse(render_share_page(service.get_run(run_id), service.link_base(base), key))
+
+
+def _keyed(request: Request) -> bool:
+    """Whether the request came in on a read-only key rather than a token."""
+    return getattr(request.state, "access", None) == "key"
