@@ -60,7 +60,7 @@ def assert_stored_as_posted(store: RunStore, posted: dict) -> None:
 
 def test_sigkill_during_concurrent_writes_keeps_every_acknowledged_run(tmp_path: Path) -> None:
     """Two servers on one store, three clients each posting new runs; both servers are
-    SIGKILLed while requests are in flight. Every run a client got a 200 for is in the store,
+    SIGKILLed while requests are in flight. Every run a client got a 201 for is in the store,
     bit for bit, and the file passes integrity_check."""
     servers = [LiveServer(tmp_path), LiveServer(tmp_path)]
     acked: list[dict] = []
@@ -78,7 +78,7 @@ def test_sigkill_during_concurrent_writes_keeps_every_acknowledged_run(tmp_path:
                 except httpx.HTTPError:
                     return  # the server died under us: that request was not acknowledged
                 with lock:
-                    if r.status_code != 200:
+                    if r.status_code != 201:  # each is a new run: 201 Created
                         unexpected.append(r.text)
                         return
                     acked.append(r.json())
@@ -162,7 +162,7 @@ def test_full_disk_is_a_clear_503_and_reads_keep_working(tmp_path: Path) -> None
             stored, refusal = [], None
             for i in range(60):  # ~100 kB a run: 1 MiB fills within a dozen
                 r = api.post("/api/v1/runs", json=short(i, duration_s=2.0))
-                if r.status_code != 200:
+                if r.status_code != 201:
                     refusal = r
                     break
                 stored.append(r.json())

@@ -32,19 +32,31 @@ class Dashboard:
     def _connect(self, client: viser.ClientHandle) -> None:
         client.camera.position = CAMERA_POSITION_M
         client.camera.look_at = CAMERA_LOOK_AT_M
-        session = ClientSession(client, self.service, resolve(ScenarioIn(preset="paper-fig5")))
+        base, rid, view = self._page_keys(client)  # before the first run: a shared one wins
+        session = ClientSession(client, self.service, resolve(ScenarioIn(preset="paper-fig5")),
+                                start=not rid)
+        session.link_base = base
         with self._lock:
             self.sessions[client.client_id] = session
-        try:  # a share page (/r/{id}) leaves the run's id in this browser's localStorage
-            session.link_base = client.local_storage.get_item(BASE_KEY, timeout=15) or None
-            rid = client.local_storage.get_item(RUN_KEY, timeout=15)
+        if rid and not session.show_stored(rid, view):
+            session.request_run()
+
+    @staticmethod
+    def _page_keys(client: viser.ClientHandle) -> tuple[str | None, str | None, str | None]:
+        """What the page left in localStorage: its address, and a shared run and view.
+
+        The run and view are removed once read (a reload opens the dashboard's default).
+        """
+        try:
+            base = client.local_storage.get_item(BASE_KEY, timeout=15) or None
+            rid = client.local_storage.get_item(RUN_KEY, timeout=15) or None
             view = client.local_storage.get_item(VIEW_KEY, timeout=15) if rid else None
         except (RuntimeError, TimeoutError):
-            rid = view = None
+            return None, None, None
         if rid:
             client.local_storage.remove_item(RUN_KEY)
             client.local_storage.remove_item(VIEW_KEY)
-            session.show_stored(rid, view)
+        return base, rid, view
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:

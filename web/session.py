@@ -42,7 +42,7 @@ class ClientSession:
     """Everything one client sees; every change re-runs the shared service (latest wins)."""
 
     def __init__(self, client: viser.ClientHandle, service: RunService,
-                 scenario: Scenario) -> None:
+                 scenario: Scenario, start: bool = True) -> None:
         self.client = client
         self.service = service
         self.shown: Shown | None = None
@@ -78,7 +78,8 @@ class ClientSession:
         self.controls.reset.on_click(lambda _: self.load_preset(self.controls.preset.value))
         self.controls.preset.on_update(self._preset_chosen)
         self.playback.start()
-        self.request_run()
+        if start:  # else the caller asks for the first run (a shared one)
+            self.request_run()
 
     # -- runs ------------------------------------------------------------------------------
     def request_run(self) -> None:
