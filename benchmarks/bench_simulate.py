@@ -5,7 +5,7 @@ ZMP and every metric, on the default scenario (both panels of Fig. 5, paper gain
 pipelines run in this process on the same scenario:
 
 * baseline (naive): python-control's ``lqr`` and ``forced_response`` for the axes, and the
-  numpy arm loop stepped in Python (:func:`kdmr_core.arm_sim.simulate_reference`);
+  numpy arm loop stepped in Python (:func:`kdmr_core.arm.loop.simulate_reference`);
 * ours: :func:`kdmr_core.run.run_scenario` (Schur Riccati, compiled recursions).
 
 Run: ``.venv/bin/python benchmarks/bench_simulate.py [--repeat N]``. The last two lines are
@@ -25,24 +25,26 @@ import control as ct  # noqa: E402
 import numpy as np  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
-from kdmr_core.arm_run import arm_metrics, cct_params, pendulum_motion  # noqa: E402
-from kdmr_core.arm_sim import (  # noqa: E402
+from kdmr_core.arm.loop import simulate_reference  # noqa: E402
+from kdmr_core.arm.metrics import ARM, ArmContext  # noqa: E402
+from kdmr_core.arm.run import arm_of  # noqa: E402
+from kdmr_core.arm.trajectory import (  # noqa: E402
     ArmInputs,
     desired_trajectory,
     level_tool_ik,
-    simulate_reference,
+    pendulum_motion,
 )
 from kdmr_core.command import VelocityCommand  # noqa: E402
 from kdmr_core.metrics import axis_metrics  # noqa: E402
 from kdmr_core.plant import linear_model, zmp_m  # noqa: E402
-from kdmr_core.run import arm_model, plant_params, run_scenario  # noqa: E402
+from kdmr_core.run import run_scenario  # noqa: E402
 from kdmr_core.scenario import default_scenario  # noqa: E402
 from kdmr_core.simulate import AxisResponse, time_grid  # noqa: E402
 
 
 def baseline(scenario) -> dict:  # noqa: ANN001
     """The naive pipeline: python-control for the axes, a numpy arm loop stepped in Python."""
-    plant = plant_params(scenario.plant)
+    plant = scenario.plant
     t = time_grid(scenario.duration_s, scenario.dt_s)
     responses = {}
     for axis in ("pitch", "roll"):
@@ -58,18 +60,19 @@ def baseline(scenario) -> dict:  # noqa: ANN001
         r = AxisResponse(axis, t, x[:, 0], v_des, x @ A[0] + u @ B[0], x[:, 1], x[:, 2],
                          u[:, 0], u[:, 1], zmp, zmp / plant.half_span_m(axis))
         responses[axis] = (r, axis_metrics(r, command, plant.g_mps2, plant.half_span_m(axis)))
-    model, params = arm_model(), cct_params(scenario.arm)
+    arm, params = arm_of(), scenario.arm
+    model = arm.model
     py, pyd, pydd, ax = pendulum_motion(plant, responses["pitch"][0])
     px, pxd, pxdd, ay = pendulum_motion(plant, responses["roll"][0])
-    x_d, x_dd, x_ddd = desired_trajectory(model, py, px, (pyd, pydd), (pxd, pxdd))
+    x_d, x_dd, x_ddd = desired_trajectory(arm.nominal, py, px, (pyd, pydd), (pxd, pxdd))
     inputs = ArmInputs(params.control_dt_s, np.stack([ax, ay, 0 * ax], 1), x_d, x_dd, x_ddd,
                        level_tool_ik(model, x_d[:1])[0])
     trace = simulate_reference(model, params, plant.g_mps2, plant.m_c_kg, inputs)
     half = np.array([plant.half_span_pitch_m, plant.half_span_roll_m])
     linear = np.stack([responses["pitch"][0].zmp_norm, responses["roll"][0].zmp_norm])
     return {"axes": responses,
-            "arm": arm_metrics(t, trace, x_d.T, trace.zmp_m / half[:, None], linear, half,
-                               params)}
+            "arm": ARM.compute(ArmContext(t, trace, x_d.T, trace.zmp_m / half[:, None], linear,
+                                          half, params, params.control_dt_s))}
 
 
 def timed(fn, repeat: int) -> list[float]:  # noqa: ANN001

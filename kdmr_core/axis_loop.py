@@ -78,7 +78,10 @@ def _control(K, vd, x0, x1, x2, fmax, tmax):  # noqa: ANN001, ANN202
 @njit(cache=True, error_model="numpy")
 def _run(A, B, K, nonlinear, s, mc, mp, ln, g, fmax, tmax, brk_t, brk_v, ctrl_dt,  # noqa: ANN001, ANN201
          dt, n, h_max, out_x, out_u, out_ud, out_dx, stats):
-    """The loop; fills out_* (n + 1 rows) and stats = [sat f s, sat tau s, status, valid, t]."""
+    """The loop; fills out_* (n + 1 rows) and stats (6,).
+
+    stats = [sat f, sat tau, status, valid, t, sat f or tau], the times in s.
+    """
     x0 = x1 = x2 = 0.0
     nb = brk_t.shape[0]
     jb, jc, k = 0, 0, 0
@@ -86,7 +89,7 @@ def _run(A, B, K, nonlinear, s, mc, mp, ln, g, fmax, tmax, brk_t, brk_v, ctrl_dt
     zoh = ctrl_dt > 0.0
     eps = 1e-9 * dt
     fd = td = f = tau = 0.0
-    sat_f = sat_t = 0.0
+    sat_f = sat_t = sat_any = 0.0
     status = 0
     t = 0.0
     while True:
@@ -121,6 +124,8 @@ def _run(A, B, K, nonlinear, s, mc, mp, ln, g, fmax, tmax, brk_t, brk_v, ctrl_dt
                 sat_f += t_next - t
             if abs(td) > tmax:
                 sat_t += t_next - t
+            if abs(fd) > fmax or abs(td) > tmax:
+                sat_any += t_next - t
         for _ in range(m):
             if not zoh:  # demand at the step's start decides its saturation
                 fd, td, f, tau = _control(K, vd, x0, x1, x2, fmax, tmax)
@@ -128,6 +133,8 @@ def _run(A, B, K, nonlinear, s, mc, mp, ln, g, fmax, tmax, brk_t, brk_v, ctrl_dt
                     sat_f += h
                 if abs(td) > tmax:
                     sat_t += h
+                if abs(fd) > fmax or abs(td) > tmax:
+                    sat_any += h
             a0, a1, a2 = rhs(x0, x1, x2, f, tau, A, B, nonlinear, s, mc, mp, ln, g)
             y0, y1, y2 = x0 + 0.5 * h * a0, x1 + 0.5 * h * a1, x2 + 0.5 * h * a2
             if not zoh:
@@ -152,7 +159,7 @@ def _run(A, B, K, nonlinear, s, mc, mp, ln, g, fmax, tmax, brk_t, brk_v, ctrl_dt
             status = 2
             break
     stats[0], stats[1], stats[2], stats[3] = sat_f, sat_t, status, k if status else n + 1
-    stats[4] = t
+    stats[4], stats[5] = t, sat_any
 
 
 @dataclass(frozen=True)
@@ -174,6 +181,7 @@ class AxisLoopResponse:
         zmp_m, zmp_norm: ZMP in the pivot plane (eq. (3); nonlinear: s tau / N) [m], [-].
         zmp_floor_m, zmp_floor_norm: ZMP on the floor (docs/model.md 13) [m], [-].
         saturated_time_f_s, saturated_time_tau_s: time each demand exceeded its limit [s].
+        saturated_time_either_s: time either demand exceeded its limit [s].
         status: "ok", or why the loop stopped and when.
         valid: number of valid samples.
     """
@@ -198,6 +206,7 @@ class AxisLoopResponse:
     zmp_floor_norm: np.ndarray
     saturated_time_f_s: float
     saturated_time_tau_s: float
+    saturated_time_either_s: float
     status: str
     valid: int
 
@@ -275,7 +284,7 @@ def simulate_axis_loop(plant: Plant, axis: Axis, K: np.ndarray,
     A, B = linear_model(plant, axis)
     out_x, out_dx = np.empty((n + 1, 3)), np.empty((n + 1, 3))
     out_u, out_ud = np.empty((n + 1, 2)), np.empty((n + 1, 2))
-    stats = np.zeros(5)
+    stats = np.zeros(6)
     _run(A, B, Km, bool(nonlinear), 1.0 if axis == "pitch" else -1.0, plant.m_c_kg,
          plant.m_p_kg, plant.l_m, plant.g_mps2, fmax, tmax,
          np.asarray(command.times_s, dtype=float), np.asarray(command.values_mps, dtype=float),
@@ -288,13 +297,14 @@ def simulate_axis_loop(plant: Plant, axis: Axis, K: np.ndarray,
         for a in (out_x, out_u, out_ud, out_dx):
             a[valid:] = a[valid - 1]
     return _response(plant, axis, bool(nonlinear), floor, t, command.sample(t), out_x, out_u,
-                     out_ud, out_dx, float(stats[0]), float(stats[1]), status, valid)
+                     out_ud, out_dx, (float(stats[0]), float(stats[1]), float(stats[5])),
+                     status, valid)
 
 
 def _response(plant: Plant, axis: Axis, nonlinear: bool, floor: FloorGeometry,
               t: np.ndarray, v_des: np.ndarray, x: np.ndarray, u: np.ndarray,
-              ud: np.ndarray, dx: np.ndarray, sat_f: float, sat_t: float, status: str,
-              valid: int) -> AxisLoopResponse:
+              ud: np.ndarray, dx: np.ndarray, saturated: tuple[float, float, float],
+              status: str, valid: int) -> AxisLoopResponse:
     mc, mp = plant.m_c_kg, plant.m_p_kg
     v, phi, phi_dot = (np.ascontiguousarray(x[:, i]) for i in range(3))
     accel, phi_ddot = np.ascontiguousarray(dx[:, 0]), np.ascontiguousarray(dx[:, 2])
@@ -318,7 +328,8 @@ def _response(plant: Plant, axis: Axis, nonlinear: bool, floor: FloorGeometry,
         tau_nm=frozen(tau), f_demand_n=frozen(ud[:, 0]), tau_demand_nm=frozen(ud[:, 1]),
         vertical_force_n=frozen(vertical), zmp_m=frozen(zmp), zmp_norm=frozen(zmp / half),
         zmp_floor_m=frozen(zmp_floor), zmp_floor_norm=frozen(zmp_floor / half),
-        saturated_time_f_s=sat_f, saturated_time_tau_s=sat_t, status=status, valid=valid)
+        saturated_time_f_s=saturated[0], saturated_time_tau_s=saturated[1],
+        saturated_time_either_s=saturated[2], status=status, valid=valid)
 
 
 def nonlinear_zmp_deviation(nonlinear: AxisLoopResponse, linear: AxisLoopResponse) -> float:

@@ -35,16 +35,8 @@ from numba import njit
 from kdmr_core.arm.model import ArmModel
 from kdmr_core.arm.zmp import zmp_m as pivot_plane_zmp_m
 from kdmr_core.errors import ParameterError
-from kdmr_core.plant import Axis
+from kdmr_core.plant import CART_COM_HEIGHT_M, PIVOT_HEIGHT_M, Axis, Plant
 
-#: Default height of the pivot (the shoulder S) above the floor [m] (docs/model.md, 13.1):
-#: a 0.2 m driven wheel (axle at 0.1 m), a chassis whose deck is 0.1 m above the axle and the
-#: roll housing of joint 1 whose axis is ~0.08 m above the deck.
-PIVOT_HEIGHT_M = 0.28
-#: Default height of the lumped cart's centre of mass (platform + link 1) above the floor [m]:
-#: the platform's 85 kg at 0.12 m (batteries and drives at axle level) and link 1's 8 kg on
-#: the roll axis at 0.28 m, mass-weighted: 0.134 m, rounded.
-CART_COM_HEIGHT_M = 0.13
 _SIGN = {"pitch": -1.0, "roll": 1.0}
 
 
@@ -79,6 +71,11 @@ class FloorGeometry:
 
 #: The paper's convention: the ZMP plane at pivot height with the cart on it (eq. (3)).
 PIVOT_PLANE = FloorGeometry(0.0, 0.0)
+
+
+def floor_of(plant: Plant) -> FloorGeometry:
+    """The floor of ``plant``: its pivot height and its (given or derived) cart CoM height."""
+    return FloorGeometry(*plant.floor_heights_m)
 
 
 def axis_sign(axis: Axis) -> float:

@@ -15,6 +15,15 @@ G_MIN_MPS2 = 0.1
 G_MAX_MPS2 = 100.0
 HALF_SPAN_MIN_M = 0.01
 HALF_SPAN_MAX_M = 10.0
+#: Heights above the floor: the pivot and the cart's centre of mass (docs/model.md, 13).
+HEIGHT_MAX_M = 10.0
+#: Tyre-floor friction coefficient mu: above 0 (no traction at all is not a wheel), at most
+#: 5 (racing slicks on a sticky surface reach ~2).
+FRICTION_MIN = 0.01
+FRICTION_MAX = 5.0
+#: Actuator limits of an axis (docs/model.md, 15): >= 0 (0: the input is off), at most these.
+FORCE_LIMIT_MAX_N = 1e6
+TORQUE_LIMIT_MAX_NM = 1e6
 DURATION_MAX_S = 60.0
 DT_MIN_S = 1e-4
 DT_MAX_S = 0.1

@@ -12,7 +12,14 @@ next step (or the end of the run). Per step:
   from the step instant (rise: 10 % to 90 % of the step; peak: the largest |v - v_from|),
   by :func:`kdmr_core.step_info.velocity_step_info`.
 
-The axis metrics report the worst step, plus ZMP figures over the whole run.
+The axis metrics report the worst step, plus ZMP figures over the whole run, and what the
+real machine's limits add (docs/model.md, 13-15): the ZMP on the floor, the wheels' traction,
+the time the inputs spent clipped and how far the nonlinear pendulum's ZMP strays.
+
+Which ZMP each reads: ``zmp_peak_norm`` and ``zmp_margin_*`` the linear model's in the pivot
+plane (eq. (3), the paper's figure); ``zmp_floor_*``, ``tipover`` and the traction the floor's,
+which is where the robot tips and the wheels push. With ``plant.pivot_height_m = 0`` the two
+ZMPs are the same, bit for bit.
 """
 
 from __future__ import annotations
@@ -20,7 +27,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Annotated, TypeVar
+from typing import TYPE_CHECKING, Annotated, TypeVar
 
 import numpy as np
 from pydantic import Field
@@ -29,6 +36,10 @@ from kdmr_core.command import VelocityCommand
 from kdmr_core.registry import MetricGroup, MetricValues, Thresholds
 from kdmr_core.simulate import AxisResponse
 from kdmr_core.step_info import SETTLING_BAND, StepInfo, settling_time, velocity_step_info
+from kdmr_core.traction import TractionResponse
+
+if TYPE_CHECKING:
+    from kdmr_core.axis_limits import AxisLimits
 
 
 @dataclass(frozen=True)
@@ -85,12 +96,17 @@ def step_metrics(t_s: np.ndarray, v: np.ndarray, t_step: float, t_end: float,
 
 @dataclass(frozen=True)
 class AxisContext:
-    """What the axis metrics are computed from."""
+    """What the axis metrics are computed from (the response carries its ``limits``)."""
 
     response: AxisResponse
     command: VelocityCommand
     g_mps2: float
     half_span_m: float
+
+    @property
+    def limits(self) -> AxisLimits | None:
+        """The real machine's limits of the response; None for the paper's model alone."""
+        return self.response.limits
 
     @cached_property
     def windows(self) -> tuple[tuple[float, float, float, float], ...]:
@@ -108,10 +124,16 @@ class AxisContext:
 
     @cached_property
     def step_infos(self) -> tuple[StepInfo, ...]:
-        """Rise, peak and settling times of every step (python-control's step_info)."""
+        """Rise, peak and settling times of every step (python-control's step_info).
+
+        A step overtaken by the next one within a sample or two (breakpoints closer than the
+        sample time) has no window to measure (python-control needs two samples) and is
+        left out.
+        """
         r = self.response
         return tuple(velocity_step_info(r.t_s, r.v_mps, t0, a, b, t_end_s=t1)
-                     for t0, t1, a, b in self.windows)
+                     for t0, t1, a, b in self.windows
+                     if np.count_nonzero((r.t_s >= t0) & (r.t_s < t1)) >= 2)
 
     @cached_property
     def zmp_peak(self) -> float:
@@ -119,9 +141,24 @@ class AxisContext:
         return float(np.abs(self.response.zmp_norm).max())
 
     @cached_property
+    def zmp_floor_norm(self) -> np.ndarray:
+        """The ZMP on the floor over the half span (without limits: the pivot plane's) [-]."""
+        return self.response.zmp_norm if self.limits is None else self.limits.zmp_floor_norm
+
+    @cached_property
+    def zmp_floor_peak(self) -> float:
+        """Max |floor ZMP| over the half span [-]."""
+        return float(np.abs(self.zmp_floor_norm).max())
+
+    @cached_property
     def outside(self) -> np.ndarray:
-        """Indices of the samples whose ZMP is outside the support polygon."""
-        return np.flatnonzero(np.abs(self.response.zmp_norm) > 1.0)
+        """Indices of the samples whose floor ZMP is outside the support polygon."""
+        return np.flatnonzero(np.abs(self.zmp_floor_norm) > 1.0)
+
+    @property
+    def traction(self) -> TractionResponse | None:
+        """The wheels' traction, if the run modelled it."""
+        return None if self.limits is None else self.limits.traction
 
     def worst(self, key: str) -> StepMetrics | None:
         """The step with the largest value of ``key`` (None without steps)."""
@@ -209,23 +246,44 @@ def steady_state_error_mps(c: AxisContext) -> float:
     return float(c.response.v_des_mps[-1] - c.response.v_mps[-1])
 
 
-@AXIS.metric("-", better="lower", thresholds=Thresholds(warn=0.8, fail=1.0),
-             label="peak |ZMP| [-]", key_metric=True)
+_ZMP_LIMITS = Thresholds(warn=0.8, fail=1.0)
+
+
+@AXIS.metric("-", better="lower", thresholds=_ZMP_LIMITS, label="peak |ZMP| eq. 3 [-]",
+             key_metric=True)
 def zmp_peak_norm(c: AxisContext) -> float:
-    """Max |ZMP| / half span, >= 0; above 1 the ZMP left the support polygon."""
+    """Max |ZMP| / half span in the pivot plane (eq. (3), the paper's figure), >= 0."""
     return c.zmp_peak
 
 
 @AXIS.metric("-", better="higher", thresholds=Thresholds(warn=0.2, fail=0.0))
 def zmp_margin_min_norm(c: AxisContext) -> float:
-    """1 - zmp_peak_norm: the closest approach to the edge, <= 1."""
+    """1 - zmp_peak_norm: the pivot-plane ZMP's closest approach to the edge, <= 1."""
     return 1.0 - c.zmp_peak
 
 
-@AXIS.metric("m", better="higher", label="ZMP margin [mm]", fmt="{:.0f}", scale=1000.0)
+@AXIS.metric("m", better="higher", label="ZMP margin eq. 3 [mm]", fmt="{:.0f}", scale=1000.0)
 def zmp_margin_min_m(c: AxisContext) -> float:
     """The same margin in metres."""
     return (1.0 - c.zmp_peak) * c.half_span_m
+
+
+@AXIS.metric("-", better="lower", thresholds=_ZMP_LIMITS, label="peak |ZMP| floor [-]")
+def zmp_floor_peak_norm(c: AxisContext) -> float:
+    """Max |ZMP on the floor| / half span (docs/model.md 13); above 1 the robot tips."""
+    return c.zmp_floor_peak
+
+
+@AXIS.metric("-", better="higher", thresholds=Thresholds(warn=0.2, fail=0.0))
+def zmp_floor_margin_min_norm(c: AxisContext) -> float:
+    """1 - zmp_floor_peak_norm: the floor ZMP's closest approach to the edge, <= 1."""
+    return 1.0 - c.zmp_floor_peak
+
+
+@AXIS.metric("m", better="higher", label="ZMP margin floor [mm]", fmt="{:.0f}", scale=1000.0)
+def zmp_floor_margin_min_m(c: AxisContext) -> float:
+    """The same floor margin in metres."""
+    return (1.0 - c.zmp_floor_peak) * c.half_span_m
 
 
 def declare_tipover(group: MetricGroup[C], zmp: str, times: Callable[[C], np.ndarray],
@@ -244,7 +302,7 @@ def declare_tipover(group: MetricGroup[C], zmp: str, times: Callable[[C], np.nda
                   if outside(c).size else None, annotation=float | None)
 
 
-declare_tipover(AXIS, "the ZMP", lambda c: c.response.t_s, lambda c: c.outside)
+declare_tipover(AXIS, "the ZMP on the floor", lambda c: c.response.t_s, lambda c: c.outside)
 
 
 @AXIS.metric("-", annotation=list[StepMetrics])
@@ -265,3 +323,8 @@ def axis_metrics(response: AxisResponse, command: VelocityCommand, g_mps2: float
                  half_span_m: float) -> MetricValues:
     """Every axis metric of ``response`` to ``command`` (see :data:`AXIS`)."""
     return AXIS.compute(AxisContext(response, command, g_mps2, half_span_m))
+
+
+# The limits' metrics live in their own module on this group (traction, clipping, the
+# nonlinear pendulum); importing it here keeps AXIS complete wherever it is used.
+from kdmr_core import limit_metrics  # noqa: E402, F401

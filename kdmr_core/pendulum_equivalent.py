@@ -14,11 +14,19 @@ about y through the shoulder S, roll about x through S (the roll axis of joint 1
 J = sum over bodies 2..5 (payload merged into 5) of the body's inertia about that axis plus
 its mass times the squared distance of its centre of mass from the axis, at the nominal
 posture; m l = sum m z (the CoM is straight above S there).
+
+In a run (``plant.pendulum = "inertia_equivalent"``, :func:`axis_plant`) each axis model gets
+its own equivalent from the arm's ratio kappa = J / (m l^2) about that axis: l_eq = kappa l,
+m_eq = m_p / kappa, cart m_c + m_p - m_eq. With the default plant (m_p, l the arm's) that is
+:func:`equivalent_plant` exactly; with a user's m_p, l it keeps the arm's shape of inertia.
+``plant.m_c_kg`` stays the physical cart (platform + link 1) that the floor ZMP and the
+whole-system ZMP use.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -109,3 +117,30 @@ def equivalent_plant(plant: Plant, inertia: PivotInertia) -> Plant:
     m_eq = inertia.equivalent_mass_kg
     return Plant(**{**plant.model_dump(), "m_c_kg": plant.m_c_kg + (inertia.mass_kg - m_eq),
                     "m_p_kg": m_eq, "l_m": inertia.equivalent_length_m})
+
+
+@lru_cache(maxsize=4)
+def inertia_ratio(axis: Axis, model: ArmModel | None = None) -> float:
+    """The ratio kappa = J / (m l^2) of the arm above the pivot about ``axis``, nominal posture [-].
+
+    ``model``: the arm (default: Table 1 in the layout of docs/model.md).
+    """
+    i = pivot_inertia(model or ArmModel.from_params(), axis)
+    return i.inertia_kgm2 / (i.mass_kg * i.com_height_m**2)
+
+
+def axis_plant(plant: Plant, axis: Axis) -> Plant:
+    """The point-mass parameters the ``axis`` model uses (docs/model.md, 16).
+
+    ``plant`` itself for ``pendulum = "point_mass"``; for ``"inertia_equivalent"`` the
+    pendulum with the same m_p l and J = kappa m_p l^2 (:func:`inertia_ratio`): l_eq = kappa l,
+    m_eq = m_p / kappa, the rest of m_p in the cart (total mass kept). The result is a
+    point-mass plant (``pendulum = "point_mass"``): applying this twice changes nothing more.
+    """
+    if plant.pendulum == "point_mass":
+        return plant
+    kappa = inertia_ratio(axis)
+    m_eq = plant.m_p_kg / kappa
+    return plant.model_copy(update={"m_c_kg": plant.m_c_kg + (plant.m_p_kg - m_eq),
+                                    "m_p_kg": m_eq, "l_m": kappa * plant.l_m,
+                                    "pendulum": "point_mass"})

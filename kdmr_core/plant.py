@@ -17,6 +17,11 @@ Sign conventions, both right-handed with z up:
   through ``phi_x = -phi_y'``, ``tau_x = -tau_y'``, which flips the signs of the phi columns and
   the tau row: ``A_roll = T A_pitch T``, ``B_roll = T B_pitch P`` with T = diag(1, -1, -1),
   P = diag(1, -1).
+
+The real machine's parameters sit beside the paper's (docs/model.md, 13-16): where the floor is
+(``pivot_height_m``, ``cart_com_height_m``; 0 puts the ZMP plane at the pivot, eq. (3)), the
+tyres' friction (``wheel_friction``) and which pendulum the axis models use (``pendulum``: the
+paper's point mass, or the one with the arm's moment of inertia about the pivot).
 """
 
 from __future__ import annotations
@@ -24,10 +29,12 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
+from pydantic import Field
 
 from kdmr_core import limits
 from kdmr_core.errors import ParameterError
 from kdmr_core.fields import CoreModel, quantity
+from kdmr_core.traction import MU_DEFAULT
 
 Axis = Literal["pitch", "roll"]
 AXES: tuple[Axis, Axis] = ("pitch", "roll")
@@ -39,7 +46,21 @@ _T_STATE = np.diag([1.0, -1.0, -1.0])
 _P_INPUT = np.diag([1.0, -1.0])
 _ZMP_SIGN = {"pitch": -1.0, "roll": 1.0}
 
+#: Default height of the pivot (the shoulder S) above the floor [m] (docs/model.md, 13.1):
+#: a 0.2 m driven wheel (axle at 0.1 m), a chassis whose deck is 0.1 m above the axle and the
+#: roll housing of joint 1 whose axis is ~0.08 m above the deck.
+PIVOT_HEIGHT_M = 0.28
+#: Default height of the lumped cart's centre of mass (platform + link 1) above the floor [m]:
+#: the platform's 85 kg at 0.12 m (batteries and drives at axle level) and link 1's 8 kg on
+#: the roll axis at 0.28 m, mass-weighted: 0.134 m, rounded. Never above the pivot that sits
+#: on top of the cart: min(this, pivot_height_m) when not given.
+CART_COM_HEIGHT_M = 0.13
+#: The pendulum of the axis models: the paper's point mass at the arm's centre of mass, or the
+#: one with the same m l and the arm's moment of inertia about the pivot (docs/model.md, 16).
+Pendulum = Literal["point_mass", "inertia_equivalent"]
+
 _MASS = {"ge": limits.MASS_MIN_KG, "le": limits.MASS_MAX_KG}
+_HEIGHT = {"ge": 0.0, "le": limits.HEIGHT_MAX_M}
 _SPAN = {"ge": limits.HALF_SPAN_MIN_M, "le": limits.HALF_SPAN_MAX_M}
 
 
@@ -60,6 +81,28 @@ class Plant(CoreModel):
                                         default=0.15, **_SPAN)
     half_span_roll_m: float = quantity("left-right half span of the support polygon", "m",
                                        default=0.25, **_SPAN)
+    pivot_height_m: float = quantity(
+        "height of the pivot (the shoulder S) above the floor, where the ZMP is taken "
+        "beside eq. (3)'s pivot plane; 0: the floor is the pivot plane", "m",
+        default=PIVOT_HEIGHT_M, **_HEIGHT)
+    cart_com_height_m: float | None = quantity(
+        f"height of the cart's (platform + link 1) centre of mass above the floor; null: "
+        f"min({CART_COM_HEIGHT_M} m, pivot_height_m)", "m", default=None, **_HEIGHT)
+    wheel_friction: float = quantity(
+        "tyre-floor friction coefficient mu of every wheel (docs/model.md, 14.1)", "-",
+        default=MU_DEFAULT, ge=limits.FRICTION_MIN, le=limits.FRICTION_MAX)
+    pendulum: Pendulum = Field(
+        default="point_mass",
+        description="the axis models' pendulum: point_mass (the paper's: m_p at distance l) "
+                    "or inertia_equivalent (the same m_p l and the arm's moment of inertia "
+                    "about the pivot, the rest of m_p in the cart; docs/model.md, 16)")
+
+    @property
+    def floor_heights_m(self) -> tuple[float, float]:
+        """(h_p, h_c): pivot and cart centre-of-mass heights above the floor [m]."""
+        h_c = self.cart_com_height_m
+        return self.pivot_height_m, min(CART_COM_HEIGHT_M, self.pivot_height_m) \
+            if h_c is None else h_c
 
     @property
     def total_mass_kg(self) -> float:

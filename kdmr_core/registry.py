@@ -123,7 +123,7 @@ class Metric(Generic[C]):
         return str(value)
 
 
-_SCALARS = (float, float | None, bool, int, int | None, str)
+_SCALARS = (float, float | None, bool, bool | None, int, int | None, str, str | None)
 
 
 class MetricValues(Mapping[str, Any]):

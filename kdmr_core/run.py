@@ -2,39 +2,26 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from kdmr_core.arm.model import ArmModel
 from kdmr_core.arm.run import ArmRun, arm_of, loop_steps, run_arm
-from kdmr_core.command import VelocityCommand
+from kdmr_core.axis_run import AXIS_SERIES, AxisRun, check_finite, every, run_axis
 from kdmr_core.errors import NumericalError
-from kdmr_core.lqr import LqrDesign, design_axis
-from kdmr_core.metrics import axis_metrics
 from kdmr_core.plant import AXES, Axis
-from kdmr_core.registry import MetricValues
 from kdmr_core.scenario import Scenario
-from kdmr_core.simulate import AxisResponse, simulate_axis, time_grid
+from kdmr_core.simulate import time_grid
 
 #: Bumped whenever a change alters results, so that stored ids stay honest.
 #: 2: the arm in the loop (CCT, whole-system ZMP, motor voltages).
-MODEL_VERSION = "2"
+#: 3: the real machine's limits (docs/model.md 13-16): the floor 0.28 m below the pivot by
+#: default, tip-over read on the floor, traction, clipped inputs, the nonlinear pendulum.
+MODEL_VERSION = "3"
 
-#: Series of each axis in a run's output, name suffix -> AxisResponse attribute.
-AXIS_SERIES = (
-    "v_mps", "v_des_mps", "accel_mps2", "phi_rad", "phi_dot_radps", "f_n", "tau_nm",
-    "zmp_m", "zmp_norm",
-)
-
-
-@dataclass(frozen=True)
-class AxisRun:
-    """Design, response and metrics of one axis."""
-
-    design: LqrDesign
-    response: AxisResponse
-    metrics: MetricValues
+__all__ = ["AXIS_SERIES", "MODEL_VERSION", "AxisRun", "RunResult", "arm_model", "check_finite",
+           "check_finite_arm", "every", "run_scenario"]
 
 
 @dataclass(frozen=True)
@@ -58,21 +45,24 @@ class RunResult:
     def series(self) -> dict[str, np.ndarray]:
         """Named series (the contract scripts rely on).
 
-        ``t_s``; ``<axis>.<name>`` for every name in AXIS_SERIES; the arm's ``ee.x_m``,
-        ``ee.y_m``, ``ee.z_m`` and ``ee.x_des_m`` ... (end-effector in the platform frame,
-        from the shoulder); ``zmp.x_norm``, ``zmp.y_norm`` (whole system); ``q.1_rad`` ..
-        ``q.5_rad``; ``tau.1_nm`` .. ``tau.5_nm``; ``motor.1_v`` .. ``motor.5_v``.
+        ``t_s``; ``<axis>.<name>`` for every name in AXIS_SERIES, ``<axis>.zmp_floor_norm``,
+        ``<axis>.traction_ratio`` and, when the axis runs the nonlinear pendulum,
+        ``<axis>.nonlinear.<name>`` (:data:`kdmr_core.axis_run.NONLINEAR_SERIES`); the arm's
+        ``ee.x_m``, ``ee.y_m``, ``ee.z_m`` and ``ee.x_des_m`` ... (end-effector in the platform
+        frame, from the shoulder); ``zmp.x_norm``, ``zmp.y_norm`` (whole system, pivot plane),
+        ``zmp.x_floor_norm``, ``zmp.y_floor_norm`` (on the floor); ``q.1_rad`` .. ``q.5_rad``;
+        ``tau.1_nm`` .. ``tau.5_nm``; ``motor.1_v`` .. ``motor.5_v``.
         """
         out = {"t_s": self.t_s}
         for axis in AXES:
-            response = self.axis(axis).response
-            for name in AXIS_SERIES:
-                out[f"{axis}.{name}"] = getattr(response, name)
+            out.update(self.axis(axis).series(axis))
         arm = self.arm
         for i, c in enumerate("xyz"):
             out[f"ee.{c}_m"] = arm.x_m[i]
             out[f"ee.{c}_des_m"] = arm.x_des_m[i]
         out["zmp.x_norm"], out["zmp.y_norm"] = arm.zmp_norm[0], arm.zmp_norm[1]
+        out["zmp.x_floor_norm"] = arm.zmp_floor_norm[0]
+        out["zmp.y_floor_norm"] = arm.zmp_floor_norm[1]
         for j in range(5):
             out[f"q.{j + 1}_rad"] = arm.theta_rad[j]
             out[f"tau.{j + 1}_nm"] = arm.tau_nm[j]
@@ -88,8 +78,11 @@ def arm_model() -> ArmModel:
 def run_scenario(scenario: Scenario, compiled: bool = True) -> RunResult:
     """Design both axes' LQR gains, simulate their closed loops and the arm driven by them.
 
-    When the arm's loop runs faster than the output rate, each axis is simulated once on the
-    loop's finer grid and the output takes every ``stride``-th sample of it.
+    Each axis is :func:`kdmr_core.axis_run.run_axis`: the exact linear loop when its inputs
+    are unlimited (today's path, bit for bit), the compiled clipped loop when they are not,
+    the floor ZMP and traction, and the nonlinear pendulum beside it when asked for. When the
+    arm's loop runs faster than the output rate, each axis is simulated once on the loop's
+    finer grid and the output takes every ``stride``-th sample of it.
 
     Args:
         scenario: a complete scenario.
@@ -105,45 +98,15 @@ def run_scenario(scenario: Scenario, compiled: bool = True) -> RunResult:
     t_loop = t if stride == 1 else time_grid(scenario.duration_s, scenario.dt_s / stride)
     runs, on_loop_grid = {}, {}
     for axis in AXES:
-        spec = getattr(scenario, axis)
-        design = design_axis(plant, axis, spec.Q, spec.R)
-        command = VelocityCommand.from_breakpoints(spec.v_des, field=f"{axis}.v_des")
-        with np.errstate(over="ignore", invalid="ignore"):  # reported below, by name
-            fine = simulate_axis(plant, axis, design, command, t_loop)
-        check_finite(fine)
-        response = fine if stride == 1 else every(fine, stride, t)
-        runs[axis] = AxisRun(design, response,
-                             axis_metrics(response, command, plant.g_mps2,
-                                          plant.half_span_m(axis)))
-        on_loop_grid[axis] = fine
+        runs[axis], on_loop_grid[axis] = run_axis(plant, axis, getattr(scenario, axis), t,
+                                                  t_loop, stride)
+    models = (runs["pitch"].plant, runs["roll"].plant)
     arm = run_arm(arm_of(), plant, scenario.arm, t, runs["pitch"].response,
                   runs["roll"].response, (on_loop_grid["pitch"], on_loop_grid["roll"]),
-                  compiled=compiled)
+                  compiled=compiled, axis_plants=None if plant.pendulum == "point_mass"
+                  else models)
     check_finite_arm(arm)
     return RunResult(scenario, runs["pitch"], runs["roll"], arm)
-
-
-def every(response: AxisResponse, stride: int, t_s: np.ndarray) -> AxisResponse:
-    """Every ``stride``-th sample of ``response``, on the grid ``t_s`` (read-only views)."""
-    series = {f.name: getattr(response, f.name)[::stride] for f in fields(response)
-              if f.name not in ("axis", "t_s")}
-    return replace(response, t_s=t_s, **series)
-
-
-def check_finite(response: AxisResponse) -> None:
-    """Refuse a response with a NaN or an infinity (no JSON can carry it, no plot show it).
-
-    Raises:
-        NumericalError: naming the axis, the first series and the instant that overflowed.
-    """
-    for name in AXIS_SERIES:
-        values = getattr(response, name)
-        bad = np.flatnonzero(~np.isfinite(values))
-        if bad.size:
-            raise NumericalError(
-                response.axis, f"the simulated {name} is not finite from t = "
-                               f"{response.t_s[bad[0]]:g} s (overflow): the gains or the "
-                               "command are too extreme for this plant")
 
 
 def check_finite_arm(arm: ArmRun) -> None:
@@ -155,7 +118,8 @@ def check_finite_arm(arm: ArmRun) -> None:
     Raises:
         NumericalError: naming ``arm`` and the series.
     """
-    for name in ("x_m", "x_des_m", "zmp_norm", "theta_rad", "tau_nm", "voltage_v"):
+    for name in ("x_m", "x_des_m", "zmp_norm", "zmp_floor_norm", "theta_rad", "tau_nm",
+                 "voltage_v"):
         if not np.all(np.isfinite(getattr(arm, name))):
             raise NumericalError("arm", f"the arm's {name} is not finite: the pendulum motion "
                                         "is too extreme to map to the end-effector")

@@ -64,13 +64,32 @@ PresetName = Annotated[str, Field(max_length=limits.PRESET_NAME_MAX,
 
 
 class AxisScenario(CoreModel):
-    """One axis' LQR weights and velocity command."""
+    """One axis' LQR weights, velocity command, actuator limits and plant equations.
+
+    ``f_max_n`` and ``tau_max_nm`` clip the LQR's force and torque (null: unlimited, the
+    paper's idealization; JSON has no infinity); ``nonlinear`` runs the nonlinear pendulum
+    beside the linear one with the same gains, limits and command (docs/model.md, 15).
+    """
 
     Q: StateWeight = Field(description="3x3 state weight on [v_mps, phi_rad, phi_dot_radps], "
                                        "symmetric PSD")
     R: InputWeight = Field(description="2x2 input weight on [f_n, tau_nm], symmetric PD")
     v_des: Command = Field(description="velocity command as breakpoints [[t_s, v_mps], ...]; "
                                        "see the array's own description")
+    f_max_n: float | None = quantity(
+        "largest |f| the cart's drive delivers: the LQR's force is clipped to it; null: "
+        "unlimited", "N", default=None, ge=0.0, le=limits.FORCE_LIMIT_MAX_N)
+    tau_max_nm: float | None = quantity(
+        "largest |tau| the arm applies at the pivot: the LQR's torque is clipped to it; null: "
+        "unlimited", "N m", default=None, ge=0.0, le=limits.TORQUE_LIMIT_MAX_NM)
+    nonlinear: bool = Field(default=False, strict=True,
+                            description="also run the nonlinear cart + pendulum with the same "
+                                        "gains, limits and command (series <axis>.nonlinear.*)")
+
+    @property
+    def limited(self) -> bool:
+        """Whether either input is clipped (the run then goes through the time-stepped loop)."""
+        return self.f_max_n is not None or self.tau_max_nm is not None
 
 
 class Scenario(CoreModel):
@@ -102,8 +121,9 @@ if TYPE_CHECKING:
 else:
     PlantIn = partial(Plant, "PlantIn", "Plant parameters; any left out take the defaults "
                                         "(docs/model.md).")
-    AxisIn = partial(AxisScenario, "AxisIn", "One axis' LQR weights and velocity command; "
-                                             "any left out take the defaults.")
+    AxisIn = partial(AxisScenario, "AxisIn", "One axis' LQR weights, velocity command, "
+                                             "actuator limits and plant equations; any left "
+                                             "out take the defaults.")
     ArmIn = partial(ArmScenario, "ArmIn", "The arm in the loop: CCT and wrist gains, model "
                                           "mismatch, motors, control rate. Any field left "
                                           "out takes the default (docs/model.md, sections "

@@ -18,6 +18,7 @@ from numba import njit
 from scipy.linalg import expm
 
 from kdmr_core.arrays import frozen
+from kdmr_core.axis_limits import AxisLimits
 from kdmr_core.command import VelocityCommand
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import LqrDesign
@@ -37,6 +38,9 @@ class AxisResponse:
         f_n, tau_nm: cart force [N] and pivot torque [N m].
         zmp_m: ZMP relative to the pivot, eq. (3) [m].
         zmp_norm: ZMP over the support polygon's half span [-].
+        limits: what the real machine's limits add (floor ZMP, traction, clipping, the
+            nonlinear check; :class:`kdmr_core.axis_limits.AxisLimits`), once a run has
+            computed them; None for the paper's model alone.
     """
 
     axis: Axis
@@ -50,6 +54,7 @@ class AxisResponse:
     tau_nm: np.ndarray
     zmp_m: np.ndarray
     zmp_norm: np.ndarray
+    limits: AxisLimits | None = None
 
 
 def time_grid(duration_s: float, dt_s: float) -> np.ndarray:

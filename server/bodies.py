@@ -72,7 +72,7 @@ def result_parts(result: RunResult) -> tuple[dict[str, Any], dict[str, Any], dic
                                              dict[str, np.ndarray]]:
     """A result as the parts a run is stored as: scenario, designs, metrics, series (JSON)."""
     scenario = result.scenario
-    lqr = {axis: lqr_body(axis, result.axis(axis).design, scenario.plant,
+    lqr = {axis: lqr_body(axis, result.axis(axis).design, result.axis(axis).plant,
                           getattr(scenario, axis).Q, getattr(scenario, axis).R)
            .model_dump(mode="json") for axis in AXES}
     metrics: dict[str, Any] = {axis: result.axis(axis).metrics.as_json() for axis in AXES}

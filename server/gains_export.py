@@ -24,6 +24,7 @@ from kdmr_core.arrays import frozen
 from kdmr_core.discrete import check_period, design_discrete_axis
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis
+from kdmr_core.pendulum_equivalent import axis_plant
 from kdmr_core.plant import AXES, INPUT_NAMES, STATE_NAMES, Axis, Plant
 from kdmr_core.run import MODEL_VERSION
 
@@ -68,20 +69,42 @@ class AxisGains:
 
 
 @dataclass(frozen=True)
+class DesignPlant:
+    """The plant's numbers the designs depend on: eq. (1)'s masses, length, g, the spans.
+
+    The scenario's floor, friction and pendulum choice are not controller parameters (the
+    gains of the inertia-equivalent pendulum are designed on its own plant, docs/model.md 16).
+    """
+
+    m_c_kg: float
+    m_p_kg: float
+    l_m: float
+    g_mps2: float
+    half_span_pitch_m: float
+    half_span_roll_m: float
+
+    @classmethod
+    def of(cls, plant: Plant) -> DesignPlant:
+        """The numbers of ``plant``."""
+        return cls(plant.m_c_kg, plant.m_p_kg, plant.l_m, plant.g_mps2, plant.half_span_pitch_m,
+                   plant.half_span_roll_m)
+
+
+@dataclass(frozen=True)
 class GainsDocument:
     """A tuned controller, ready to render (see the module docstring).
 
     Attributes:
         model_version: :data:`kdmr_core.run.MODEL_VERSION` of the models used.
         control_period_s: period of the discrete gains [s].
-        plant: the plant parameters.
+        plant: the plant's numbers (:class:`DesignPlant`).
         pitch, roll: each axis' weights and gains.
         arm: the arm's settings (CCT and wrist gains, ...) as sorted (name, value) pairs.
     """
 
     model_version: str
     control_period_s: float
-    plant: Plant
+    plant: DesignPlant
     pitch: AxisGains
     roll: AxisGains
     arm: tuple[tuple[str, float | bool], ...]
@@ -153,11 +176,12 @@ def build_gains_document(plant: Plant, weights: Mapping[str, tuple[object, objec
         if axis not in weights:
             raise ParameterError(axis, "the weights (Q, R) of both axes are needed")
         Q, R = weights[axis]
-        design = design_axis(plant, axis, Q, R)
-        discrete = design_discrete_axis(plant, axis, Q, R, dt, field_dt="control_period_s")
+        model = axis_plant(plant, axis)
+        design = design_axis(model, axis, Q, R)
+        discrete = design_discrete_axis(model, axis, Q, R, dt, field_dt="control_period_s")
         axes.append(AxisGains(axis, frozen(np.asarray(Q, dtype=float)),
                               frozen(np.asarray(R, dtype=float)), design.K, discrete.K))
-    return GainsDocument(model_version, dt, plant, axes[0], axes[1],
+    return GainsDocument(model_version, dt, DesignPlant.of(plant), axes[0], axes[1],
                          _arm_settings(arm))
 
 

@@ -18,6 +18,17 @@ from kdmr_core.registry import MetricGroup
 #: Metrics declared after model version 2's first runs were stored: older stored runs lack
 #: them, so the schema lets them be absent (null) there.
 ADDED_SINCE_FIRST_RUNS = frozenset({"rise_time_s", "peak_time_s"})
+#: Metrics of model version 3 (the real machine's limits, docs/model.md 13-16), by group: runs
+#: stored by an older version lack them.
+ADDED_IN_MODEL_3 = {
+    "axis": frozenset({"zmp_floor_peak_norm", "zmp_floor_margin_min_norm",
+                       "zmp_floor_margin_min_m", "traction_ratio_peak", "slip", "slip_time_s",
+                       "slip_start_s", "saturated_time_s", "saturated_time_f_s",
+                       "saturated_time_tau_s", "status", "nonlinear_zmp_deviation",
+                       "nonlinear_status"}),
+    "arm": frozenset({"zmp_floor_peak_x_norm", "zmp_floor_peak_y_norm",
+                      "zmp_floor_margin_min_norm", "zmp_floor_margin_min_m"}),
+}
 
 
 def _describe(m: Any) -> str:
@@ -28,8 +39,9 @@ def _describe(m: Any) -> str:
 def group_model(group: MetricGroup[Any], name: str) -> type[BaseModel]:
     """The response model of one metric group."""
     fields: dict[str, Any] = {}
+    added = ADDED_IN_MODEL_3.get(group.name, frozenset())
     for m in group.metrics():
-        if m.key in ADDED_SINCE_FIRST_RUNS:
+        if m.key in ADDED_SINCE_FIRST_RUNS or m.key in added:
             fields[m.key] = (m.annotation | None, Field(default=None,
                                                         description=_describe(m)))
         else:

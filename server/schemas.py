@@ -67,21 +67,29 @@ class LqrResponse(BaseModel):
                                              "+-sqrt(g/l)")
     A: list[list[float]] = Field(description="3x3 state matrix of eq. (1), SI units")
     B: list[list[float]] = Field(description="3x2 input matrix of eq. (1), SI units")
-    plant: Plant = Field(description="the plant the design was computed with")
+    plant: Plant = Field(description="the plant the design was computed with: the axis "
+                                     "model's (with plant.pendulum inertia_equivalent, the "
+                                     "equivalent point mass: docs/model.md, 16)")
 
 
 RUN_ID_DESCRIPTION = (
     "run id: 16 characters of lowercase base32 (a-z, 2-7), content-addressed: the same "
     "scenario (defaults filled in, preset label ignored) and model version give the same id")
-RUN_ID_EXAMPLE = "fsd5wmiyq5w4zdje"  # paper-fig5-left, model version 2
+RUN_ID_EXAMPLE = "6zmzskavnjqvwzqa"  # paper-fig5-left, model version 3
 SERIES_DESCRIPTION = (
     "named float series of equal length, one value per sample: t_s [s] and, per axis, "
     "<axis>.v_mps, .v_des_mps [m/s], .accel_mps2 [m/s^2], .phi_rad [rad], .phi_dot_radps "
     "[rad/s], .f_n [N], .tau_nm [N m], .zmp_m [m], .zmp_norm [-, edge at +-1] (the linear "
-    "model's ZMP); the arm's ee.x_m, ee.y_m, ee.z_m and ee.x_des_m, ee.y_des_m, ee.z_des_m "
-    "[m] (end-effector from the shoulder, platform frame), zmp.x_norm, zmp.y_norm [-] (whole "
-    "system), q.1_rad .. q.5_rad [rad], tau.1_nm .. tau.5_nm [N m] (link-side joint torque), "
-    "motor.1_v .. motor.5_v [V] (eq. (17)); decimated to series_hz when output_hz is given")
+    "model's ZMP in the pivot plane, eq. (3)), .zmp_floor_norm [-] (on the floor, "
+    "plant.pivot_height_m below the pivot), .traction_ratio [-] (friction the wheels need over "
+    "what they have, slip above 1) and, with <axis>.nonlinear true, .nonlinear.v_mps, "
+    ".nonlinear.accel_mps2, .nonlinear.phi_rad, .nonlinear.f_n, .nonlinear.tau_nm, "
+    ".nonlinear.zmp_norm, .nonlinear.zmp_floor_norm (the nonlinear pendulum); the arm's "
+    "ee.x_m, ee.y_m, ee.z_m and ee.x_des_m, ee.y_des_m, ee.z_des_m [m] (end-effector from the "
+    "shoulder, platform frame), zmp.x_norm, zmp.y_norm [-] (whole system, pivot plane), "
+    "zmp.x_floor_norm, zmp.y_floor_norm [-] (whole system, on the floor), q.1_rad .. q.5_rad "
+    "[rad], tau.1_nm .. tau.5_nm [N m] (link-side joint torque), motor.1_v .. motor.5_v [V] "
+    "(eq. (17)); decimated to series_hz when output_hz is given")
 
 
 class RunResponse(BaseModel):

@@ -13,6 +13,7 @@ from datetime import UTC, datetime
 
 from kdmr_core.errors import KdmrError
 from kdmr_core.lqr import design_axis
+from kdmr_core.pendulum_equivalent import axis_plant
 from kdmr_core.presets import PRESETS
 from kdmr_core.run import MODEL_VERSION, RunResult, arm_model, run_scenario
 from kdmr_core.scenario import (
@@ -181,8 +182,9 @@ class TunerService:
         scenario = resolve(ScenarioIn(preset=request.preset, plant=request.plant,
                                       **{request.axis: axis_in}))
         spec = getattr(scenario, request.axis)
-        design = design_axis(scenario.plant, request.axis, spec.Q, spec.R, prefix="")
-        return lqr_body(request.axis, design, scenario.plant, spec.Q, spec.R)
+        plant = axis_plant(scenario.plant, request.axis)
+        design = design_axis(plant, request.axis, spec.Q, spec.R, prefix="")
+        return lqr_body(request.axis, design, plant, spec.Q, spec.R)
 
     @staticmethod
     def robot_urdf() -> str:

@@ -155,7 +155,7 @@ def test_run_carries_the_arm_in_the_loop(api: httpx.Client) -> None:
     assert arm["ee_error_peak_x_m"] < 2e-3
     assert set(arm) >= {"ee_error_peak_y_m", "ee_error_peak_z_m", "zmp_peak_x_norm",
                         "zmp_margin_min_norm", "voltage_peak_v", "voltage_limit_exceeded"}
-    assert body["scenario"]["arm"]["kp_y"] == 30.0 and body["model_version"] == "2"
+    assert body["scenario"]["arm"]["kp_y"] == 30.0 and body["model_version"] == "3"
 
 
 def test_mismatch_shows_up_in_the_tracking_error(api: httpx.Client) -> None:

@@ -16,6 +16,7 @@ from numba import njit
 from kdmr_core.arm.cct import SINGULAR_DET
 from kdmr_core.arm.kernel_math import FAST, cross, rot, row
 from kdmr_core.arm.settings import ArmScenario
+from kdmr_core.floor import floor_shift
 
 #: The kernel's controller array, field by field (``saturate`` as 1.0 or 0.0).
 CONTROLLER_FIELDS = (
@@ -42,10 +43,19 @@ def controller_array(arm: ArmScenario) -> np.ndarray:
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
-    """Whole-system ZMP (p_x, p_y) into out[:, k] from the bodies' motion (a0 = a_base)."""
+def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, a_x, a_y, h_p, h_c, out, out_floor,  # noqa: ANN001, ANN201
+        k):
+    """Whole-system ZMP (p_x, p_y) into out[:, k], and on the floor into out_floor[:, k].
+
+    From the bodies' motion (inertial CoM accelerations ``cdd``, the base's (a_x, a_y)
+    included); the floor lies h_p below the pivot and the cart's CoM h_c above it
+    (:func:`kdmr_core.floor.whole_system_zmp_m` is the numpy twin): the floor's numerator is the
+    pivot plane's less :func:`~kdmr_core.floor.floor_shift`, the denominator the same.
+    """
     num_x = 0.0
     num_y = 0.0
+    sx = 0.0
+    sy = 0.0
     den = m_c * g
     for i in range(5):
         wi = row(w, i)
@@ -63,9 +73,13 @@ def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
         gz = g + cdd[i, 2]
         num_x += m * (c[i, 0] * gz - c[i, 2] * cdd[i, 0])
         num_y += m * (c[i, 1] * gz - c[i, 2] * cdd[i, 1])
+        sx += m * cdd[i, 0]
+        sy += m * cdd[i, 1]
         den += m * gz
     out[0, k] = num_x / den
     out[1, k] = num_y / den
+    out_floor[0, k] = (num_x - floor_shift(sx, m_c, a_x, h_p, h_c)) / den
+    out_floor[1, k] = (num_y - floor_shift(sy, m_c, a_y, h_p, h_c)) / den
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")

@@ -41,6 +41,7 @@ from kdmr_core.arm.loop import (
 from kdmr_core.arm.model import ArmModel
 from kdmr_core.arm.settings import ArmScenario
 from kdmr_core.arm.trajectory import ArmInputs
+from kdmr_core.floor import PIVOT_PLANE, FloorGeometry
 
 
 def model_arrays(model: ArmModel) -> tuple[np.ndarray, ...]:
@@ -88,16 +89,17 @@ def _loop(fingerprint: str):  # noqa: ANN202
     """The loop kernel, its cache tied to ``fingerprint`` (see the module docstring)."""
 
     @njit(cache=True, fastmath=FAST, error_model="numpy")
-    def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, dt, stride, hold,
-                 a_base, xd, xd_dot, xd_ddot, theta0, qd0, out_theta, out_qd, out_tau, out_volt,
-                 out_x, out_zmp, stats):  # noqa: ANN001, ANN201
+    def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, h_p, h_c, dt,  # noqa: ANN001, ANN201
+                 stride, hold, a_base, xd, xd_dot, xd_ddot, theta0, qd0, out_theta, out_qd,
+                 out_tau, out_volt, out_x, out_zmp, out_zmp_floor, stats):
         """The arm under CCT on the moving base, as the reference loop.
 
-        Args are the model arrays, the controller array, g [m/s^2], m_c [kg], the integration
-        step [s], the output stride and the control hold (integration steps per output sample and
-        per control update; one of them is 1), per-step base acceleration and desired
-        end-effector trajectory (n+1, 3), the initial state, and the outputs (channels x samples,
-        every ``stride``-th step).
+        Args are the model arrays, the controller array, g [m/s^2], m_c [kg], the pivot's and
+        the cart CoM's heights above the floor [m], the integration step [s], the output
+        stride and the control hold (integration steps per output sample and per control
+        update; one of them is 1), per-step base acceleration and desired end-effector
+        trajectory (n+1, 3), the initial state, and the outputs (channels x samples, every
+        ``stride``-th step; the ZMP in the pivot plane and on the floor).
         ``stats`` receives [peak |demanded V|, first step over the supply (or -1)].
 
         Returns:
@@ -186,7 +188,8 @@ def _loop(fingerprint: str):  # noqa: ANN202
                             spin += z[j, r] * qdd[j]
                         cdd[i, r] = acc
                         wd[i, r] = spin
-                zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out_zmp, sample)
+                zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, a_base[k, 0], a_base[k, 1], h_p, h_c,
+                    out_zmp, out_zmp_floor, sample)
             # semi-implicit Euler over the control period, torque held
             for a in range(5):
                 qd[a] += dt * qdd[a]
@@ -202,10 +205,12 @@ simulate = _loop(kernel_fingerprint())
 
 def simulate_compiled(model: ArmModel, params: ArmScenario, g_mps2: float,
                       cart_mass_kg: float, inputs: ArmInputs, stride: int = 1,
-                      hold: int = 1, arrays: tuple[np.ndarray, ...] | None = None) -> ArmTrace:
+                      hold: int = 1, arrays: tuple[np.ndarray, ...] | None = None,
+                      floor: FloorGeometry = PIVOT_PLANE) -> ArmTrace:
     """The arm loop through the kernel: :func:`kdmr_core.arm.loop.simulate_reference`'s twin.
 
-    ``arrays`` are the model's :func:`model_arrays`, when the caller keeps them.
+    ``arrays`` are the model's :func:`model_arrays`, when the caller keeps them; ``floor``
+    where the floor is for the whole-system ZMP on it (docs/model.md, 13).
     """
     n = len(inputs.a_base_mps2) - 1
     m = n // stride + 1
@@ -214,11 +219,13 @@ def simulate_compiled(model: ArmModel, params: ArmScenario, g_mps2: float,
     c = np.ascontiguousarray
     status, fail = simulate(
         *(arrays or model_arrays(model)), controller_array(params), float(g_mps2),
-        float(cart_mass_kg), float(inputs.dt_s), int(stride), int(hold), c(inputs.a_base_mps2),
+        float(cart_mass_kg), float(floor.pivot_height_m), float(floor.cart_com_height_m),
+        float(inputs.dt_s), int(stride), int(hold), c(inputs.a_base_mps2),
         c(inputs.x_d_m), c(inputs.x_d_dot_mps), c(inputs.x_d_ddot_mps2),
         c(inputs.theta0_rad, dtype=float), np.zeros(5), out["theta"], out["qd"], out["tau"],
-        out["volt"], out["x"], out["zmp"], stats)
+        out["volt"], out["x"], out["zmp"], out["zmp_floor"], stats)
     valid = m if status == STATUS_OK else ((fail - 1) // stride + 1 if fail > 0 else 0)
     hold_tail(out, valid)
     return ArmTrace(out["theta"], out["qd"], out["tau"], out["volt"], out["x"], out["zmp"],
-                    int(status), int(fail), float(stats[0]), int(stats[1]), valid)
+                    int(status), int(fail), float(stats[0]), int(stats[1]), valid,
+                    out["zmp_floor"])

@@ -20,6 +20,7 @@ from kdmr_core.arm.model import ArmModel
 from kdmr_core.arm.settings import ArmScenario
 from kdmr_core.arm.trajectory import ArmInputs
 from kdmr_core.arm.zmp import zmp_m
+from kdmr_core.floor import PIVOT_PLANE, FloorGeometry, whole_system_zmp_m
 
 #: Blow-up bounds: any |theta_dot| or |theta_ddot| above these, or a non-finite number, ends
 #: the run [rad/s], [rad/s^2].
@@ -28,7 +29,8 @@ QDD_MAX = 1e6
 #: Why a run stopped early (status codes of both loops).
 STATUS_OK, STATUS_BLOWUP, STATUS_SINGULAR = 0, 1, 2
 #: The series of a trace, as (name, channels).
-TRACE_CHANNELS = (("theta", 5), ("qd", 5), ("tau", 5), ("volt", 5), ("x", 3), ("zmp", 2))
+TRACE_CHANNELS = (("theta", 5), ("qd", 5), ("tau", 5), ("volt", 5), ("x", 3), ("zmp", 2),
+                  ("zmp_floor", 2))
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,8 @@ class ArmTrace:
     Attributes:
         theta_rad, theta_dot_radps, tau_nm, voltage_v: (5, m) joint angles, rates, link-side
             joint torques (eq. (4)'s tau) and motor voltages (eq. (17), as applied).
-        x_m: (3, m) end-effector position in B; zmp_m: (2, m) whole-system ZMP.
+        x_m: (3, m) end-effector position in B; zmp_m: (2, m) whole-system ZMP in the pivot
+            plane (docs/model.md, 8); zmp_floor_m: (2, m) on the floor (section 13).
         status: 0 ok, 1 blow-up, 2 singular Jacobian; fail_step: control step it happened.
         peak_demand_v: largest |voltage| the controller asked for (before any clipping).
         over_limit_step: first control step whose demand exceeded the supply, or -1.
@@ -58,6 +61,7 @@ class ArmTrace:
     peak_demand_v: float
     over_limit_step: int
     valid: int
+    zmp_floor_m: np.ndarray
 
 
 def hold_tail(trace: dict[str, np.ndarray], valid: int) -> None:
@@ -71,7 +75,7 @@ def hold_tail(trace: dict[str, np.ndarray], valid: int) -> None:
 
 def simulate_reference(model: ArmModel, params: ArmScenario, g_mps2: float,
                        cart_mass_kg: float, inputs: ArmInputs, stride: int = 1,
-                       hold: int = 1) -> ArmTrace:
+                       hold: int = 1, floor: FloorGeometry = PIVOT_PLANE) -> ArmTrace:
     """The arm loop in plain numpy, step by step (slow; the readable reference).
 
     Args:
@@ -82,6 +86,7 @@ def simulate_reference(model: ArmModel, params: ArmScenario, g_mps2: float,
         inputs: base motion and desired trajectory on the integration grid (``dt_s``).
         stride: integration steps per output sample.
         hold: integration steps per control update (the command is held in between).
+        floor: where the floor is, for the whole-system ZMP on it.
     """
     n = len(inputs.a_base_mps2) - 1
     m = n // stride + 1
@@ -116,12 +121,14 @@ def simulate_reference(model: ArmModel, params: ArmScenario, g_mps2: float,
             out["volt"][:, row] = ctl.voltage_v
             out["x"][:, row] = model.forward_kinematics(theta)
             out["zmp"][:, row] = zmp_m(model, g_mps2, cart_mass_kg, theta, qd, qdd, a[k])
+            out["zmp_floor"][:, row] = whole_system_zmp_m(model, g_mps2, cart_mass_kg, theta, qd,
+                                                          qdd, a[k], floor)
         qd = qd + dt * qdd  # semi-implicit Euler, torque held over the period
         theta = theta + dt * qd
     if status:
         valid = (fail - 1) // stride + 1 if fail > 0 else 0
     hold_tail(out, valid)
     return ArmTrace(out["theta"], out["qd"], out["tau"], out["volt"], out["x"], out["zmp"],
-                    status, fail, peak, over, valid)
+                    status, fail, peak, over, valid, out["zmp_floor"])
 
 

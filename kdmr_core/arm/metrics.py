@@ -2,6 +2,10 @@
 
 A loop that diverged holds its last valid sample (:mod:`kdmr_core.arm.loop`); these metrics
 cover the samples before that, and ``status`` says what happened.
+
+Which ZMP each reads: ``zmp_peak_*``, ``zmp_margin_*`` and ``zmp_linear_diff_*`` the pivot
+plane's (docs/model.md 8, the plane of eq. (3)); ``zmp_floor_*`` and ``tipover`` the floor's
+(section 13), which is where the robot tips. With ``plant.pivot_height_m = 0`` they agree.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ class ArmContext:
         half_spans_m: (2,) the support polygon's half spans [m].
         params: the arm's settings.
         step_s: the loop's integration step, which turns step counts into times [s].
+        zmp_floor_norm: (2, m) the whole-system ZMP on the floor [-]; None: the pivot plane's.
     """
 
     t_s: np.ndarray
@@ -45,6 +50,7 @@ class ArmContext:
     half_spans_m: np.ndarray
     params: ArmScenario
     step_s: float
+    zmp_floor_norm: np.ndarray | None = None
 
     @property
     def valid(self) -> int:
@@ -63,9 +69,19 @@ class ArmContext:
         return np.abs(self.zmp_norm[:, :self.valid]).max(axis=1)
 
     @cached_property
+    def floor(self) -> np.ndarray:
+        """(2, m) the whole-system ZMP on the floor (the pivot plane's when not given) [-]."""
+        return self.zmp_norm if self.zmp_floor_norm is None else self.zmp_floor_norm
+
+    @cached_property
+    def floor_peaks(self) -> np.ndarray:
+        """Max |floor ZMP| per axis over the half spans [-]."""
+        return np.abs(self.floor[:, :self.valid]).max(axis=1)
+
+    @cached_property
     def outside(self) -> np.ndarray:
-        """Indices of the samples whose whole-system ZMP is outside the polygon."""
-        return np.flatnonzero((np.abs(self.zmp_norm[:, :self.valid]) > 1.0).any(axis=0))
+        """Indices of the samples whose floor ZMP is outside the polygon."""
+        return np.flatnonzero((np.abs(self.floor[:, :self.valid]) > 1.0).any(axis=0))
 
     @cached_property
     def voltage_peaks_v(self) -> np.ndarray:
@@ -83,7 +99,8 @@ ARM = MetricGroup[ArmContext]("arm", ("arm",), "figures of merit of the arm in t
 _EE: dict[str, Any] = {"better": "lower", "thresholds": Thresholds(warn=0.002), "fmt": "{:.2f}",
        "scale": 1000.0, "row": "EE error x / y / z [mm]"}
 _ZMP: dict[str, Any] = {"better": "lower", "thresholds": Thresholds(warn=0.8, fail=1.0),
-        "row": "ZMP x / y peak [-]"}
+        "row": "ZMP x / y peak, pivot plane [-]"}
+_FLOOR: dict[str, Any] = {**_ZMP, "row": "ZMP x / y peak, floor [-]"}
 
 
 @ARM.metric("-", annotation=str, thresholds=Thresholds(pass_if="ok"), label="status")
@@ -120,29 +137,54 @@ def ee_error_peak_z_m(c: ArmContext) -> float:
 
 @ARM.metric("-", label="ZMP x peak [-]", key_metric=True, **_ZMP)
 def zmp_peak_x_norm(c: ArmContext) -> float:
-    """Max |whole-system ZMP x| / half span."""
+    """Max |whole-system ZMP x| / half span, in the pivot plane."""
     return float(c.zmp_peaks[0])
 
 
 @ARM.metric("-", label="ZMP y peak [-]", key_metric=True, **_ZMP)
 def zmp_peak_y_norm(c: ArmContext) -> float:
-    """Max |whole-system ZMP y| / half span."""
+    """Max |whole-system ZMP y| / half span, in the pivot plane."""
     return float(c.zmp_peaks[1])
 
 
 @ARM.metric("-", better="higher", thresholds=Thresholds(warn=0.2, fail=0.0))
 def zmp_margin_min_norm(c: ArmContext) -> float:
-    """1 - the larger of the two peaks."""
+    """1 - the larger of the two pivot-plane peaks."""
     return float(1.0 - c.zmp_peaks.max())
 
 
-@ARM.metric("m", better="higher", label="ZMP margin [mm]", fmt="{:.0f}", scale=1000.0)
+@ARM.metric("m", better="higher", label="ZMP margin, pivot plane [mm]", fmt="{:.0f}",
+            scale=1000.0)
 def zmp_margin_min_m(c: ArmContext) -> float:
-    """The smallest distance of the whole-system ZMP to an edge of the polygon."""
+    """The smallest distance of the pivot-plane whole-system ZMP to an edge of the polygon."""
     return float(((1.0 - c.zmp_peaks) * c.half_spans_m).min())
 
 
-declare_tipover(ARM, "the whole-system ZMP", lambda c: c.t_s, lambda c: c.outside)
+@ARM.metric("-", label="floor ZMP x peak [-]", **_FLOOR)
+def zmp_floor_peak_x_norm(c: ArmContext) -> float:
+    """Max |whole-system ZMP x on the floor| / half span."""
+    return float(c.floor_peaks[0])
+
+
+@ARM.metric("-", label="floor ZMP y peak [-]", **_FLOOR)
+def zmp_floor_peak_y_norm(c: ArmContext) -> float:
+    """Max |whole-system ZMP y on the floor| / half span."""
+    return float(c.floor_peaks[1])
+
+
+@ARM.metric("-", better="higher", thresholds=Thresholds(warn=0.2, fail=0.0))
+def zmp_floor_margin_min_norm(c: ArmContext) -> float:
+    """1 - the larger of the two floor peaks."""
+    return float(1.0 - c.floor_peaks.max())
+
+
+@ARM.metric("m", better="higher", label="ZMP margin, floor [mm]", fmt="{:.0f}", scale=1000.0)
+def zmp_floor_margin_min_m(c: ArmContext) -> float:
+    """The smallest distance of the whole-system floor ZMP to an edge of the polygon."""
+    return float(((1.0 - c.floor_peaks) * c.half_spans_m).min())
+
+
+declare_tipover(ARM, "the whole-system ZMP on the floor", lambda c: c.t_s, lambda c: c.outside)
 
 
 @ARM.metric("-", better="lower")

@@ -16,6 +16,7 @@ from kdmr_core.arm.settings import ArmScenario
 from kdmr_core.arm.trajectory import NominalMap, arm_inputs
 from kdmr_core.arrays import frozen
 from kdmr_core.errors import ParameterError
+from kdmr_core.floor import floor_of
 from kdmr_core.limits import CONTROL_STEPS_MAX
 from kdmr_core.plant import Plant
 from kdmr_core.registry import MetricValues
@@ -94,7 +95,8 @@ class ArmRun:
 
     Attributes:
         x_m, x_des_m: (3, m) end-effector position and its desired value in B [m].
-        zmp_norm: (2, m) whole-system ZMP over the half spans [-].
+        zmp_norm: (2, m) whole-system ZMP over the half spans, pivot plane (docs 8) [-].
+        zmp_floor_norm: (2, m) the same on the floor (docs 13) [-].
         theta_rad, tau_nm, voltage_v: (5, m) joints, link-side torques, motor voltages.
         metrics: the ``arm.*`` metrics (:data:`kdmr_core.arm.metrics.ARM`).
     """
@@ -106,27 +108,35 @@ class ArmRun:
     tau_nm: np.ndarray
     voltage_v: np.ndarray
     metrics: MetricValues
+    zmp_floor_norm: np.ndarray
 
 
 def run_arm(arm: Arm, plant: Plant, settings: ArmScenario, t_s: np.ndarray,
             pitch: AxisResponse, roll: AxisResponse, control: tuple[AxisResponse, AxisResponse],
-            compiled: bool = True) -> ArmRun:
-    """Drive the arm by the axes' motion (``control``: the axes on the loop's grid)."""
+            compiled: bool = True, axis_plants: tuple[Plant, Plant] | None = None) -> ArmRun:
+    """Drive the arm by the axes' motion (``control``: the axes on the loop's grid).
+
+    ``plant`` is the physical one (cart mass, floor, spans); ``axis_plants`` the axis models'
+    (pitch, roll) when they are not ``plant`` itself (the inertia-equivalent pendulum).
+    """
     dt_out = float(t_s[1] - t_s[0])
     steps = loop_steps(settings.control_rate_hz, dt_out, float(t_s[-1]))
     stride = steps.stride
-    inputs = arm_inputs(arm.model, arm.nominal, plant, control[0], control[1], steps.dt_s)
+    inputs = arm_inputs(arm.model, arm.nominal, axis_plants or plant, control[0], control[1],
+                        steps.dt_s)
+    floor = floor_of(plant)
     if compiled:
         trace = simulate_compiled(arm.model, settings, plant.g_mps2, plant.m_c_kg, inputs,
-                                  stride, steps.hold, arm.kernel_arrays)
+                                  stride, steps.hold, arm.kernel_arrays, floor)
     else:
         trace = simulate_reference(arm.model, settings, plant.g_mps2, plant.m_c_kg, inputs,
-                                   stride, steps.hold)
+                                   stride, steps.hold, floor)
     half = np.array([plant.half_span_pitch_m, plant.half_span_roll_m])
     x_des = np.ascontiguousarray(inputs.x_d_m[::stride].T)
     zmp_norm = trace.zmp_m / half[:, None]
+    zmp_floor_norm = trace.zmp_floor_m / half[:, None]
     linear = np.stack([pitch.zmp_norm, roll.zmp_norm])
     metrics = ARM.compute(ArmContext(t_s, trace, x_des, zmp_norm, linear, half, settings,
-                                     steps.dt_s))
+                                     steps.dt_s, zmp_floor_norm))
     return ArmRun(frozen(trace.x_m), frozen(x_des), frozen(zmp_norm), frozen(trace.theta_rad),
-                  frozen(trace.tau_nm), frozen(trace.voltage_v), metrics)
+                  frozen(trace.tau_nm), frozen(trace.voltage_v), metrics, frozen(zmp_floor_norm))

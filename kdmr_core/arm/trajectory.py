@@ -123,11 +123,16 @@ def pendulum_motion(plant: Plant, response: AxisResponse) -> tuple[np.ndarray, .
     return response.phi_rad, response.phi_dot_radps, phi_ddot, response.accel_mps2
 
 
-def arm_inputs(model: ArmModel, nominal: NominalMap, plant: Plant, pitch: AxisResponse,
-               roll: AxisResponse, dt_s: float) -> ArmInputs:
-    """Base acceleration and desired end-effector trajectory on the integration grid."""
-    py, pyd, pydd, ax = pendulum_motion(plant, pitch)
-    px, pxd, pxdd, ay = pendulum_motion(plant, roll)
+def arm_inputs(model: ArmModel, nominal: NominalMap, plant: Plant | tuple[Plant, Plant],
+               pitch: AxisResponse, roll: AxisResponse, dt_s: float) -> ArmInputs:
+    """Base acceleration and desired end-effector trajectory on the integration grid.
+
+    ``plant`` is the axis models' plant, or one per axis (pitch, roll) when they differ (the
+    inertia-equivalent pendulum, docs/model.md 16): phi'' comes from each axis' own eq. (2).
+    """
+    pitch_plant, roll_plant = plant if isinstance(plant, tuple) else (plant, plant)
+    py, pyd, pydd, ax = pendulum_motion(pitch_plant, pitch)
+    px, pxd, pxdd, ay = pendulum_motion(roll_plant, roll)
     x_d, x_d_dot, x_d_ddot = desired_trajectory(nominal, py, px, (pyd, pydd), (pxd, pxdd))
     a_base = np.stack([ax, ay, np.zeros_like(ax)], axis=1)
     theta0 = level_tool_ik(model, x_d[:1])[0]
