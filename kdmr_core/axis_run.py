@@ -123,6 +123,8 @@ def check_finite(response: AxisResponse) -> None:
     """
     for name in AXIS_SERIES:
         values = getattr(response, name)
+        if np.isfinite(values).all():
+            continue
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             raise NumericalError(

@@ -27,26 +27,30 @@ def traction_ratio_peak(c: AxisContext) -> float | None:
     Pitch: the driven rear pair alone (casters roll free), loaded from the floor ZMP; roll: all
     four tyres. Above 1 the wheels slip (docs/model.md, 14).
     """
-    return None if c.traction is None else c.traction.traction_ratio_peak
+    return c.traction_peak
 
 
 @AXIS.metric("-", annotation=bool | None, thresholds=Thresholds(fail_if=True),
              label="wheels slip")
 def slip(c: AxisContext) -> bool | None:
     """The traction ratio exceeded 1 at some sample (flagged; the model still gets f)."""
-    return None if c.traction is None else c.traction.slip
+    return None if c.traction_peak is None else c.traction_peak > 1.0
 
 
 @AXIS.metric("s", annotation=float | None, better="lower", label="slipping for [s]")
 def slip_time_s(c: AxisContext) -> float | None:
     """Total time the wheels slip: every output interval whose left sample slips."""
-    return None if c.traction is None else c.traction.slip_time_s
+    if c.traction is None or c.traction_peak is None:
+        return None
+    return c.traction.slip_time_s if c.traction_peak > 1.0 else 0.0
 
 
 @AXIS.metric("s", annotation=float | None)
 def slip_start_s(c: AxisContext) -> float | None:
     """First instant the wheels slip; null if never (or without a traction model)."""
-    return None if c.traction is None else c.traction.slip_start_s
+    if c.traction is None or c.traction_peak is None or c.traction_peak <= 1.0:
+        return None
+    return c.traction.slip_start_s
 
 
 @AXIS.metric("s", better="lower", label="saturated for [s]")

@@ -153,12 +153,19 @@ class AxisContext:
     @cached_property
     def outside(self) -> np.ndarray:
         """Indices of the samples whose floor ZMP is outside the support polygon."""
+        if self.zmp_floor_peak <= 1.0:
+            return np.empty(0, dtype=np.intp)
         return np.flatnonzero(np.abs(self.zmp_floor_norm) > 1.0)
 
     @property
     def traction(self) -> TractionResponse | None:
         """The wheels' traction, if the run modelled it."""
         return None if self.limits is None else self.limits.traction
+
+    @cached_property
+    def traction_peak(self) -> float | None:
+        """Peak traction ratio [-]; None without a traction model."""
+        return None if self.traction is None else self.traction.traction_ratio_peak
 
     def worst(self, key: str) -> StepMetrics | None:
         """The step with the largest value of ``key`` (None without steps)."""

@@ -67,12 +67,29 @@ def axle_loads_n(zmp_x_m: np.ndarray | float, vertical_force_n: np.ndarray | flo
     Raises:
         ParameterError: ``rear_x_m`` not behind ``front_x_m``.
     """
-    if not (math.isfinite(rear_x_m) and math.isfinite(front_x_m) and rear_x_m < front_x_m):
-        raise ParameterError("rear_x_m", f"must be finite and behind front_x_m = {front_x_m}")
+    _check_axles(rear_x_m, front_x_m)
     p = np.asarray(zmp_x_m, dtype=float)
     n = np.asarray(vertical_force_n, dtype=float)
     base = front_x_m - rear_x_m
     return n * (front_x_m - p) / base, n * (p - rear_x_m) / base
+
+
+def _check_axles(rear_x_m: float, front_x_m: float) -> None:
+    if not (math.isfinite(rear_x_m) and math.isfinite(front_x_m) and rear_x_m < front_x_m):
+        raise ParameterError("rear_x_m", f"must be finite and behind front_x_m = {front_x_m}")
+
+
+def rear_axle_load_n(zmp_x_m: np.ndarray | float, vertical_force_n: np.ndarray | float,
+                     rear_x_m: float = DRIVEN_AXLE_X_M,
+                     front_x_m: float = CASTER_X_M) -> np.ndarray:
+    """N_r of :func:`axle_loads_n` alone, ``N (x_f - p) / (x_f - x_r)`` [N].
+
+    Raises:
+        ParameterError: ``rear_x_m`` not behind ``front_x_m``.
+    """
+    _check_axles(rear_x_m, front_x_m)
+    return (np.asarray(vertical_force_n, dtype=float) / (front_x_m - rear_x_m)
+            * (front_x_m - np.asarray(zmp_x_m, dtype=float)))
 
 
 @dataclass(frozen=True)
@@ -124,14 +141,22 @@ class TractionResponse:
         return float(self.t_s[hit[0]]) if hit.size else None
 
 
+def _own(values: np.ndarray) -> np.ndarray:
+    """A new array of this module's, read-only without a copy."""
+    values.setflags(write=False)
+    return values
+
+
 def _response(t_s: np.ndarray, load: np.ndarray, force: np.ndarray,
               mu: float) -> TractionResponse:
-    required = np.abs(force)
-    available = mu * np.maximum(load, 0.0)
-    ratio = np.divide(required, available, out=np.where(required > 0, np.inf, 0.0),
-                      where=available > 0)
-    return TractionResponse(frozen(t_s), frozen(load), frozen(required),
-                            frozen(available), frozen(ratio), mu)
+    required = _own(np.abs(force))
+    available = _own(mu * np.maximum(load, 0.0))
+    if available.size and available.min() > 0.0:  # the usual case: every wheel loaded
+        ratio = required / available
+    else:
+        ratio = np.divide(required, available, out=np.where(required > 0, np.inf, 0.0),
+                          where=available > 0)
+    return TractionResponse(frozen(t_s), frozen(load), required, available, _own(ratio), mu)
 
 
 def longitudinal_traction(t_s: np.ndarray, f_n: np.ndarray, zmp_floor_x_m: np.ndarray,
@@ -152,9 +177,9 @@ def longitudinal_traction(t_s: np.ndarray, f_n: np.ndarray, zmp_floor_x_m: np.nd
     mu = check_mu(mu)
     t = np.asarray(t_s, dtype=float)
     f = np.broadcast_to(np.asarray(f_n, dtype=float), t.shape)
-    rear, _ = axle_loads_n(np.broadcast_to(zmp_floor_x_m, t.shape),
-                           np.broadcast_to(vertical_force_n, t.shape), rear_x_m, front_x_m)
-    return _response(t, rear, f, mu)
+    rear = rear_axle_load_n(np.broadcast_to(zmp_floor_x_m, t.shape), vertical_force_n,
+                            rear_x_m, front_x_m)
+    return _response(t, np.broadcast_to(rear, t.shape), f, mu)
 
 
 def lateral_traction(t_s: np.ndarray, f_n: np.ndarray, vertical_force_n: np.ndarray | float,

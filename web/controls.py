@@ -1,4 +1,4 @@
-"""Per-browser inputs: preset, LQR weights on log10 sliders, velocity commands, plant.
+"""Per-browser inputs: preset, LQR weights on log10 sliders, velocity commands, plant, limits.
 
 The controls hold the complete scenario being edited. Each slider edits one entry of it; a
 value loaded from a preset or a shared run is kept exactly until its slider is moved, so a
@@ -23,6 +23,26 @@ LOG_STEP = 0.01
 Q_LABELS = ("Q v", "Q φ", "Q φ̇")
 R_LABELS = ("R f", "R τ")
 CUSTOM_PRESET = "(custom)"
+#: log10 ranges of the actuator-limit sliders [N], [N m]; the right end means unlimited.
+LIMIT_LOG_RANGES = {"f_max_n": (1.0, 5.0), "tau_max_nm": (-1.0, 4.0)}
+LIMIT_LABELS = {"f_max_n": "log10 f max [N]", "tau_max_nm": "log10 τ max [N·m]"}
+PENDULUMS = ("point_mass", "inertia_equivalent")
+
+
+def limit_slider_value(limit: float | None, low: float, high: float) -> float:
+    """Slider position of an actuator limit: log10 of it, the right end for None (unlimited).
+
+    A finite limit never shows at the right end (one step short of it at most), and 0 shows at
+    the left end; either is kept exact until its slider moves.
+    """
+    if limit is None:
+        return high
+    return min(log_slider_value(limit, low, high), high - LOG_STEP)
+
+
+def limit_from_slider(position: float, high: float) -> float | None:
+    """The limit a slider position stands for: None (unlimited) at the right end."""
+    return None if position >= high else float(10.0**position)
 
 
 def log_slider_value(value: float, low: float, high: float) -> float:
@@ -92,6 +112,14 @@ class Controls:
             self._scalar("m_c [kg]", ("plant", "m_c_kg"), 5.0, 400.0, 0.01)
             self._scalar("m_p [kg]", ("plant", "m_p_kg"), 1.0, 150.0, 0.01)
             self._scalar("l [m]", ("plant", "l_m"), 0.05, 2.0, 0.001)
+            self.pendulum = gui.add_dropdown("pendulum", options=PENDULUMS,
+                                             initial_value=PENDULUMS[0])
+            self.pendulum.on_update(self._edit(lambda v: self._set(("plant", "pendulum"), v)))
+        with gui.add_folder("Floor and wheels", expand_by_default=False):
+            self._scalar("pivot height [m]", ("plant", "pivot_height_m"), 0.0, 1.0, 0.005)
+            self._scalar("cart CoM height [m]", ("plant", "cart_com_height_m"), 0.0, 1.0,
+                         0.005)
+            self._scalar("wheel friction μ [-]", ("plant", "wheel_friction"), 0.05, 2.0, 0.01)
         with gui.add_folder("Motors, wrist and model", expand_by_default=False):
             self._scalar("Rm [Ω]", ("arm", "motor_resistance_ohm"), 0.05, 20.0, 0.01)
             self._scalar("K_T [N·m/A]", ("arm", "motor_torque_constant_nmpa"), 0.005, 1.0,
@@ -142,6 +170,14 @@ class Controls:
         out["shape"] = gui.add_markdown("")
         for key in ("target", "start", "stop"):
             out[key].on_update(self._edit(lambda _v, a=axis: self._set_command(a)))
+        for field, (low, high) in LIMIT_LOG_RANGES.items():
+            marks = ((low, f"1e{low:g}"), (high, "∞"))
+            h = gui.add_slider(LIMIT_LABELS[field], low, high, LOG_STEP, high, marks=marks)
+            h.on_update(self._edit(lambda v, f=field, hi=high: self._set(
+                (axis, f), limit_from_slider(v, hi))))
+            out[field] = h
+        out["nonlinear"] = gui.add_checkbox("nonlinear pendulum too", False)
+        out["nonlinear"].on_update(self._edit(lambda v: self._set((axis, "nonlinear"), v)))
         return out
 
     # -- editing ---------------------------------------------------------------------------
@@ -157,7 +193,7 @@ class Controls:
 
         return callback
 
-    def _set(self, path: tuple[Any, ...], value: float) -> None:
+    def _set(self, path: tuple[Any, ...], value: Any) -> None:
         node = self._state
         for key in path[:-1]:
             node = node[key]
@@ -204,8 +240,14 @@ class Controls:
                     c["start"].value = min(max(shape[1], 0.0), 20.0)
                     c["stop"].value = min(max(shape[2], 0.0), 20.0)
                     c["shape"].content = ""
+                for field, (low, high) in LIMIT_LOG_RANGES.items():
+                    c[field].value = limit_slider_value(getattr(spec, field), low, high)
+                c["nonlinear"].value = spec.nonlinear
+            self.pendulum.value = scenario.plant.pendulum
             for (section, name), h in self.scalars.items():
                 value = getattr(getattr(scenario, section), name)
+                if (section, name) == ("plant", "cart_com_height_m") and value is None:
+                    value = scenario.plant.floor_heights_m[1]  # derived: shown, not set
                 if (section, name) in self.log_scalars:
                     value = log_slider_value(value, h.min, h.max)
                 h.value = min(max(value, h.min), h.max)

@@ -1,4 +1,8 @@
-"""uPlot charts of a run, with an optional pinned reference run overlaid (A/B)."""
+"""uPlot charts of a run, with an optional pinned reference run overlaid (A/B).
+
+A curve may be present only in some runs (the nonlinear pendulum, the actuator limits); a
+chart then sends its series list again whenever the curves it shows change.
+"""
 
 from __future__ import annotations
 
@@ -17,17 +21,27 @@ MAX_POINTS = 500
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2")
 REF_COLOR = "#999999"
 
+NONLINEAR_COLOR = "#9467bd"
+LIMIT_COLOR = "#e8590c"
+
 Extract = Callable[[RunResult], np.ndarray]
+Present = Callable[[RunResult], bool]
+
+
+def _always(_run: RunResult) -> bool:
+    return True
 
 
 @dataclass(frozen=True)
 class Curve:
-    """One curve of a chart: a label and how to read it from a run."""
+    """One curve of a chart: a label, how to read it from a run, and in which runs it exists."""
 
     label: str
     extract: Extract
     dash: bool = False
     color: str | None = None  # default: by position in the chart
+    present: Present = _always
+    width: float = 1.5
 
 
 @dataclass(frozen=True)
@@ -38,6 +52,11 @@ class Chart:
     y_label: str
     curves: tuple[Curve, ...]
     bounds: tuple[float, ...] = ()
+    bound_label: str = "edge"
+
+    def shown(self, run: RunResult) -> tuple[Curve, ...]:
+        """The curves ``run`` has."""
+        return tuple(c for c in self.curves if c.present(run))
 
 
 def display_indices(n: int, series: list[np.ndarray], max_points: int = MAX_POINTS) -> np.ndarray:
@@ -56,37 +75,82 @@ def _series(r: RunResult, name: str) -> np.ndarray:
     return r.series()[name]
 
 
+def _nonlinear(axis: str) -> Present:
+    return lambda r: r.axis(axis).nonlinear is not None  # type: ignore[arg-type]
+
+
+def _limit_lines(axis: str, field: str, symbol: str) -> tuple[Curve, Curve]:
+    """±limit of an input as two dashed lines, present when the limit is set."""
+    def line(sign: float) -> Extract:
+        return lambda r: np.full(len(r.t_s), sign * getattr(getattr(r.scenario, axis), field))
+
+    def present(r: RunResult) -> bool:
+        return getattr(getattr(r.scenario, axis), field) is not None
+
+    return tuple(Curve(f"{'+' if sign > 0 else '-'}{symbol} limit", line(sign), dash=True,
+                       color=LIMIT_COLOR, present=present, width=1.0)
+                 for sign in (1.0, -1.0))  # type: ignore[return-value]
+
+
 def _axis_charts(axis: str) -> tuple[Chart, ...]:
+    """Velocity, acceleration, angle, force and torque, the nonlinear pendulum overlaid."""
     def s(name: str, scale: float = 1.0) -> Extract:
         return lambda r: _series(r, f"{axis}.{name}") * scale
 
+    def g(name: str) -> Extract:
+        return lambda r: _series(r, f"{axis}.{name}") / r.scenario.plant.g_mps2
+
+    nl = _nonlinear(axis)
+
+    def nonlinear(label: str, extract: Extract) -> Curve:
+        return Curve(label, extract, color=NONLINEAR_COLOR, present=nl, width=1.2)
+
     return (
         Chart(f"{axis}: velocity", "m/s", (Curve("v", s("v_mps")),
-                                           Curve("v_des", s("v_des_mps"), dash=True))),
-        Chart(f"{axis}: acceleration", "g", (Curve("a", lambda r: _series(
-            r, f"{axis}.accel_mps2") / r.scenario.plant.g_mps2),)),
-        Chart(f"{axis}: pendulum angle", "deg", (Curve("φ", s("phi_rad", 180 / np.pi)),)),
-        Chart(f"{axis}: inputs", "N, N·m", (Curve("f", s("f_n")), Curve("τ", s("tau_nm")))),
+                                           Curve("v_des", s("v_des_mps"), dash=True),
+                                           nonlinear("v nonlinear", s("nonlinear.v_mps")))),
+        Chart(f"{axis}: acceleration", "g", (Curve("a", g("accel_mps2")),
+                                             nonlinear("a nonlinear", g("nonlinear.accel_mps2")))),
+        Chart(f"{axis}: pendulum angle", "deg", (
+            Curve("φ", s("phi_rad", 180 / np.pi)),
+            nonlinear("φ nonlinear", s("nonlinear.phi_rad", 180 / np.pi)))),
+        Chart(f"{axis}: cart force f", "N", (
+            Curve("f", s("f_n")), nonlinear("f nonlinear", s("nonlinear.f_n")),
+            *_limit_lines(axis, "f_max_n", "f"))),
+        Chart(f"{axis}: pivot torque τ", "N·m", (
+            Curve("τ", s("tau_nm")), nonlinear("τ nonlinear", s("nonlinear.tau_nm")),
+            *_limit_lines(axis, "tau_max_nm", "τ"))),
     )
 
 
 def zmp_charts() -> tuple[Chart, ...]:
-    """ZMP in the support polygon's normalized units, whole system and linear model, ±1 edges.
+    """ZMP in the support polygon's normalized units, ±1 edges; the wheels' traction.
 
-    The whole-system ZMP comes from every body's motion (platform, links, payload); the
-    linear model's from eq. (3). They differ where the arm spins about its own CoM.
+    On the floor (where the robot tips, docs/model.md 13) and in the pivot plane of eq. (3)
+    (the paper's figure), each for the whole system (every body's motion) and the linear
+    model; the nonlinear pendulum's floor ZMP when it runs. Traction: the friction the wheels
+    need over what they have; above 1 they slip.
     """
     def s(name: str) -> Extract:
         return lambda r: _series(r, name)
 
-    return (
-        Chart("ZMP x, normalized", "-", (Curve("whole system", s("zmp.x_norm")),
-                                         Curve("linear model", s("pitch.zmp_norm"), dash=True)),
-              bounds=(-1.0, 1.0)),
-        Chart("ZMP y, normalized", "-", (Curve("whole system", s("zmp.y_norm")),
-                                         Curve("linear model", s("roll.zmp_norm"), dash=True)),
-              bounds=(-1.0, 1.0)),
-    )
+    def zmp(c: str, axis: str) -> Chart:
+        return Chart(f"ZMP {c}, normalized", "-", (
+            Curve("whole system, floor", s(f"zmp.{c}_floor_norm")),
+            Curve("linear model, floor", s(f"{axis}.zmp_floor_norm"), dash=True),
+            Curve("whole system, pivot plane", s(f"zmp.{c}_norm"), color="#74c0fc",
+                  width=1.0),
+            Curve("linear model, eq. (3)", s(f"{axis}.zmp_norm"), dash=True, color="#adb5bd",
+                  width=1.0),
+            Curve("nonlinear, floor", s(f"{axis}.nonlinear.zmp_floor_norm"),
+                  color=NONLINEAR_COLOR, present=_nonlinear(axis), width=1.2)),
+            bounds=(-1.0, 1.0))
+
+    traction = Chart("traction: required / available friction", "-", (
+        Curve("pitch: driven rear axle", s("pitch.traction_ratio")),
+        Curve("roll: all wheels sideways", s("roll.traction_ratio"))),
+        bounds=(1.0,), bound_label="slip above")
+    return (zmp("x", "pitch"), zmp("y", "roll"), traction)
 
 
 def arm_charts() -> tuple[Chart, ...]:
@@ -127,7 +191,8 @@ class Plots:
 
     def __init__(self, gui: viser.GuiApi, width_px: float = 470) -> None:
         self._charts: list[tuple[Chart, viser.GuiUplotHandle]] = []
-        self._with_reference = False
+        #: per chart, the labels of the curves it shows and of the reference's (its series)
+        self._shown: dict[int, tuple[tuple[str, ...], tuple[str, ...]]] = {}
         self.panel = gui.add_panel()  # its own window, docked left: curves beside the sliders
         for name, charts in charts_by_tab().items():
             with self.panel.add_tab(name):
@@ -137,47 +202,55 @@ class Plots:
         self.panel.set_width(width_px)
 
     @staticmethod
-    def _series_config(chart: Chart, with_reference: bool = False) -> tuple[dict, ...]:
+    def _series_config(chart: Chart, curves: tuple[Curve, ...],
+                       reference: tuple[Curve, ...] = ()) -> tuple[dict, ...]:
         cfg: list[dict] = [{"label": "t [s]"}]
-        for i, curve in enumerate(chart.curves):
-            color = curve.color or COLORS[i % len(COLORS)]
-            cfg.append({"label": curve.label, "stroke": color, "width": 1.5,
+        for curve in curves:
+            color = curve.color or COLORS[chart.curves.index(curve) % len(COLORS)]
+            cfg.append({"label": curve.label, "stroke": color, "width": curve.width,
                         **({"dash": (6, 4)} if curve.dash else {})})
         for b in chart.bounds:
-            cfg.append({"label": f"edge {b:+g}", "stroke": "#e8590c", "width": 1.0,
-                        "dash": (2, 6)})
-        if with_reference:
-            for curve in chart.curves:
-                cfg.append({"label": f"ref {curve.label}", "stroke": REF_COLOR, "width": 1.0,
-                            "dash": (3, 3)})
+            cfg.append({"label": f"{chart.bound_label} {b:+g}", "stroke": LIMIT_COLOR,
+                        "width": 1.0, "dash": (2, 6)})
+        for curve in reference:
+            cfg.append({"label": f"ref {curve.label}", "stroke": REF_COLOR, "width": 1.0,
+                        "dash": (3, 3)})
         return tuple(cfg)
 
     def _add(self, gui: viser.GuiApi, chart: Chart) -> viser.GuiUplotHandle:
-        n = 1 + len(chart.curves) + len(chart.bounds)
+        always = tuple(c for c in chart.curves if c.present is _always)
+        n = 1 + len(always) + len(chart.bounds)
         empty = tuple(np.zeros(2) for _ in range(n))
+        self._shown[len(self._charts)] = (tuple(c.label for c in always), ())
         return gui.add_uplot(
-            data=empty, series=self._series_config(chart), title=chart.title,
+            data=empty, series=self._series_config(chart, always), title=chart.title,
             scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
             axes=({"label": "t [s]"}, {"label": chart.y_label}),
             legend={"show": True}, aspect=2.0,
         )
 
     def show(self, run: RunResult, reference: RunResult | None) -> None:
-        """Redraw every chart from ``run``, overlaying ``reference`` when pinned."""
+        """Redraw every chart from ``run``, overlaying ``reference`` when pinned.
+
+        The reference overlays the curves both runs have that are not limit lines.
+        """
         t = run.t_s
-        toggle = (reference is not None) != self._with_reference
-        self._with_reference = reference is not None
-        for chart, handle in self._charts:
-            ys = [np.asarray(c.extract(run), dtype=float) for c in chart.curves]
+        for i, (chart, handle) in enumerate(self._charts):
+            curves = chart.shown(run)
+            refs = () if reference is None else tuple(
+                c for c in curves if c.present(reference) and c.color != LIMIT_COLOR)
+            ys = [np.asarray(c.extract(run), dtype=float) for c in curves]
             idx = display_indices(len(t), ys)
             data = [t[idx], *(y[idx] for y in ys)]
             data.extend(np.full(len(idx), b) for b in chart.bounds)
-            if reference is not None:  # reference series follow the bounds in the config
-                data.extend(np.interp(t[idx], reference.t_s, c.extract(reference))
-                            for c in chart.curves)
+            # reference series follow the bounds in the config
+            data.extend(np.interp(t[idx], reference.t_s, c.extract(reference))
+                        for c in refs if reference is not None)
             # float32: 7 significant digits are more than a 450 px chart shows, at half the
             # bytes to send, hand over and copy into uPlot
             payload = tuple(np.asarray(d, dtype=np.float32) for d in data)
-            if toggle:  # series and data must change together: their counts must agree
-                handle.series = self._series_config(chart, self._with_reference)
+            shown = (tuple(c.label for c in curves), tuple(c.label for c in refs))
+            if shown != self._shown[i]:  # series and data change together: counts agree
+                handle.series = self._series_config(chart, curves, refs)
+                self._shown[i] = shown
             handle.data = payload

@@ -7,9 +7,13 @@ velocities (the linear models are decoupled translations; the paper's rotation i
 the lateral velocity it gives at the arm). The camera stays with the robot: the ground, the
 path and the ZMP trail move under it.
 
-Markers: the whole-system ZMP (solid, coloured by its margin), the linear model's ZMP (a
-ghost ring), the pendulum model (a faint rod and mass: where the arm's CoM is meant to be),
-and the CCT's desired end-effector position (a small cross-hair sphere).
+Markers: the whole-system ZMP on the floor (solid, coloured by its margin, with a trail),
+the linear model's floor ZMP (a grey ghost), the whole-system ZMP in the pivot plane of eq. (3)
+(a small translucent blue sphere at pivot height: the paper's idealization), the pendulum model
+(a faint rod and mass: where the arm's CoM is meant to be), the CCT's desired end-effector
+position (a small cross-hair sphere), and the wheels where their traction runs out: amber
+from 80 % of the friction available, red where they slip (docs/model.md, 14; the driven rear
+pair for the forward force, all four for the sideways one).
 """
 
 from __future__ import annotations
@@ -25,7 +29,15 @@ from scipy.integrate import cumulative_trapezoid
 from viser.extras import ViserUrdf
 
 from kdmr_core import RunResult, robot_urdf
-from kdmr_core.urdf import BODY_CENTRE_M, BODY_SIZE_M, PIVOT_HEIGHT_M
+from kdmr_core.urdf import (
+    BODY_CENTRE_M,
+    BODY_SIZE_M,
+    CASTER_RADIUS_M,
+    PIVOT_HEIGHT_M,
+    TRACK_M,
+    WHEEL_BASE_M,
+    WHEEL_RADIUS_M,
+)
 
 TRAIL_SAMPLES = 60
 #: Segments of the drawn base path. Fat-line segments are what a software-rendered browser
@@ -35,11 +47,43 @@ PATH_SEGMENTS = 60
 GREEN, AMBER, RED = (46, 160, 67), (245, 159, 0), (224, 49, 49)
 
 
+#: Traction ratio from which a wheel is drawn amber (red above 1: slipping).
+TRACTION_WARN = 0.8
+#: The wheel markers: (name, position in the platform frame B, driven).
+WHEELS = tuple(
+    (f"{kind}_{side}", (x, y, -PIVOT_HEIGHT_M + r), kind == "rear")
+    for kind, x, r in (("rear", -WHEEL_BASE_M / 2, WHEEL_RADIUS_M),
+                       ("caster", WHEEL_BASE_M / 2, CASTER_RADIUS_M))
+    for side, y in (("left", TRACK_M / 2), ("right", -TRACK_M / 2)))
+_WHEEL_AXLE_WXYZ = (np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0)  # cylinder z -> y
+
+
 def margin_color(zmp_norm_peak: float) -> tuple[int, int, int]:
     """Green well inside, amber within 30 % of the edge, red on or past it."""
     if zmp_norm_peak >= 1.0:
         return RED
     return AMBER if zmp_norm_peak >= 0.7 else GREEN
+
+
+def traction_color(ratio: float) -> tuple[int, int, int] | None:
+    """A wheel's marker colour from its traction ratio (required / available friction).
+
+    None (not drawn) with friction to spare, amber from 80 % of what the floor gives, red past
+    it (slipping).
+    """
+    if ratio > 1.0:
+        return RED
+    return AMBER if ratio >= TRACTION_WARN else None
+
+
+def wheel_ratios(pitch_ratio: float, roll_ratio: float) -> dict[str, float]:
+    """Each wheel's traction ratio, by marker name.
+
+    The driven pair carries the forward force and, with the casters, the sideways one
+    (docs/model.md, 14), so a driven wheel shows the larger of the two.
+    """
+    return {name: max(pitch_ratio, roll_ratio) if driven else roll_ratio
+            for name, _, driven in WHEELS}
 
 
 @cache
@@ -62,9 +106,11 @@ class Frames:
 
     t_s: np.ndarray
     base_xy_m: np.ndarray       # (n, 2) platform position on the ground
-    zmp_xy_m: np.ndarray        # (n, 2) whole-system ZMP relative to the pivot
-    linear_zmp_xy_m: np.ndarray  # (n, 2) the linear models' ZMP, eq. (3)
-    zmp_norm_peak: np.ndarray   # (n,) max(|x_norm|, |y_norm|) of the whole-system ZMP
+    zmp_xy_m: np.ndarray        # (n, 2) whole-system ZMP on the floor, from the pivot
+    linear_zmp_xy_m: np.ndarray  # (n, 2) the linear models' floor ZMP
+    pivot_zmp_xy_m: np.ndarray  # (n, 2) whole-system ZMP in the pivot plane (eq. (3)'s)
+    zmp_norm_peak: np.ndarray   # (n,) max(|x_norm|, |y_norm|) of the whole-system floor ZMP
+    traction: np.ndarray        # (n, 2) traction ratio of the pitch and roll axes
     bob_m: np.ndarray           # (n, 3) pendulum mass relative to the pivot
     q_rad: np.ndarray           # (n, 5) joint angles
     ee_des_m: np.ndarray        # (n, 3) CCT's desired end-effector position from S
@@ -77,16 +123,18 @@ class Frames:
         spans = np.array([p.half_span_pitch_m, p.half_span_roll_m])
         base = np.column_stack([cumulative_trapezoid(s["pitch.v_mps"], t, initial=0.0),
                                 cumulative_trapezoid(s["roll.v_mps"], t, initial=0.0)])
-        whole = np.column_stack([s["zmp.x_norm"], s["zmp.y_norm"]])
-        linear = np.column_stack([s["pitch.zmp_norm"], s["roll.zmp_norm"]])
+        whole = np.column_stack([s["zmp.x_floor_norm"], s["zmp.y_floor_norm"]])
+        linear = np.column_stack([s["pitch.zmp_floor_norm"], s["roll.zmp_floor_norm"]])
+        pivot = np.column_stack([s["zmp.x_norm"], s["zmp.y_norm"]])
+        traction = np.column_stack([s["pitch.traction_ratio"], s["roll.traction_ratio"]])
         # phi_y tilts toward +x, phi_x toward -y (right-handed rotations, docs/model.md)
         d = np.column_stack([np.sin(s["pitch.phi_rad"]), -np.sin(s["roll.phi_rad"]),
                              np.zeros_like(t)])
         d[:, 2] = np.sqrt(np.clip(1.0 - d[:, 0] ** 2 - d[:, 1] ** 2, 0.0, 1.0))
         q = np.column_stack([s[f"q.{j}_rad"] for j in range(1, 6)])
         ee_des = np.column_stack([s[f"ee.{c}_des_m"] for c in "xyz"])
-        return cls(t, base, whole * spans, linear * spans, np.abs(whole).max(axis=1),
-                   p.l_m * d, q, ee_des, spans)
+        return cls(t, base, whole * spans, linear * spans, pivot * spans,
+                   np.abs(whole).max(axis=1), traction, p.l_m * d, q, ee_des, spans)
 
 
 class RobotScene:
@@ -127,6 +175,22 @@ class RobotScene:
         self.zmp_linear = scene.add_icosphere("/base/zmp_linear", radius=0.04,
                                               color=(90, 90, 90), opacity=0.3,
                                               position=(0.0, 0.0, 0.008))
+        self.zmp_pivot = scene.add_icosphere("/base/zmp_pivot_plane", radius=0.02,
+                                             color=(70, 140, 230), opacity=0.5,
+                                             position=(0.0, 0.0, PIVOT_HEIGHT_M))
+        self.wheels: dict[str, viser.SceneNodeHandle] = {}
+        for name, position, driven in WHEELS:  # traction markers, drawn around the wheels
+            if driven:
+                self.wheels[name] = scene.add_cylinder(
+                    f"/base/robot/slip_{name}", radius=WHEEL_RADIUS_M * 1.08, height=0.07,
+                    color=RED, opacity=0.85, wxyz=_WHEEL_AXLE_WXYZ, position=position,
+                    visible=False)
+            else:
+                self.wheels[name] = scene.add_icosphere(
+                    f"/base/robot/slip_{name}", radius=CASTER_RADIUS_M * 1.15, color=RED,
+                    opacity=0.85, position=position, visible=False)
+        self._wheel_colors: dict[str, tuple[int, int, int] | None] = dict.fromkeys(
+            self.wheels)
         self.label = scene.add_label("/base/time", "t = 0.00 s",
                                      position=(0.0, 0.0, PIVOT_HEIGHT_M + 0.9))
         self.frames: Frames | None = None
@@ -160,6 +224,9 @@ class RobotScene:
         self.zmp.color = color
         self.zmp_linear.position = (float(f.linear_zmp_xy_m[k, 0]),
                                     float(f.linear_zmp_xy_m[k, 1]), 0.008)
+        self.zmp_pivot.position = (float(f.pivot_zmp_xy_m[k, 0]),
+                                   float(f.pivot_zmp_xy_m[k, 1]), PIVOT_HEIGHT_M)
+        self.show_traction(float(f.traction[k, 0]), float(f.traction[k, 1]))
         lo = max(0, k - TRAIL_SAMPLES * 10)
         idx = np.arange(lo, k + 1, 10)
         world = f.base_xy_m[idx] + f.zmp_xy_m[idx]
@@ -170,3 +237,15 @@ class RobotScene:
             self.trail.colors = np.broadcast_to(np.array(color, dtype=np.uint8),
                                                 segments.shape).copy()
         self.label.text = f"t = {f.t_s[k]:.2f} s"
+
+    def show_traction(self, pitch_ratio: float, roll_ratio: float) -> None:
+        """Colour the wheels whose traction runs out; send only what changed."""
+        for name, ratio in wheel_ratios(pitch_ratio, roll_ratio).items():
+            color = traction_color(ratio)
+            if color == self._wheel_colors[name]:
+                continue
+            handle = self.wheels[name]
+            if color is not None:
+                handle.color = color  # type: ignore[attr-defined]
+            handle.visible = color is not None
+            self._wheel_colors[name] = color
