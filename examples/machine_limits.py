@@ -179,11 +179,11 @@ def equivalent_section(plant: Plant) -> None:
     for preset, axes in (("paper-fig5-left", ("pitch",)), ("paper-fig5-right", ("roll",)),
                          ("paper-fig6", ("pitch", "roll"))):
         base = run_scenario(resolve(ScenarioIn(preset=preset)))
+        # each axis its own equivalent, the physical cart in the whole-system ZMP
+        run = run_scenario(resolve(ScenarioIn.model_validate(
+            {"preset": preset, "plant": {"pendulum": "inertia_equivalent"}})))
         for axis in axes:
             key = "x" if axis == "pitch" else "y"
-            eq = equivalent_plant(plant, pivot_inertia(model, axis))
-            over = {"m_c_kg": eq.m_c_kg, "m_p_kg": eq.m_p_kg, "l_m": eq.l_m}
-            run = run_scenario(resolve(ScenarioIn(preset=preset, plant=over)))
             name = f"zmp_linear_diff_peak_{key}_norm"
             print(f"{preset} {axis}: {name} point {getattr(base.arm.metrics, name):.4f}, "
                   f"equivalent {getattr(run.arm.metrics, name):.4f}; peak accel "
@@ -196,6 +196,40 @@ def equivalent_section(plant: Plant) -> None:
           f"(point mass: {plant.m_c_kg:.3f} kg)")
 
 
+def run_metrics(**fields: object) -> RunResult:
+    """A run of the product: the scenario fields as a REST body would give them."""
+    return run_scenario(resolve(ScenarioIn.model_validate(fields)))
+
+
+def wired_section() -> None:
+    """Section 17: the same figures as the product reports them (scenario fields, metrics)."""
+    print("== 17. Through run_scenario (the REST API, the dashboard): metrics of the presets")
+    keys = ("zmp_peak_norm", "zmp_floor_peak_norm", "tipover", "traction_ratio_peak", "slip",
+            "slip_time_s", "slip_start_s")
+    for preset, axis in (("paper-fig5-left", "pitch"), ("paper-fig5-right", "roll"),
+                         ("paper-fig6", "pitch"), ("paper-fig6", "roll"),
+                         ("relaxed-zmp", "pitch")):
+        m = run_metrics(preset=preset).axis(axis).metrics  # type: ignore[arg-type]
+        print(f"{preset} {axis}: " + ", ".join(f"{k} {m[k]}" if not isinstance(m[k], float)
+                                                 else f"{k} {m[k]:.4g}" for k in keys))
+    a = run_metrics(preset="paper-fig5-left").arm.metrics
+    print(f"paper-fig5-left arm: zmp_peak_x_norm {a.zmp_peak_x_norm:.3f}, "
+          f"zmp_floor_peak_x_norm {a.zmp_floor_peak_x_norm:.3f}, tipover {a.tipover}")
+    for f_max in (None, 600.0, 500.0, 420.0, 300.0):
+        r = run_metrics(preset="paper-fig5-left", pitch={"f_max_n": f_max, "nonlinear": True})
+        m = r.pitch.metrics
+        print(f"paper-fig5-left, pitch.f_max_n {f_max}: status {m.status!r}, peak_accel_g "
+              f"{m.peak_accel_g:.3f}, undershoot_mps {m.undershoot_mps:.3f}, "
+              f"saturated_time_s {m.saturated_time_s:.3f}, zmp_floor_peak_norm "
+              f"{m.zmp_floor_peak_norm:.3f}, traction_ratio_peak {m.traction_ratio_peak:.3f}, "
+              f"nonlinear {m.nonlinear_status!r}, nonlinear_zmp_deviation "
+              f"{m.nonlinear_zmp_deviation:.4f}")
+    for preset, axis in (("paper-fig5-right", "roll"), ("relaxed-zmp", "pitch")):
+        m = run_metrics(preset=preset, **{axis: {"nonlinear": True}}).axis(axis).metrics  # type: ignore[arg-type]
+        print(f"{preset} {axis} nonlinear: nonlinear_zmp_deviation "
+              f"{m.nonlinear_zmp_deviation:.4f}")
+
+
 def main() -> None:
     """Print every section's figures."""
     plant = resolve(ScenarioIn()).plant
@@ -203,6 +237,7 @@ def main() -> None:
     fig6_traction(plant)
     loop_section(plant)
     equivalent_section(plant)
+    wired_section()
 
 
 if __name__ == "__main__":
