@@ -275,22 +275,19 @@ def zmp_margin_min_m(c: AxisContext) -> float:
     return (1.0 - c.zmp_peak) * c.half_span_m
 
 
-@AXIS.metric("-", better="lower", thresholds=_ZMP_LIMITS, label="peak |ZMP| floor [-]")
-def zmp_floor_peak_norm(c: AxisContext) -> float:
-    """Max |ZMP on the floor| / half span (docs/model.md 13); above 1 the robot tips."""
-    return c.zmp_floor_peak
-
-
-@AXIS.metric("-", better="higher", thresholds=Thresholds(warn=0.2, fail=0.0))
-def zmp_floor_margin_min_norm(c: AxisContext) -> float:
-    """1 - zmp_floor_peak_norm: the floor ZMP's closest approach to the edge, <= 1."""
-    return 1.0 - c.zmp_floor_peak
-
-
-@AXIS.metric("m", better="higher", label="ZMP margin floor [mm]", fmt="{:.0f}", scale=1000.0)
-def zmp_floor_margin_min_m(c: AxisContext) -> float:
-    """The same floor margin in metres."""
-    return (1.0 - c.zmp_floor_peak) * c.half_span_m
+# The same three figures on the floor (docs/model.md 13), where the robot tips.
+for _key, _unit, _text, _compute, _options in (
+        ("zmp_floor_peak_norm", "-", "Max |ZMP on the floor| / half span (docs/model.md 13); "
+         "above 1 the robot tips.", lambda c: c.zmp_floor_peak,
+         {"better": "lower", "thresholds": _ZMP_LIMITS, "label": "peak |ZMP| floor [-]"}),
+        ("zmp_floor_margin_min_norm", "-", "1 - zmp_floor_peak_norm: the floor ZMP's closest "
+         "approach to the edge, <= 1.", lambda c: 1.0 - c.zmp_floor_peak,
+         {"better": "higher", "thresholds": Thresholds(warn=0.2, fail=0.0)}),
+        ("zmp_floor_margin_min_m", "m", "The same floor margin in metres.",
+         lambda c: (1.0 - c.zmp_floor_peak) * c.half_span_m,
+         {"better": "higher", "label": "ZMP margin floor [mm]", "fmt": "{:.0f}",
+          "scale": 1000.0})):
+    AXIS.declare(_key, _unit, _text, _compute, **_options)
 
 
 def declare_tipover(group: MetricGroup[C], zmp: str, times: Callable[[C], np.ndarray],

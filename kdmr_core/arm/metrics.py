@@ -10,6 +10,7 @@ plane's (docs/model.md 8, the plane of eq. (3)); ``zmp_floor_*`` and ``tipover``
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -160,16 +161,14 @@ def zmp_margin_min_m(c: ArmContext) -> float:
     return float(((1.0 - c.zmp_peaks) * c.half_spans_m).min())
 
 
-@ARM.metric("-", label="floor ZMP x peak [-]", **_FLOOR)
-def zmp_floor_peak_x_norm(c: ArmContext) -> float:
-    """Max |whole-system ZMP x on the floor| / half span."""
-    return float(c.floor_peaks[0])
+def _floor_peak(i: int) -> Callable[[ArmContext], float]:
+    return lambda c: float(c.floor_peaks[i])
 
 
-@ARM.metric("-", label="floor ZMP y peak [-]", **_FLOOR)
-def zmp_floor_peak_y_norm(c: ArmContext) -> float:
-    """Max |whole-system ZMP y on the floor| / half span."""
-    return float(c.floor_peaks[1])
+for _i, _c in enumerate("xy"):  # the floor's peaks (docs/model.md 13), where the robot tips
+    ARM.declare(f"zmp_floor_peak_{_c}_norm", "-",
+                f"Max |whole-system ZMP {_c} on the floor| / half span.", _floor_peak(_i),
+                label=f"floor ZMP {_c} peak [-]", **_FLOOR)
 
 
 @ARM.metric("-", better="higher", thresholds=Thresholds(warn=0.2, fail=0.0))
