@@ -22,6 +22,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from kdmr_core.arm.params import ArmParams
 from kdmr_core.arrays import frozen
 from kdmr_core.axis_limits import AxisLimits
 from kdmr_core.axis_loop import AxisLoopResponse, simulate_axis_loop
@@ -172,7 +173,8 @@ def _limit(value: float | None) -> float:
 
 
 def run_axis(plant: Plant, axis: Axis, spec: AxisScenario, t_s: np.ndarray,
-             t_loop_s: np.ndarray, stride: int) -> tuple[AxisRun, AxisResponse]:
+             t_loop_s: np.ndarray, stride: int,
+             arm: ArmParams = ArmParams()) -> tuple[AxisRun, AxisResponse]:  # noqa: B008
     """One axis of a run: the run on the output grid ``t_s`` and its response on the loop's.
 
     Args:
@@ -182,12 +184,14 @@ def run_axis(plant: Plant, axis: Axis, spec: AxisScenario, t_s: np.ndarray,
         t_s: the output grid [s].
         t_loop_s: the arm loop's grid (``t_s`` refined ``stride`` times) [s].
         stride: loop samples per output sample.
+        arm: the arm (its payload), whose moment of inertia the inertia-equivalent pendulum
+            takes.
 
     Raises:
         ParameterError: an invalid field, named by its path (e.g. ``pitch.Q``).
         NumericalError: a response that overflowed, named by the axis.
     """
-    model = axis_plant(plant, axis)
+    model = axis_plant(plant, axis, arm)
     design = design_axis(model, axis, spec.Q, spec.R)
     command = VelocityCommand.from_breakpoints(spec.v_des, field=f"{axis}.v_des")
     floor = floor_of(plant)

@@ -31,6 +31,7 @@ from functools import lru_cache
 import numpy as np
 
 from kdmr_core.arm.model import ArmModel
+from kdmr_core.arm.params import ArmParams
 from kdmr_core.errors import ParameterError
 from kdmr_core.plant import Axis, Plant
 
@@ -119,27 +120,28 @@ def equivalent_plant(plant: Plant, inertia: PivotInertia) -> Plant:
                     "m_p_kg": m_eq, "l_m": inertia.equivalent_length_m})
 
 
-@lru_cache(maxsize=4)
-def inertia_ratio(axis: Axis, model: ArmModel | None = None) -> float:
-    """The ratio kappa = J / (m l^2) of the arm above the pivot about ``axis``, nominal posture [-].
+@lru_cache(maxsize=32)
+def inertia_ratio(axis: Axis, params: ArmParams = ArmParams()) -> float:  # noqa: B008 - immutable
+    """The ratio kappa = J / (m l^2) of the arm above the pivot about ``axis`` [-].
 
-    ``model``: the arm (default: Table 1 in the layout of docs/model.md).
+    At the nominal posture of the arm of ``params`` (Table 1 and its payload).
     """
-    i = pivot_inertia(model or ArmModel.from_params(), axis)
+    i = pivot_inertia(ArmModel.from_params(params), axis)
     return i.inertia_kgm2 / (i.mass_kg * i.com_height_m**2)
 
 
-def axis_plant(plant: Plant, axis: Axis) -> Plant:
+def axis_plant(plant: Plant, axis: Axis, arm: ArmParams = ArmParams()) -> Plant:  # noqa: B008
     """The point-mass parameters the ``axis`` model uses (docs/model.md, 16).
 
     ``plant`` itself for ``pendulum = "point_mass"``; for ``"inertia_equivalent"`` the
     pendulum with the same m_p l and J = kappa m_p l^2 (:func:`inertia_ratio`): l_eq = kappa l,
     m_eq = m_p / kappa, the rest of m_p in the cart (total mass kept). The result is a
     point-mass plant (``pendulum = "point_mass"``): applying this twice changes nothing more.
+    ``arm``: the arm whose kappa it takes (its payload: ``ArmScenario.arm_params``).
     """
     if plant.pendulum == "point_mass":
         return plant
-    kappa = inertia_ratio(axis)
+    kappa = inertia_ratio(axis, arm)
     m_eq = plant.m_p_kg / kappa
     return plant.model_copy(update={"m_c_kg": plant.m_c_kg + (plant.m_p_kg - m_eq),
                                     "m_p_kg": m_eq, "l_m": kappa * plant.l_m,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -16,12 +17,14 @@ from kdmr_core.simulate import time_grid
 
 #: Bumped whenever a change alters results, so that stored ids stay honest.
 #: 2: the arm in the loop (CCT, whole-system ZMP, motor voltages).
-#: 3: the real machine's limits (docs/model.md 13-16): the floor 0.28 m below the pivot by
+#: (The payload fields, arm.payload_kg and arm.payload_offset_m, left results at their
+#: defaults unchanged and are left out of the id at their defaults.)
+#: 3: the real machine's limits (docs/model.md 13-16, 18): the floor 0.28 m below the pivot by
 #: default, tip-over read on the floor, traction, clipped inputs, the nonlinear pendulum.
 MODEL_VERSION = "3"
 
 __all__ = ["AXIS_SERIES", "MODEL_VERSION", "AxisRun", "RunResult", "arm_model", "check_finite",
-           "check_finite_arm", "every", "run_scenario"]
+           "check_finite_arm", "every", "result_metrics", "run_scenario"]
 
 
 @dataclass(frozen=True)
@@ -99,14 +102,26 @@ def run_scenario(scenario: Scenario, compiled: bool = True) -> RunResult:
     runs, on_loop_grid = {}, {}
     for axis in AXES:
         runs[axis], on_loop_grid[axis] = run_axis(plant, axis, getattr(scenario, axis), t,
-                                                  t_loop, stride)
+                                                  t_loop, stride, scenario.arm.arm_params)
     models = (runs["pitch"].plant, runs["roll"].plant)
-    arm = run_arm(arm_of(), plant, scenario.arm, t, runs["pitch"].response,
+    arm = run_arm(arm_of(scenario.arm.arm_params), plant, scenario.arm, t,
+                  runs["pitch"].response,
                   runs["roll"].response, (on_loop_grid["pitch"], on_loop_grid["roll"]),
                   compiled=compiled, axis_plants=None if plant.pendulum == "point_mass"
                   else models)
     check_finite_arm(arm)
     return RunResult(scenario, runs["pitch"], runs["roll"], arm)
+
+
+def result_metrics(result: RunResult) -> dict[str, dict[str, Any]]:
+    """A run's metrics in their JSON form by group (``pitch``, ``roll``, ``arm``).
+
+    What a stored run and a study member carry, so the two are equal.
+    """
+    metrics: dict[str, dict[str, Any]] = {axis: result.axis(axis).metrics.as_json()
+                                           for axis in AXES}
+    metrics["arm"] = result.arm.metrics.as_json()
+    return metrics
 
 
 def check_finite_arm(arm: ArmRun) -> None:

@@ -2,22 +2,38 @@
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Mapping
 from contextlib import asynccontextmanager
+from typing import Any
 
+import numpy as np
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import RedirectResponse
 from threadpoolctl import threadpool_limits
 
+from kdmr_core.plant import Plant
 from server.admission import Admission, cores
 from server.api.routes import health, lqr, robot, runs, scenarios, share
+from server.api.routes import studies as study_routes
 from server.body_limit import BodySizeLimit
 from server.config import Settings, package_version
 from server.dashboard import dashboard_router
-from server.errors import install_error_handlers
+from server.errors import document_problems, install_error_handlers
+from server.forwarded import ForwardedHeaders, TrustedProxies
 from server.service import TunerService
 from server.store import FILENAME, RunStore, StoreError
+from server.store.studies import StudyStore
+from server.studies.cluster import Cluster
+from server.studies.runner import StudyRunner
+from server.studies.service import StudyService
+
+
+def offline_playback(series: Mapping[str, np.ndarray], plant: Plant) -> str:
+    """A run's 3D playback as viser's standalone page (the dashboard layer renders it)."""
+    from web.offline import playback_html  # viser loads only when a copy is made
+
+    return playback_html(series, plant)
 
 
 def create_app(settings: Settings | None = None, dashboard: bool = True) -> FastAPI:
@@ -38,7 +54,9 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
                          f"its folder cannot be created ({exc.strerror})") from exc
     store = RunStore(settings.data_dir / FILENAME)
     admission = Admission(settings.max_running or cores(), settings.max_queued)
-    service = TunerService(store, settings.base_url, admission)
+    service = TunerService(store, settings.public_url, admission, playback=offline_playback,
+                           fallback_url=settings.base_url)
+    studies = study_service(store, service, settings)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -54,6 +72,8 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
         try:
             yield
         finally:
+            studies.runner.shutdown()
+            studies.runner.cluster.close()
             if viser_server is not None:
                 viser_server.stop()
             store.close()
@@ -63,13 +83,16 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
         summary="LQR / ZMP tuning of the KDMR-1 rapid mobile manipulator",
         version=package_version(),
         lifespan=lifespan,
+        generate_unique_id_function=lambda route: route.name,  # operationIds: get_run, ...
     )
     app.state.settings = settings
     app.state.store = store
     app.state.service = service
+    app.state.studies = studies
     app.state.dashboard_enabled = dashboard
     install_error_handlers(app)
-    for module in (health, scenarios, lqr, runs, robot, share):
+    document_problems(app)
+    for module in (health, scenarios, lqr, runs, robot, share, study_routes):
         app.include_router(module.router)
     if dashboard:
         app.include_router(dashboard_router())
@@ -78,9 +101,31 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
         def index() -> RedirectResponse:
             return RedirectResponse("/docs")
 
-    # the last added is the outermost: CORS headers go on a 413 too
+    # the last added is the outermost: CORS headers go on a 413 too, and the forwarded
+    # headers are applied before anything reads the request's address
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     if settings.cors_origins:  # off unless configured
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["GET", "POST"], allow_headers=["content-type"])
+    app.add_middleware(ForwardedHeaders, trusted=TrustedProxies(settings.forwarded_allow_ips),
+                       root_path=settings.root_path)
     return app
+
+
+def study_service(store: RunStore, service: TunerService, settings: Settings) -> StudyService:
+    """The study service on the run store's database and the configured Dask cluster.
+
+    Studies a previous server left queued or running are marked ``interrupted`` here.
+    """
+    from kdmr_core.metric_catalog import flat_metrics
+    from kdmr_core.scenario import ScenarioIn
+
+    def record_run(request: dict[str, Any]) -> tuple[str, str, dict[str, Any]]:
+        stored = service.create_run(ScenarioIn.model_validate(request), bounded=False)
+        return stored.id, service.share_url(stored.id), flat_metrics(stored.metrics)
+
+    study_store = StudyStore(store.database)
+    study_store.interrupt_all()
+    cluster = Cluster(settings.scheduler, settings.workers)
+    runner = StudyRunner(study_store, cluster, record_run, settings.study_members_max)
+    return StudyService(runner, service.link_base)

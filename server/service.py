@@ -8,12 +8,15 @@ the dashboard both call them, so they cannot disagree.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Mapping
 from datetime import UTC, datetime
+
+import numpy as np
 
 from kdmr_core.errors import KdmrError
 from kdmr_core.lqr import design_axis
 from kdmr_core.pendulum_equivalent import axis_plant
+from kdmr_core.plant import Plant
 from kdmr_core.presets import PRESETS
 from kdmr_core.run import MODEL_VERSION, RunResult, arm_model, run_scenario
 from kdmr_core.scenario import (
@@ -27,10 +30,21 @@ from kdmr_core.scenario import (
 )
 from kdmr_core.urdf import robot_urdf
 from server.admission import Admission, cores
-from server.bodies import csv_chunks, lqr_body, result_parts, run_body, summary_body
+from server.bodies import (
+    csv_chunks,
+    lqr_body,
+    metrics_csv,
+    result_parts,
+    run_body,
+    summary_body,
+)
+from server.offline_page import render_offline_page
 from server.scenario_files import scenario_yaml
 from server.schemas import LqrRequest, LqrResponse, Preset, RunPage, RunResponse
 from server.store import RunNotFoundError, RunStore, StoredRun
+
+#: Renders a run's 3D playback (its series, its plant) as a standalone HTML page.
+PlaybackRenderer = Callable[[Mapping[str, np.ndarray], Plant], str]
 
 #: The creation time of a result that is not stored (its body still has the field).
 _NOT_STORED = datetime.fromtimestamp(0, UTC)
@@ -42,17 +56,27 @@ class TunerService:
     Args:
         store: where runs are kept (built by the composition root); None for a service
             that only runs and designs (``kdmr lqr``).
-        public_url: base of share links, e.g. ``http://127.0.0.1:8000`` (no trailing /).
-        admission: the gate every simulation passes; default one slot a core, 4 waiting.
+        public_url: base of share links (``--public-url``), e.g. ``https://kdmr.example.org``;
+            None: each link is built from the address its reader used (``base`` of the
+            methods that make links), else from ``fallback_url``.
+        admission: the gate every simulation passes; default one slot a core, 16 waiting.
+        fallback_url: base of links made without a request (no public URL, no reader's
+            address), e.g. ``http://127.0.0.1:8000``.
+        playback: renders a run's 3D playback as a standalone page (the dashboard layer's
+            :func:`web.offline.playback_html`, handed in by the composition root); None for
+            a service without offline copies.
     """
 
     model_version = MODEL_VERSION
 
-    def __init__(self, store: RunStore | None, public_url: str,
-                 admission: Admission | None = None) -> None:
+    def __init__(self, store: RunStore | None, public_url: str | None,
+                 admission: Admission | None = None,
+                 playback: PlaybackRenderer | None = None, fallback_url: str = "") -> None:
         self.store = store
-        self.public_url = public_url.rstrip("/")
-        self.admission = admission or Admission(cores(), 4)
+        self.public_url = public_url.rstrip("/") if public_url else None
+        self.fallback_url = fallback_url.rstrip("/")
+        self.admission = admission or Admission(cores(), 16)
+        self.playback = playback
 
     @property
     def runs(self) -> RunStore:
@@ -72,7 +96,11 @@ class TunerService:
             return run_id(scenario, MODEL_VERSION), run_scenario(scenario)
 
     def create_run(self, request: ScenarioIn, bounded: bool = True) -> StoredRun:
-        """Resolve ``request`` and return its stored run, running and storing it if new.
+        """Resolve ``request`` and return its stored run, running and storing it if new."""
+        return self.store_run(request, bounded)[0]
+
+    def store_run(self, request: ScenarioIn, bounded: bool = True) -> tuple[StoredRun, bool]:
+        """Resolve ``request``; its stored run, and whether this call ran and stored it.
 
         The id is content-addressed, so a stored run with the same id is the same run; it is
         returned as stored (first ``created_at`` and preset label) without running again.
@@ -86,16 +114,24 @@ class TunerService:
         scenario = resolve(request)
         rid = run_id(scenario, MODEL_VERSION)
         stored = self.runs.get(rid)
-        if stored is None:
-            self.runs.check_writable()  # before spending a slot on a run it cannot keep
-            with self.admission.slot(bounded):
-                parts = result_parts(run_scenario(scenario))
-            stored = self.runs.save(rid, MODEL_VERSION, *parts)
-        return stored
+        if stored is not None:
+            return stored, False
+        self.runs.check_writable()  # before spending a slot on a run it cannot keep
+        with self.admission.slot(bounded):
+            parts = result_parts(run_scenario(scenario))
+        return self.runs.insert(rid, MODEL_VERSION, *parts)
 
-    def run_body(self, request: ScenarioIn, output_hz: float | None = None) -> RunResponse:
-        """``create_run`` as the body of ``POST /api/v1/runs``."""
-        return self.stored_body(self.create_run(request), output_hz)
+    def run_body(self, request: ScenarioIn, output_hz: float | None = None,
+                 base: str | None = None) -> RunResponse:
+        """The body of ``POST /api/v1/runs`` (:meth:`post_body` without the flag)."""
+        return self.post_body(request, output_hz, base)[0]
+
+    def post_body(self, request: ScenarioIn, output_hz: float | None = None,
+                  base: str | None = None) -> tuple[RunResponse, bool]:
+        """:meth:`store_run` as a body, and whether the run is new (201) or was stored (200)."""
+        stored, created = self.store_run(request)
+        return self.stored_body(stored, output_hz, base), created
+
 
     def get_run(self, rid: str) -> StoredRun:
         """The stored run ``rid``.
@@ -108,20 +144,35 @@ class TunerService:
             raise RunNotFoundError(rid)
         return stored
 
-    def get_body(self, rid: str, output_hz: float | None = None) -> RunResponse:
+    def check_run(self, rid: str) -> None:
+        """Raise unless run ``rid`` is stored (cheaper than reading it).
+
+        Raises:
+            RunNotFoundError: no run has this id.
+        """
+        if not self.runs.exists(rid):
+            raise RunNotFoundError(rid)
+
+    def get_body(self, rid: str, output_hz: float | None = None,
+                 base: str | None = None) -> RunResponse:
         """The body of ``GET /api/v1/runs/{id}``: the same as the POST that stored it."""
-        return self.stored_body(self.get_run(rid), output_hz)
+        return self.stored_body(self.get_run(rid), output_hz, base)
 
-    def share_url(self, rid: str) -> str:
-        """Absolute link to the page of run ``rid``."""
-        return f"{self.public_url}/r/{rid}"
+    def link_base(self, base: str | None = None) -> str:
+        """The base of links: the public URL, else ``base`` (the reader's), else the fallback."""
+        return self.public_url or (base.rstrip("/") if base else None) or self.fallback_url
 
-    def share(self, request: ScenarioIn) -> str:
+    def share_url(self, rid: str, base: str | None = None) -> str:
+        """Absolute link to the page of run ``rid`` (see :meth:`link_base`)."""
+        return f"{self.link_base(base)}/r/{rid}"
+
+    def share(self, request: ScenarioIn, base: str | None = None) -> str:
         """Store the run of ``request`` (if new) and return its share link.
 
-        Waits for a simulation slot: the dashboard's Share button calls it.
+        Waits for a simulation slot: the dashboard's Share button calls it, with ``base`` the
+        address its page was opened at.
         """
-        return self.share_url(self.create_run(request, bounded=False).id)
+        return self.share_url(self.create_run(request, bounded=False).id, base)
 
     def stored_scenario(self, rid: str) -> tuple[Scenario, str] | None:
         """The full scenario of stored run ``rid`` and the model version that made it.
@@ -135,9 +186,10 @@ class TunerService:
             return None
         return Scenario.model_validate(stored.scenario), stored.model_version
 
-    def stored_body(self, run: StoredRun, output_hz: float | None = None) -> RunResponse:
+    def stored_body(self, run: StoredRun, output_hz: float | None = None,
+                    base: str | None = None) -> RunResponse:
         """The body of a stored run, series decimated to at most ``output_hz``."""
-        return run_body(run, self.share_url(run.id), output_hz)
+        return run_body(run, self.share_url(run.id, base), output_hz)
 
     def result_body(self, rid: str, result: RunResult) -> RunResponse:
         """The body a result would be stored and read back as (full rate; not stored)."""
@@ -145,14 +197,15 @@ class TunerService:
         run = StoredRun(rid, MODEL_VERSION, _NOT_STORED, scenario, designs, metrics, series)
         return run_body(run, self.share_url(rid))
 
-    def recent_runs(self, limit: int, before: str | None = None) -> RunPage:
+    def recent_runs(self, limit: int, before: str | None = None,
+                    base: str | None = None) -> RunPage:
         """A page of the run listing, newest first.
 
         Raises:
             RunNotFoundError: ``before`` is not a stored run.
         """
         runs = self.runs.recent(limit + 1, before)
-        items = [summary_body(r, self.share_url(r.id)) for r in runs[:limit]]
+        items = [summary_body(r, self.share_url(r.id, base)) for r in runs[:limit]]
         return RunPage(items=items, next_before=items[-1].id if len(runs) > limit else None)
 
     def series_csv(self, rid: str) -> Iterator[str]:
@@ -162,6 +215,27 @@ class TunerService:
             RunNotFoundError: no run has this id (raised here, before any text is made).
         """
         return csv_chunks(self.get_run(rid).series)
+
+    def metrics_csv(self, rid: str) -> str:
+        """The scalar metrics of run ``rid`` as CSV, columns named as the registry names them.
+
+        Raises:
+            RunNotFoundError: no run has this id.
+        """
+        return metrics_csv(self.get_run(rid).metrics)
+
+    def offline_copy(self, rid: str) -> str:
+        """Run ``rid`` as one self-contained HTML file (3D playback, charts, metrics).
+
+        Raises:
+            RunNotFoundError: no run has this id.
+            KdmrError: this service has no playback renderer.
+        """
+        if self.playback is None:
+            raise KdmrError("this server makes no offline copies (no playback renderer)")
+        run = self.get_run(rid)
+        plant = Scenario.model_validate(run.scenario).plant
+        return render_offline_page(run, self.playback(run.series, plant))
 
     def scenario_yaml(self, rid: str) -> str:
         """The full scenario of run ``rid`` as YAML that ``kdmr run`` reads back.
@@ -182,7 +256,7 @@ class TunerService:
         scenario = resolve(ScenarioIn(preset=request.preset, plant=request.plant,
                                       **{request.axis: axis_in}))
         spec = getattr(scenario, request.axis)
-        plant = axis_plant(scenario.plant, request.axis)
+        plant = axis_plant(scenario.plant, request.axis, scenario.arm.arm_params)
         design = design_axis(plant, request.axis, spec.Q, spec.R, prefix="")
         return lqr_body(request.axis, design, plant, spec.Q, spec.R)
 

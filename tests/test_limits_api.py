@@ -11,7 +11,10 @@ import pytest
 from kdmr_core import limits
 from kdmr_core.metric_catalog import METRIC_GROUPS
 from kdmr_core.plant import Plant, linear_model
-from kdmr_core.scenario import ScenarioIn
+from kdmr_core.run import result_metrics, run_scenario
+from kdmr_core.scenario import ScenarioIn, resolve
+from kdmr_core.study.members import evaluate_member
+from kdmr_core.study.paths import field_path
 from server.metric_schemas import ADDED_IN_MODEL_3
 from server.service import TunerService
 from server.store import RunStore
@@ -128,3 +131,24 @@ def test_every_model_3_metric_is_declared() -> None:
     keys = {g.name: {m.key for m in g.metrics()} for g in METRIC_GROUPS}
     for group, added in ADDED_IN_MODEL_3.items():
         assert added <= keys[group], added - keys[group]
+
+
+def test_a_study_member_varies_the_new_fields() -> None:
+    """Studies vary fields by path with the schema's limits: the nullable force limit varies
+    as its number; a member's metrics are the run of the same request's."""
+    paths = ("pitch.f_max_n", "plant.pivot_height_m", "plant.wheel_friction")
+    assert [field_path(p).maximum for p in paths] == [limits.FORCE_LIMIT_MAX_N,
+                                                      limits.HEIGHT_MAX_M, limits.FRICTION_MAX]
+    base_request = {"preset": "paper-fig5-left", "duration_s": 2.0}
+    base = resolve(ScenarioIn.model_validate(base_request)).model_dump(mode="json")
+    row = evaluate_member(base_request, base, paths, (0, None, (500.0, 0.2, 1.2)))
+    assert row["status"] == "ok"
+    direct = run_scenario(resolve(ScenarioIn.model_validate(
+        {**base_request, "pitch": {"f_max_n": 500.0},
+         "plant": {"pivot_height_m": 0.2, "wheel_friction": 1.2}})))
+    flat = {f"{g}.{k}": v for g, values in result_metrics(direct).items()
+            for k, v in values.items()}
+    for name in ("pitch.saturated_time_s", "pitch.traction_ratio_peak",
+                 "pitch.zmp_floor_peak_norm", "arm.zmp_floor_peak_x_norm"):
+        assert row["metrics"][name] == flat[name], name
+    assert row["metrics"]["pitch.saturated_time_s"] > 0

@@ -10,14 +10,21 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from kdmr_core.arm.kernel_control import zmp as kernel_zmp
+from kdmr_core.arm import kernel_math
+from kdmr_core.arm.kernel_control import zmp_floor as kernel_zmp
+from kdmr_core.arm.kernel_loop import model_arrays
+from kdmr_core.arm.model import ArmModel
+from kdmr_core.arm.zmp import zmp_m
 from kdmr_core.axis_loop import simulate_axis_loop
 from kdmr_core.command import VelocityCommand
-from kdmr_core.floor import floor_of
+from kdmr_core.floor import FloorGeometry, floor_of, whole_system_zmp_m
 from kdmr_core.lqr import design_axis
 from kdmr_core.pendulum_equivalent import equivalent_plant, pivot_inertia
 from kdmr_core.plant import Plant, linear_model, nonlinear_derivative
@@ -160,6 +167,33 @@ def test_whole_system_floor_zmp_of_a_frozen_arm_on_an_accelerating_base() -> Non
         assert floor[i, 0] == pytest.approx(hand, rel=1e-12, abs=1e-15)
         assert pivot[i, 0] == pytest.approx((m @ c[:, i] * g - m @ c[:, 2] * a[i]) / (M * g),
                                             rel=1e-12, abs=1e-15)
+
+
+@settings(max_examples=25, deadline=None)
+@given(theta=arrays(float, 5, elements=st.floats(-1.2, 1.2)),
+       qd=arrays(float, 5, elements=st.floats(-3.0, 3.0)),
+       qdd=arrays(float, 5, elements=st.floats(-3.0, 3.0)),
+       a=arrays(float, 2, elements=st.floats(-5.0, 5.0)),
+       heights=st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 1.0)))
+def test_the_kernels_floor_zmp_is_its_numpy_twin(theta, qd, qdd, a, heights) -> None:  # noqa: ANN001
+    """kernel_control.zmp_floor on the bodies' motion = floor.whole_system_zmp_m, any
+    posture, rates, base acceleration and heights (anisotropic inertias)."""
+    model = ArmModel.from_params(inertia_diagonals_kgm2=np.array(
+        [[0.02, 0.03, 0.04], [0.05, 0.02, 0.03], [0.024, 0.03, 0.01], [0.06, 0.02, 0.05],
+         [0.06, 0.07, 0.02]]))
+    axes, off, mass, com, inert, *_ = model_arrays(model)
+    R, Iw, o, z = np.empty((5, 3, 3)), np.empty((5, 3, 3)), np.empty((5, 3)), np.empty((5, 3))
+    kernel_math.frames(axes, off, inert, theta, R, o, z, Iw)
+    w, wd, ao, c, cdd = (np.empty((5, 3)) for _ in range(5))
+    a_base = np.array([a[0], a[1], 0.0])
+    kernel_math.forward_pass(com, R, o, z, qd, qdd, a_base, w, wd, ao, c, cdd)
+    pivot, floor = np.empty((2, 1)), np.empty((2, 1))
+    kernel_zmp(mass, R, Iw, w, wd, c, cdd, 9.81, 93.05, a[0], a[1], *heights, pivot, floor, 0)
+    ref = whole_system_zmp_m(model, 9.81, 93.05, theta, qd, qdd, a_base,
+                             FloorGeometry(*heights))
+    np.testing.assert_allclose(floor[:, 0], ref, atol=1e-12)
+    np.testing.assert_allclose(pivot[:, 0], zmp_m(model, 9.81, 93.05, theta, qd, qdd, a_base),
+                               atol=1e-12)
 
 
 def test_the_arm_kernels_floor_zmp_equals_the_numpy_reference() -> None:

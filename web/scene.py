@@ -19,6 +19,7 @@ pair for the forward force, all four for the sideways one).
 from __future__ import annotations
 
 import io
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
 
@@ -28,7 +29,7 @@ import yourdfpy
 from scipy.integrate import cumulative_trapezoid
 from viser.extras import ViserUrdf
 
-from kdmr_core import RunResult, robot_urdf
+from kdmr_core import Plant, RunResult, robot_urdf
 from kdmr_core.urdf import (
     BODY_CENTRE_M,
     BODY_SIZE_M,
@@ -39,10 +40,13 @@ from kdmr_core.urdf import (
     WHEEL_RADIUS_M,
 )
 
+#: Where the camera starts (position, look-at) [m]: the robot from behind its left shoulder.
+CAMERA_POSITION_M = (-1.4, -1.7, 1.4)
+CAMERA_LOOK_AT_M = (0.1, 0.0, 0.3)
 TRAIL_SAMPLES = 60
 #: Segments of the drawn base path. Fat-line segments are what a software-rendered browser
-#: pays most for (400 of them cost ~18 ms a frame there, more than the rest of the scene);
-#: the path is smooth, and 60 chords of a 6 s run are 0.1 s apart.
+#: pays most for (README, "Latency"); the path is smooth, and 60 chords of a 6 s run are
+#: 0.1 s apart.
 PATH_SEGMENTS = 60
 GREEN, AMBER, RED = (46, 160, 67), (245, 159, 0), (224, 49, 49)
 
@@ -118,15 +122,31 @@ class Frames:
 
     @classmethod
     def from_run(cls, run: RunResult) -> Frames:
-        """Integrate the base path and collect the ZMPs, pendulum and arm poses."""
-        s, t, p = run.series(), run.t_s, run.scenario.plant
+        """The frames of a run just computed."""
+        return cls.from_series(run.series(), run.scenario.plant)
+
+    @classmethod
+    def from_series(cls, s: Mapping[str, np.ndarray], p: Plant) -> Frames:
+        """Frames from a run's series (as a run or the store holds them) on its plant.
+
+        Integrates the base path and collects the ZMPs, pendulum and arm poses. A run stored
+        before the floor existed (model version 2) has its ZMP in the pivot plane only and no
+        traction: the markers then show the pivot plane's and the wheels stay unmarked.
+        """
+        t = s["t_s"]
         spans = np.array([p.half_span_pitch_m, p.half_span_roll_m])
         base = np.column_stack([cumulative_trapezoid(s["pitch.v_mps"], t, initial=0.0),
                                 cumulative_trapezoid(s["roll.v_mps"], t, initial=0.0)])
-        whole = np.column_stack([s["zmp.x_floor_norm"], s["zmp.y_floor_norm"]])
-        linear = np.column_stack([s["pitch.zmp_floor_norm"], s["roll.zmp_floor_norm"]])
+        def floor(name: str, plane: str) -> np.ndarray:
+            return s[name] if name in s else s[plane]
+
+        whole = np.column_stack([floor("zmp.x_floor_norm", "zmp.x_norm"),
+                                 floor("zmp.y_floor_norm", "zmp.y_norm")])
+        linear = np.column_stack([floor("pitch.zmp_floor_norm", "pitch.zmp_norm"),
+                                  floor("roll.zmp_floor_norm", "roll.zmp_norm")])
         pivot = np.column_stack([s["zmp.x_norm"], s["zmp.y_norm"]])
-        traction = np.column_stack([s["pitch.traction_ratio"], s["roll.traction_ratio"]])
+        traction = np.column_stack([s.get(f"{a}.traction_ratio", np.zeros_like(t))
+                                    for a in ("pitch", "roll")])
         # phi_y tilts toward +x, phi_x toward -y (right-handed rotations, docs/model.md)
         d = np.column_stack([np.sin(s["pitch.phi_rad"]), -np.sin(s["roll.phi_rad"]),
                              np.zeros_like(t)])
@@ -138,10 +158,10 @@ class Frames:
 
 
 class RobotScene:
-    """Scene nodes of one client and their per-frame update."""
+    """Scene nodes of one client (or of a server, to record them) and their per-frame update."""
 
-    def __init__(self, client: viser.ClientHandle) -> None:
-        scene = client.scene
+    def __init__(self, target: viser.ClientHandle | viser.ViserServer) -> None:
+        scene = target.scene
         scene.set_up_direction("+z")
         # no shadow maps: on a software-rendered browser they cost most of every frame
         scene.configure_default_lights(cast_shadow=False)
@@ -157,7 +177,7 @@ class RobotScene:
         self.base = scene.add_frame("/base", show_axes=False)
         self.root = scene.add_frame("/base/robot", show_axes=False,
                                     position=(0.0, 0.0, PIVOT_HEIGHT_M))
-        self.robot = ViserUrdf(client, yourdfpy.URDF.load(io.StringIO(_urdf_text())),
+        self.robot = ViserUrdf(target, yourdfpy.URDF.load(io.StringIO(_urdf_text())),
                                root_node_name="/base/robot")
         scene.add_box("/base/robot/body", color=(64, 69, 77), dimensions=BODY_SIZE_M,
                       position=BODY_CENTRE_M, opacity=0.45)  # see-through: ZMP below

@@ -43,15 +43,8 @@ def controller_array(arm: ArmScenario) -> np.ndarray:
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, a_x, a_y, h_p, h_c, out, out_floor,  # noqa: ANN001, ANN201
-        k):
-    """Whole-system ZMP (p_x, p_y) into out[:, k], and on the floor into out_floor[:, k].
-
-    From the bodies' motion (inertial CoM accelerations ``cdd``, the base's (a_x, a_y)
-    included); the floor lies h_p below the pivot and the cart's CoM h_c above it
-    (:func:`kdmr_core.floor.whole_system_zmp_m` is the numpy twin): the floor's numerator is the
-    pivot plane's less :func:`~kdmr_core.floor.floor_shift`, the denominator the same.
-    """
+def _zmp_sums(mass, R, Iw, w, wd, c, cdd, g, m_c):  # noqa: ANN001, ANN202
+    """(num_x, num_y, sum_arm m x'', sum_arm m y'', den) of the whole-system ZMP."""
     num_x = 0.0
     num_y = 0.0
     sx = 0.0
@@ -76,6 +69,28 @@ def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, a_x, a_y, h_p, h_c, out, out_floor, 
         sx += m * cdd[i, 0]
         sy += m * cdd[i, 1]
         den += m * gz
+    return num_x, num_y, sx, sy, den
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
+def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
+    """Whole-system ZMP (p_x, p_y) into out[:, k] from the bodies' motion (a0 = a_base)."""
+    num_x, num_y, _, _, den = _zmp_sums(mass, R, Iw, w, wd, c, cdd, g, m_c)
+    out[0, k] = num_x / den
+    out[1, k] = num_y / den
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
+def zmp_floor(mass, R, Iw, w, wd, c, cdd, g, m_c, a_x, a_y, h_p, h_c, out,  # noqa: ANN001, ANN201
+              out_floor, k):
+    """:func:`zmp` into out[:, k], and the same on the floor into out_floor[:, k].
+
+    The floor lies h_p below the pivot and the cart's CoM h_c above it; (a_x, a_y) is the
+    base's acceleration (:func:`kdmr_core.floor.whole_system_zmp_m` is the numpy twin): the
+    floor's numerator is the pivot plane's less :func:`~kdmr_core.floor.floor_shift`, the
+    denominator the same.
+    """
+    num_x, num_y, sx, sy, den = _zmp_sums(mass, R, Iw, w, wd, c, cdd, g, m_c)
     out[0, k] = num_x / den
     out[1, k] = num_y / den
     out_floor[0, k] = (num_x - floor_shift(sx, m_c, a_x, h_p, h_c)) / den

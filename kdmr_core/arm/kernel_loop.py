@@ -25,7 +25,7 @@ from kdmr_core.arm.kernel_control import (
     TORQUE_CONSTANT,
     cct_control,
     controller_array,
-    zmp,
+    zmp_floor,
 )
 from kdmr_core.arm.kernel_math import FAST, cross, frames, mass_matrix, rnea, rot, row, solve_spd
 from kdmr_core.arm.loop import (
@@ -88,7 +88,7 @@ def kernel_fingerprint() -> str:
 def _loop(fingerprint: str):  # noqa: ANN202
     """The loop kernel, its cache tied to ``fingerprint`` (see the module docstring)."""
 
-    @njit(cache=True, fastmath=FAST, error_model="numpy")
+    @njit(cache=True, fastmath=FAST, error_model="numpy", nogil=True)
     def simulate(axes, off, mass, com, inert, tool, jm, bm, gear, ctl, g, m_c, h_p, h_c, dt,  # noqa: ANN001, ANN201
                  stride, hold, a_base, xd, xd_dot, xd_ddot, theta0, qd0, out_theta, out_qd,
                  out_tau, out_volt, out_x, out_zmp, out_zmp_floor, stats):
@@ -188,8 +188,8 @@ def _loop(fingerprint: str):  # noqa: ANN202
                             spin += z[j, r] * qdd[j]
                         cdd[i, r] = acc
                         wd[i, r] = spin
-                zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, a_base[k, 0], a_base[k, 1], h_p, h_c,
-                    out_zmp, out_zmp_floor, sample)
+                zmp_floor(mass, R, Iw, w, wd, c, cdd, g, m_c, a_base[k, 0], a_base[k, 1], h_p,
+                          h_c, out_zmp, out_zmp_floor, sample)
             # semi-implicit Euler over the control period, torque held
             for a in range(5):
                 qd[a] += dt * qdd[a]
