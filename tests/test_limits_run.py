@@ -6,6 +6,7 @@ pendulum, each through the one run function the API and the dashboard call.
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -365,3 +366,38 @@ def test_the_loop_on_a_finer_arm_grid_is_sampled_like_the_exact_path() -> None:
                                 VelocityCommand.from_breakpoints([[1.0, 3.5]]), loop.t_s,
                                 f_max_n=500.0, floor=floor_of(r.scenario.plant))
     assert np.array_equal(direct.v_mps, loop.v_mps)
+
+
+limits_strategy = st.fixed_dictionaries({
+    "plant": st.fixed_dictionaries({
+        "pivot_height_m": st.floats(0.0, 2.0), "wheel_friction": st.floats(0.01, 5.0),
+        "pendulum": st.sampled_from(["point_mass", "inertia_equivalent"])},
+        optional={"cart_com_height_m": st.floats(0.0, 2.0)}),
+    "pitch": st.fixed_dictionaries({}, optional={
+        "f_max_n": st.floats(0.0, 2000.0), "tau_max_nm": st.floats(0.0, 300.0),
+        "nonlinear": st.booleans()}),
+    "roll": st.fixed_dictionaries({}, optional={
+        "f_max_n": st.floats(0.0, 2000.0), "tau_max_nm": st.floats(0.0, 300.0),
+        "nonlinear": st.booleans()}),
+    "preset": st.sampled_from(["paper-fig5", "relaxed-zmp", "paper-fig6"]),
+})
+
+
+@settings(max_examples=20, deadline=None)
+@given(limits_strategy)
+def test_any_valid_limits_run_finite_or_are_refused_by_name(fields: dict) -> None:
+    """Falling pendulums, zero limits, unloaded axles: the run returns finite series and
+    JSON-able metrics, or a ParameterError naming a field (never a crash or a NaN)."""
+    from kdmr_core.errors import ParameterError
+    try:
+        result = run(duration_s=2.0, **fields)
+    except ParameterError as exc:
+        assert exc.field.split(".")[0] in {"pitch", "roll", "plant", "arm"}, exc
+        return
+    for name, values in result.series().items():
+        assert np.all(np.isfinite(values)), name
+    for axis in ("pitch", "roll"):
+        json.dumps(result.axis(axis).metrics.as_json(), allow_nan=False)
+        m = result.axis(axis).metrics
+        assert 0.0 <= m.saturated_time_s <= 2.0 and m.traction_ratio_peak <= 1e3
+    json.dumps(result.arm.metrics.as_json(), allow_nan=False)
