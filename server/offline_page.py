@@ -18,6 +18,10 @@ from server.store import StoredRun
 OFFLINE_PLOTS = (*PLOTS,
                  ("whole-system ZMP x / half span [-]", ("zmp.x_norm",)),
                  ("whole-system ZMP y / half span [-]", ("zmp.y_norm",)),
+                 ("whole-system ZMP x on the floor / half span [-]", ("zmp.x_floor_norm",)),
+                 ("whole-system ZMP y on the floor / half span [-]", ("zmp.y_floor_norm",)),
+                 ("traction: required / available friction, pitch and roll [-]",
+                  ("pitch.traction_ratio", "roll.traction_ratio")),
                  ("end-effector x: desired and actual [m]", ("ee.x_des_m", "ee.x_m")),
                  ("motor 1 voltage [V]", ("motor.1_v",)))
 
