@@ -168,6 +168,12 @@ def traction_of(plant: Plant, axis: Axis, t_s: np.ndarray, f_n: np.ndarray,
     return replace(traction, traction_ratio=frozen(np.minimum(ratio, TRACTION_RATIO_CAP)))
 
 
+def _read_only(values: np.ndarray) -> np.ndarray:
+    """A result array of this module's own, made read-only (no copy: nobody else holds it)."""
+    values.setflags(write=False)
+    return values
+
+
 def _limit(value: float | None) -> float:
     return np.inf if value is None else value
 
@@ -209,7 +215,7 @@ def run_axis(plant: Plant, axis: Axis, spec: AxisScenario, t_s: np.ndarray,
     half = plant.half_span_m(axis)
     zmp_floor = floor_zmp_m(plant, axis, floor, response.tau_nm, response.f_n,
                             response.accel_mps2)
-    zmp_floor_norm = zmp_floor / half
+    zmp_floor_norm = _read_only(zmp_floor / half)
     traction = traction_of(plant, axis, t_s, response.f_n, zmp_floor)
     nonlinear = None
     if spec.nonlinear:
@@ -234,8 +240,8 @@ def _nonlinear(plant: Plant, model: Plant, axis: Axis, design: LqrDesign,
     """The nonlinear pendulum with the linear run's gains, limits and command."""
     loop = simulate_axis_loop(model, axis, design.K, command, t_s, nonlinear=True,
                               floor=floor, f_max_n=limits[0], tau_max_nm=limits[1])
-    zmp = floor_zmp_m(plant, axis, floor, loop.tau_nm, loop.f_n, loop.accel_mps2,
-                      loop.vertical_force_n) / plant.half_span_m(axis)
+    zmp = _read_only(floor_zmp_m(plant, axis, floor, loop.tau_nm, loop.f_n, loop.accel_mps2,
+                                 loop.vertical_force_n) / plant.half_span_m(axis))
     for name, values in (("zmp_floor_norm", zmp), *((n, getattr(loop, n))
                                                       for n in NONLINEAR_SERIES[:-1])):
         if not np.all(np.isfinite(values)):
