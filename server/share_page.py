@@ -19,10 +19,8 @@ from server.store import StoredRun
 PLOTS = (
     ("pitch velocity [m/s]: command and response", ("pitch.v_des_mps", "pitch.v_mps")),
     ("pitch ZMP / half span [-]", ("pitch.zmp_norm",)),
-    ("pitch ZMP on the floor / half span [-]", ("pitch.zmp_floor_norm",)),
     ("roll velocity [m/s]: command and response", ("roll.v_des_mps", "roll.v_mps")),
     ("roll ZMP / half span [-]", ("roll.zmp_norm",)),
-    ("roll ZMP on the floor / half span [-]", ("roll.zmp_floor_norm",)),
 )
 _COLOURS = ("#999999", "#1f6fb4")
 _WIDTH, _HEIGHT, _POINTS_MAX = 640, 160, 640
