@@ -7,6 +7,7 @@ and the rule it broke, not as a failure deep inside the Riccati solver.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import control as ct
 import numpy as np
@@ -188,17 +189,54 @@ def _siso_zeros(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     return np.sort_complex(np.roots(num).astype(complex))
 
 
+#: Designs kept by value (A, B, Q, R and the field names): a slider move or a study member
+#: that changes one axis, the arm or the payload of the point-mass model designs the
+#: unchanged axis once. Each design is a few kB of read-only arrays.
+DESIGN_CACHE_SIZE = 512
+
+_Key = tuple[tuple[tuple[int, ...], bytes], ...]
+
+
+def _value_key(*arrays: object) -> _Key | None:
+    """(shape, bytes) of each argument as a float array; None if one is not numeric."""
+    out = []
+    for value in arrays:
+        try:
+            a = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            return None
+        out.append((a.shape, a.tobytes()))
+    return tuple(out)
+
+
+@lru_cache(maxsize=DESIGN_CACHE_SIZE)
+def _design_of(key: _Key, field_q: str, field_r: str) -> LqrDesign:
+    A, B, Q, R = (np.frombuffer(data).reshape(shape) for shape, data in key)
+    return _design(A, B, Q, R, field_q, field_r)
+
+
 def design_lqr(A: np.ndarray, B: np.ndarray, Q: object, R: object,
                field_q: str = "Q", field_r: str = "R") -> LqrDesign:
     """Solve eq. (20) and return K of eq. (21) with S and the closed-loop poles.
 
-    ``zeros`` holds the zeros of the first output (x[0]) from the first input.
+    ``zeros`` holds the zeros of the first output (x[0]) from the first input. Designs are
+    kept by value (:data:`DESIGN_CACHE_SIZE`): the same A, B, Q, R give the same read-only
+    design object; a refused design is refused again, by the same check.
 
     Raises:
         ParameterError: bad weights, an unstabilizable (A, B) or an undetectable (Q, A).
         NumericalError: valid weights for which the solver returns no finite, stabilizing
             gain (weights too many orders of magnitude apart); named ``field_r``.
     """
+    key = _value_key(A, B, Q, R)
+    if key is None:  # not numbers: refused by the checks, by name
+        return _design(np.asarray(A, dtype=float), np.asarray(B, dtype=float), Q, R,
+                       field_q, field_r)
+    return _design_of(key, field_q, field_r)
+
+
+def _design(A: np.ndarray, B: np.ndarray, Q: object, R: object, field_q: str,
+            field_r: str) -> LqrDesign:
     n, m = B.shape
     Qm, Rm = validate_weights(Q, R, n, m, field_q, field_r)
     if bad := _uncontrollable_unstable(A, B):
