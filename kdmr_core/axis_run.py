@@ -24,11 +24,12 @@ import numpy as np
 
 from kdmr_core.arm.params import ArmParams
 from kdmr_core.arrays import frozen
+from kdmr_core.axis_kernels import floor_traction
 from kdmr_core.axis_limits import AxisLimits
 from kdmr_core.axis_loop import AxisLoopResponse, simulate_axis_loop
 from kdmr_core.command import VelocityCommand
 from kdmr_core.errors import NumericalError
-from kdmr_core.floor import FloorGeometry, cart_pendulum_zmp_m, floor_of
+from kdmr_core.floor import FloorGeometry, axis_sign, cart_pendulum_zmp_m, floor_of
 from kdmr_core.lqr import LqrDesign, design_axis
 from kdmr_core.metrics import axis_metrics
 from kdmr_core.pendulum_equivalent import axis_plant
@@ -36,7 +37,12 @@ from kdmr_core.plant import Axis, Plant
 from kdmr_core.registry import MetricValues
 from kdmr_core.scenario import AxisScenario
 from kdmr_core.simulate import AxisResponse, simulate_axis
-from kdmr_core.traction import TractionResponse, lateral_traction, longitudinal_traction
+from kdmr_core.traction import (
+    TractionResponse,
+    check_mu,
+    lateral_traction,
+    longitudinal_traction,
+)
 
 #: Series of each axis in a run's output, name suffix -> AxisResponse attribute.
 AXIS_SERIES = (
@@ -168,6 +174,25 @@ def traction_of(plant: Plant, axis: Axis, t_s: np.ndarray, f_n: np.ndarray,
     return replace(traction, traction_ratio=frozen(np.minimum(ratio, TRACTION_RATIO_CAP)))
 
 
+def floor_and_traction(plant: Plant, axis: Axis, floor: FloorGeometry, t_s: np.ndarray,
+                       response: AxisResponse) -> tuple[np.ndarray, TractionResponse]:
+    """The linear model's floor ZMP over the half span and the traction, in one pass.
+
+    :func:`floor_zmp_m` and :func:`traction_of` compiled together
+    (:func:`kdmr_core.axis_kernels.floor_traction`), bit for bit theirs.
+    """
+    h_p, h_c = floor.pivot_height_m, floor.cart_com_height_m
+    half = plant.half_span_m(axis)
+    weight = (plant.m_p_kg + plant.m_c_kg) * plant.g_mps2
+    front, rear = half, -half
+    zmp_floor_norm, load, required, available, ratio = floor_traction(
+        response.tau_nm, response.f_n, response.accel_mps2, axis_sign(axis), h_p,
+        (h_p - h_c) * plant.m_c_kg, weight, half, axis == "pitch",
+        weight / (front - rear), front, check_mu(plant.wheel_friction), TRACTION_RATIO_CAP)
+    return zmp_floor_norm, TractionResponse(frozen(t_s), load, required, available, ratio,
+                                            check_mu(plant.wheel_friction))
+
+
 def _read_only(values: np.ndarray) -> np.ndarray:
     """A result array of this module's own, made read-only (no copy: nobody else holds it)."""
     values.setflags(write=False)
@@ -213,10 +238,7 @@ def run_axis(plant: Plant, axis: Axis, spec: AxisScenario, t_s: np.ndarray,
     check_finite(fine)
     response = fine if stride == 1 else every(fine, stride, t_s)
     half = plant.half_span_m(axis)
-    zmp_floor = floor_zmp_m(plant, axis, floor, response.tau_nm, response.f_n,
-                            response.accel_mps2)
-    zmp_floor_norm = _read_only(zmp_floor / half)
-    traction = traction_of(plant, axis, t_s, response.f_n, zmp_floor)
+    zmp_floor_norm, traction = floor_and_traction(plant, axis, floor, t_s, response)
     nonlinear = None
     if spec.nonlinear:
         valid = len(t_s) if loop is None else (loop.valid - 1) // stride + 1

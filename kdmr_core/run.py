@@ -9,6 +9,7 @@ import numpy as np
 
 from kdmr_core.arm.model import ArmModel
 from kdmr_core.arm.run import ArmRun, arm_of, loop_steps, run_arm
+from kdmr_core.arrays import frozen
 from kdmr_core.axis_run import AXIS_SERIES, AxisRun, check_finite, every, run_axis
 from kdmr_core.errors import NumericalError
 from kdmr_core.plant import AXES, Axis
@@ -96,9 +97,10 @@ def run_scenario(scenario: Scenario, compiled: bool = True) -> RunResult:
         NumericalError: valid fields the numerics cannot handle (a ParameterError too).
     """
     plant = scenario.plant
-    t = time_grid(scenario.duration_s, scenario.dt_s)
+    t = frozen(time_grid(scenario.duration_s, scenario.dt_s))  # shared by every series
     stride = loop_steps(scenario.arm.control_rate_hz, scenario.dt_s, scenario.duration_s).stride
-    t_loop = t if stride == 1 else time_grid(scenario.duration_s, scenario.dt_s / stride)
+    t_loop = t if stride == 1 else frozen(time_grid(scenario.duration_s,
+                                                    scenario.dt_s / stride))
     runs, on_loop_grid = {}, {}
     for axis in AXES:
         runs[axis], on_loop_grid[axis] = run_axis(plant, axis, getattr(scenario, axis), t,

@@ -18,9 +18,11 @@ from numba import njit
 from scipy.linalg import expm
 
 from kdmr_core.arrays import frozen
+from kdmr_core.axis_kernels import closed_loop_series
 from kdmr_core.axis_limits import AxisLimits
 from kdmr_core.command import VelocityCommand
 from kdmr_core.errors import ParameterError
+from kdmr_core.floor import axis_sign
 from kdmr_core.lqr import LqrDesign
 from kdmr_core.plant import Axis, Plant, linear_model, zmp_m
 
@@ -138,8 +140,12 @@ def simulate_axis(plant: Plant, axis: Axis, design: LqrDesign,
     breaks = np.asarray(command.times_s, dtype=float)
     v_des = command.sample(t_s)
     if compiled:
-        return _response(plant, axis, A, B, K, t_s, v_des,
-                         _states_compiled(Acl, b, Phi, Gamma, command, t_s, v_des))
+        x = _states_compiled(Acl, b, Phi, Gamma, command, t_s, v_des)
+        v, phi, phi_dot, f, tau, accel, zmp, zmp_norm = closed_loop_series(
+            x, v_des, K, A, B, axis_sign(axis), plant.total_mass_kg * plant.g_mps2,
+            plant.half_span_m(axis))
+        return AxisResponse(axis, frozen(t_s), v, frozen(v_des), accel, phi, phi_dot, f, tau,
+                            zmp, zmp_norm)
 
     x = np.zeros((len(t_s), 3))
     xk = np.zeros(3)
