@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kdmr_core.arm.cct import LEVEL_TOOL
+from kdmr_core.arm.kernel_inputs import input_series
 from kdmr_core.arm.model import ArmModel
 from kdmr_core.plant import Plant, linear_model
 from kdmr_core.simulate import AxisResponse
@@ -124,13 +125,25 @@ def pendulum_motion(plant: Plant, response: AxisResponse) -> tuple[np.ndarray, .
 
 
 def arm_inputs(model: ArmModel, nominal: NominalMap, plant: Plant | tuple[Plant, Plant],
-               pitch: AxisResponse, roll: AxisResponse, dt_s: float) -> ArmInputs:
+               pitch: AxisResponse, roll: AxisResponse, dt_s: float,
+               compiled: bool = True) -> ArmInputs:
     """Base acceleration and desired end-effector trajectory on the integration grid.
 
     ``plant`` is the axis models' plant, or one per axis (pitch, roll) when they differ (the
     inertia-equivalent pendulum, docs/model.md 16): phi'' comes from each axis' own eq. (2).
+    ``compiled`` makes the series in one compiled pass
+    (:func:`kdmr_core.arm.kernel_inputs.input_series`, bit for bit the numpy reference's).
     """
     pitch_plant, roll_plant = plant if isinstance(plant, tuple) else (plant, plant)
+    if compiled:
+        def axis(r: AxisResponse) -> tuple[np.ndarray, ...]:
+            return r.phi_rad, r.phi_dot_radps, r.v_mps, r.f_n, r.tau_nm, r.accel_mps2
+
+        a_base, x_d, x_d_dot, x_d_ddot = input_series(
+            axis(pitch), axis(roll), (linear_model(pitch_plant, pitch.axis),
+                                      linear_model(roll_plant, roll.axis)),
+            nominal.com_height_m, nominal.com_to_tool, nominal.tool_nominal_m)
+        return ArmInputs(dt_s, a_base, x_d, x_d_dot, x_d_ddot, level_tool_ik(model, x_d[:1])[0])
     py, pyd, pydd, ax = pendulum_motion(pitch_plant, pitch)
     px, pxd, pxdd, ay = pendulum_motion(roll_plant, roll)
     x_d, x_d_dot, x_d_ddot = desired_trajectory(nominal, py, px, (pyd, pydd), (pxd, pxdd))
