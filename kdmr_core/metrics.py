@@ -35,7 +35,8 @@ from pydantic import Field
 from kdmr_core.command import VelocityCommand
 from kdmr_core.registry import MetricGroup, MetricValues, Thresholds
 from kdmr_core.simulate import AxisResponse
-from kdmr_core.step_info import SETTLING_BAND, StepInfo, settling_time, velocity_step_info
+from kdmr_core.step_info import SETTLING_BAND, StepInfo, settling_time
+from kdmr_core.step_kernel import step_figures, step_timing
 from kdmr_core.traction import TractionResponse
 
 if TYPE_CHECKING:
@@ -118,20 +119,28 @@ class AxisContext:
 
     @cached_property
     def steps(self) -> tuple[StepMetrics, ...]:
-        """Per-step metrics, in time order."""
+        """Per-step metrics, in time order (:func:`step_metrics`, compiled).
+
+        :func:`kdmr_core.step_kernel.step_figures` computes them, bit for bit
+        :func:`step_metrics`' figures.
+        """
         r = self.response
-        return tuple(step_metrics(r.t_s, r.v_mps, *w) for w in self.windows)
+        out = []
+        for t0, t1, a, b in self.windows:
+            figures = step_figures(r.t_s, r.v_mps, t0, t1, a, b)
+            out.append(StepMetrics(t0, a, b, *(figures or (0.0, 0.0, 0.0, 0.0, None))))
+        return tuple(out)
 
     @cached_property
     def step_infos(self) -> tuple[StepInfo | None, ...]:
         """Rise, peak and settling times of every step (python-control's step_info).
 
         None for a step whose window holds no sample (the next step follows within one).
+        :func:`kdmr_core.step_kernel.step_timing` computes them, bit for bit
+        :func:`kdmr_core.step_info.velocity_step_info`'s.
         """
         r = self.response
-        return tuple(velocity_step_info(r.t_s, r.v_mps, t0, a, b, t_end_s=t1)
-                     if np.any((r.t_s >= t0) & (r.t_s < t1)) else None
-                     for t0, t1, a, b in self.windows)
+        return tuple(step_timing(r.t_s, r.v_mps, t0, t1, a, b) for t0, t1, a, b in self.windows)
 
     @cached_property
     def zmp_peak(self) -> float:
