@@ -14,7 +14,6 @@ from kdmr_core.arm.model import ArmModel
 from kdmr_core.arm.params import ArmParams
 from kdmr_core.arm.settings import ArmScenario
 from kdmr_core.arm.trajectory import NominalMap, arm_inputs
-from kdmr_core.arrays import frozen
 from kdmr_core.errors import ParameterError
 from kdmr_core.floor import floor_of
 from kdmr_core.limits import CONTROL_STEPS_MAX
@@ -132,11 +131,19 @@ def run_arm(arm: Arm, plant: Plant, settings: ArmScenario, t_s: np.ndarray,
         trace = simulate_reference(arm.model, settings, plant.g_mps2, plant.m_c_kg, inputs,
                                    stride, steps.hold, floor)
     half = np.array([plant.half_span_pitch_m, plant.half_span_roll_m])
-    x_des = np.ascontiguousarray(inputs.x_d_m[::stride].T)
-    zmp_norm = trace.zmp_m / half[:, None]
-    zmp_floor_norm = trace.zmp_floor_m / half[:, None]
+    x_des = _own(np.ascontiguousarray(inputs.x_d_m[::stride].T))
+    zmp_norm = _own(trace.zmp_m / half[:, None])
+    zmp_floor_norm = _own(trace.zmp_floor_m / half[:, None])
     linear = np.stack([pitch.zmp_norm, roll.zmp_norm])
+    for series in (trace.x_m, trace.theta_rad, trace.tau_nm, trace.voltage_v):
+        _own(series)  # the trace's own arrays: read-only from here, no copy
     metrics = ARM.compute(ArmContext(t_s, trace, x_des, zmp_norm, linear, half, settings,
                                      steps.dt_s, zmp_floor_norm))
-    return ArmRun(frozen(trace.x_m), frozen(x_des), frozen(zmp_norm), frozen(trace.theta_rad),
-                  frozen(trace.tau_nm), frozen(trace.voltage_v), metrics, frozen(zmp_floor_norm))
+    return ArmRun(trace.x_m, x_des, zmp_norm, trace.theta_rad, trace.tau_nm, trace.voltage_v,
+                  metrics, zmp_floor_norm)
+
+
+def _own(values: np.ndarray) -> np.ndarray:
+    """A new array of this run's, made read-only in place."""
+    values.setflags(write=False)
+    return values
