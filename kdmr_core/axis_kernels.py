@@ -3,9 +3,10 @@
 Two passes over a run's samples that numpy makes in ~20 array operations and as many
 temporaries each:
 
-* :func:`closed_loop_series`: from the closed loop's states x = [v, phi, phi_dot] the inputs
-  u = K (x_d - x) of eq. (18), the cart acceleration (A x + B u)_1 of eq. (2) and the ZMP of
-  eq. (3) (:func:`kdmr_core.simulate.simulate_axis`'s reference ``_response``);
+* :func:`closed_loop_run`: the closed loop's exact recursion (``_propagate`` of
+  :mod:`kdmr_core.simulate`, the command sampled as ``VelocityCommand.sample``) and, from its
+  states x = [v, phi, phi_dot], the inputs u = K (x_d - x) of eq. (18), the cart
+  acceleration (A x + B u)_1 of eq. (2) and the ZMP of eq. (3) (``_response``'s series);
 * :func:`floor_traction`: the floor ZMP (:func:`kdmr_core.floor.cart_pendulum_zmp_m`, linear
   model) and the wheels' traction (:mod:`kdmr_core.traction`, capped as
   :func:`kdmr_core.axis_run.traction_of` caps it).
@@ -19,23 +20,51 @@ as the reference computes them, and passed in.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
-def _closed_loop(x, v_des, K, A0, B0, zmp_sign, weight, half, v, phi, phi_dot, f, tau,  # noqa: ANN001, ANN202
-                 accel, zmp, zmp_norm):
-    for k in range(x.shape[0]):
-        vk, pk, wk = x[k, 0], x[k, 1], x[k, 2]
-        e = v_des[k] - vk
-        fk = K[0, 0] * e - K[0, 1] * pk - K[0, 2] * wk
-        tk = K[1, 0] * e - K[1, 1] * pk - K[1, 2] * wk
-        v[k], phi[k], phi_dot[k], f[k], tau[k] = vk, pk, wk, fk, tk
-        accel[k] = A0[0] * vk + A0[1] * pk + A0[2] * wk + B0[0] * fk + B0[1] * tk
+@njit(cache=True, nogil=True, error_model="numpy")
+def _closed_loop(Phi, Gamma, times, values, t, split, P_s, q_s, K, A0, B0, zmp_sign,  # noqa: ANN001, ANN202
+                 weight, half, v_des, v, phi, phi_dot, f, tau, accel, zmp, zmp_norm):
+    """The recursion of simulate.py's ``_propagate`` with the series of its ``_response``.
+
+    Returns a sum over every sample of every series: finite iff every value is (an overflow
+    of the sum alone is a false alarm the caller's exact check clears).
+    """
+    n, nb = t.shape[0], times.shape[0]
+    j = 0  # breakpoints at or before t[k]: np.searchsorted(times, t[k], side="right")
+    s = 0  # next split sample
+    x0 = x1 = x2 = 0.0
+    total = 0.0
+    for k in range(n):
+        while j < nb and times[j] <= t[k]:
+            j += 1
+        r = 0.0 if j == 0 else values[j - 1]
+        e = r - x0
+        fk = K[0, 0] * e - K[0, 1] * x1 - K[0, 2] * x2
+        tk = K[1, 0] * e - K[1, 1] * x1 - K[1, 2] * x2
+        ak = A0[0] * x0 + A0[1] * x1 + A0[2] * x2 + B0[0] * fk + B0[1] * tk
         z = zmp_sign * tk / weight
-        zmp[k] = z
-        zmp_norm[k] = z / half
+        zn = z / half
+        v_des[k], v[k], phi[k], phi_dot[k], f[k], tau[k] = r, x0, x1, x2, fk, tk
+        accel[k], zmp[k], zmp_norm[k] = ak, z, zn
+        total += ((x0 + x1) + (x2 + fk)) + ((tk + ak) + (z + zn))
+        if k == n - 1:
+            break
+        if s < split.shape[0] and split[s] == k:  # the command changes inside this sample
+            y0 = P_s[s, 0, 0] * x0 + P_s[s, 0, 1] * x1 + P_s[s, 0, 2] * x2 + q_s[s, 0]
+            y1 = P_s[s, 1, 0] * x0 + P_s[s, 1, 1] * x1 + P_s[s, 1, 2] * x2 + q_s[s, 1]
+            y2 = P_s[s, 2, 0] * x0 + P_s[s, 2, 1] * x1 + P_s[s, 2, 2] * x2 + q_s[s, 2]
+            s += 1
+        else:
+            y0 = Phi[0, 0] * x0 + Phi[0, 1] * x1 + Phi[0, 2] * x2 + Gamma[0] * r
+            y1 = Phi[1, 0] * x0 + Phi[1, 1] * x1 + Phi[1, 2] * x2 + Gamma[1] * r
+            y2 = Phi[2, 0] * x0 + Phi[2, 1] * x1 + Phi[2, 2] * x2 + Gamma[2] * r
+        x0, x1, x2 = y0, y1, y2
+    return total
 
 
 def _own(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -44,31 +73,51 @@ def _own(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
     return arrays
 
 
-def closed_loop_series(x: np.ndarray, v_des: np.ndarray, K: np.ndarray, A: np.ndarray,
-                       B: np.ndarray, zmp_sign: float, weight_n: float,
-                       half_span_m: float) -> tuple[np.ndarray, ...]:
-    """(v, phi, phi_dot, f, tau, accel, zmp, zmp_norm), read-only, from the states.
+def closed_loop_run(Phi: np.ndarray, Gamma: np.ndarray, times_s: np.ndarray,
+                    values_mps: np.ndarray, t_s: np.ndarray, split: np.ndarray,
+                    P_s: np.ndarray, q_s: np.ndarray, K: np.ndarray, A: np.ndarray,
+                    B: np.ndarray, zmp_sign: float, weight_n: float,
+                    half_span_m: float) -> tuple[tuple[np.ndarray, ...], bool]:
+    """The closed loop from rest and its series, read-only; and whether all are finite.
+
+    ``x[k+1] = Phi x[k] + Gamma v_des[k]``, or ``P_s[i] x[k] + q_s[i]`` at the i-th sample
+    in ``split`` (one the command changes inside), from x[0] = 0; then u = K (x_d - x)
+    (eq. (18)), the cart acceleration (A x + B u)_1 (eq. (2)) and the ZMP s tau / (M g)
+    (eq. (3)) at every sample.
 
     Args:
-        x: (n, 3) states [v_mps, phi_rad, phi_dot_radps].
-        v_des: (n,) commanded velocity [m/s].
+        Phi: (3, 3) e^(Acl dt).
+        Gamma: (3,) the exact zero-order-hold input vector of v_des.
+        times_s: the command's breakpoint times [s].
+        values_mps: its values from each breakpoint on [m/s].
+        t_s: (n,) the uniform grid [s].
+        split: ascending indices of the samples a breakpoint splits.
+        P_s: (len(split), 3, 3) their affine maps' matrices.
+        q_s: (len(split), 3) their offsets.
         K: (2, 3) gain of u = K (x_d - x), x_d = [v_des, 0, 0].
         A: the axis model's A of eq. (2) (only its first row is read).
         B: its B (only the first row is read).
         zmp_sign: s of eq. (3), p = s tau / (M g): -1 pitch, +1 roll.
         weight_n: M g of eq. (3) [N].
         half_span_m: the support polygon's half span [m].
+
+    Returns:
+        (v_des, v, phi, phi_dot, f, tau, accel, zmp, zmp_norm), and False if some value may
+        be non-finite (check them exactly then).
     """
-    n = x.shape[0]
-    out = tuple(np.empty(n) for _ in range(8))
-    _closed_loop(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(v_des, dtype=float),
-                 np.ascontiguousarray(K, dtype=float), np.ascontiguousarray(A[0], dtype=float),
-                 np.ascontiguousarray(B[0], dtype=float), float(zmp_sign), float(weight_n),
-                 float(half_span_m), *out)
-    return _own(*out)
+    n = t_s.shape[0]
+    out = tuple(np.empty(n) for _ in range(9))
+    c = np.ascontiguousarray
+    total = _closed_loop(c(Phi, dtype=float), c(Gamma, dtype=float), c(times_s, dtype=float),
+                         c(values_mps, dtype=float), c(t_s, dtype=float),
+                         c(split, dtype=np.int64), c(P_s, dtype=float).reshape(-1, 3, 3),
+                         c(q_s, dtype=float).reshape(-1, 3), c(K, dtype=float),
+                         c(A[0], dtype=float), c(B[0], dtype=float), float(zmp_sign),
+                         float(weight_n), float(half_span_m), *out)
+    return _own(*out), bool(math.isfinite(total))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _floor_traction(tau, f, accel, sign, h_p, cart_term, weight, half, longitudinal,  # noqa: ANN001, ANN202
                     load_per_m, front_m, load_n, mu, cap, zmp_floor_norm, normal_load,
                     required, available, ratio):

@@ -36,7 +36,7 @@ from kdmr_core.pendulum_equivalent import axis_plant
 from kdmr_core.plant import Axis, Plant
 from kdmr_core.registry import MetricValues
 from kdmr_core.scenario import AxisScenario
-from kdmr_core.simulate import AxisResponse, simulate_axis
+from kdmr_core.simulate import AxisResponse, closed_loop
 from kdmr_core.traction import (
     TractionResponse,
     check_mu,
@@ -233,9 +233,11 @@ def run_axis(plant: Plant, axis: Axis, spec: AxisScenario, t_s: np.ndarray,
             loop = simulate_axis_loop(model, axis, design.K, command, t_loop_s, floor=floor,
                                       f_max_n=limits[0], tau_max_nm=limits[1])
             fine = loop.as_axis_response()
+            finite = False
         else:
-            fine = simulate_axis(model, axis, design, command, t_loop_s)
-    check_finite(fine)
+            fine, finite = closed_loop(model, axis, design, command, t_loop_s)
+    if not finite:
+        check_finite(fine)
     response = fine if stride == 1 else every(fine, stride, t_s)
     half = plant.half_span_m(axis)
     zmp_floor_norm, traction = floor_and_traction(plant, axis, floor, t_s, response)

@@ -18,7 +18,7 @@ from numba import njit
 from scipy.linalg import expm
 
 from kdmr_core.arrays import frozen
-from kdmr_core.axis_kernels import closed_loop_series
+from kdmr_core.axis_kernels import closed_loop_run
 from kdmr_core.axis_limits import AxisLimits
 from kdmr_core.command import VelocityCommand
 from kdmr_core.errors import ParameterError
@@ -95,42 +95,80 @@ def _propagate(Phi, Gamma, r, special, P_s, q_s, x):  # noqa: ANN001, ANN202
                                + Gamma[i] * r[k])
 
 
-def _states_compiled(Acl: np.ndarray, b: np.ndarray, Phi: np.ndarray, Gamma: np.ndarray,
-                     command: VelocityCommand, t_s: np.ndarray,
-                     v_des: np.ndarray) -> np.ndarray:
-    """The reference loop's recursion, compiled.
+def _special_maps(Acl: np.ndarray, b: np.ndarray, command: VelocityCommand,
+                  t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The samples a breakpoint splits (ascending) and each one's affine map x -> P x + q.
 
-    Samples split by a breakpoint are folded into one affine map each (x -> P x + q) first.
+    Each split sample is folded into one exact map: zero-order-hold sub-steps between its
+    breakpoints.
     """
     n = len(t_s)
-    special = np.full(n, -1, dtype=np.int64)
     maps_P: list[np.ndarray] = []
     maps_q: list[np.ndarray] = []
     breaks = np.asarray(command.times_s, dtype=float)
     ks = np.searchsorted(t_s, breaks, side="right") - 1  # the sample each breakpoint is in
-    for k in sorted({int(k) for k, tb in zip(ks, breaks, strict=True)
-                     if 0 <= k < n - 1 and tb > t_s[k]}):
+    split = sorted({int(k) for k, tb in zip(ks, breaks, strict=True)
+                    if 0 <= k < n - 1 and tb > t_s[k]})
+    for k in split:
         t0, t1 = t_s[k], t_s[k + 1]
         P, q = np.eye(3), np.zeros(3)
-        tau, r = float(t0), float(v_des[k])
+        tau, r = float(t0), float(command.sample(t_s[k:k + 1])[0])
         for j in np.flatnonzero((breaks > t0) & (breaks < t1)):
             Pj, Gj = _zoh(Acl, b, float(breaks[j] - tau))
             P, q = Pj @ P, Pj @ q + Gj * r
             tau, r = float(breaks[j]), command.values_mps[j]
         Pj, Gj = _zoh(Acl, b, float(t1 - tau))
-        special[k] = len(maps_P)
         maps_P.append(Pj @ P)
         maps_q.append(Pj @ q + Gj * r)
-    x = np.zeros((n, 3))
-    _propagate(Phi, Gamma, np.ascontiguousarray(v_des, dtype=float), special,
-               np.array(maps_P).reshape(-1, 3, 3), np.array(maps_q).reshape(-1, 3), x)
+    return (np.array(split, dtype=np.int64), np.array(maps_P).reshape(-1, 3, 3),
+            np.array(maps_q).reshape(-1, 3))
+
+
+def _states_compiled(Acl: np.ndarray, b: np.ndarray, Phi: np.ndarray, Gamma: np.ndarray,
+                     command: VelocityCommand, t_s: np.ndarray,
+                     v_des: np.ndarray) -> np.ndarray:
+    """The reference loop's recursion, compiled (split samples as one affine map each).
+
+    :func:`closed_loop` runs the same recursion fused with the series; this is its
+    reference (``tests/test_axis_kernels.py``).
+    """
+    split, maps_P, maps_q = _special_maps(Acl, b, command, t_s)
+    special = np.full(len(t_s), -1, dtype=np.int64)
+    special[split] = np.arange(len(split))
+    x = np.zeros((len(t_s), 3))
+    _propagate(Phi, Gamma, np.ascontiguousarray(v_des, dtype=float), special, maps_P, maps_q,
+               x)
     return x
+
+
+def closed_loop(plant: Plant, axis: Axis, design: LqrDesign, command: VelocityCommand,
+                t_s: np.ndarray) -> tuple[AxisResponse, bool]:
+    """:func:`simulate_axis`'s compiled response, and False if a series may be non-finite.
+
+    One compiled pass makes the recursion and every series
+    (:func:`kdmr_core.axis_kernels.closed_loop_run`); the flag lets a caller skip the exact
+    finiteness check (:func:`kdmr_core.axis_run.check_finite`) when it is True.
+    """
+    A, B = linear_model(plant, axis)
+    K = np.asarray(design.K)
+    Acl = A - B @ K
+    b = B @ K[:, 0]  # x_d = [v_des, 0, 0], so only K's first column drives the loop
+    Phi, Gamma = _zoh(Acl, b, float(t_s[1] - t_s[0]))
+    split, maps_P, maps_q = _special_maps(Acl, b, command, t_s)
+    (v_des, v, phi, phi_dot, f, tau, accel, zmp, zmp_norm), finite = closed_loop_run(
+        Phi, Gamma, np.asarray(command.times_s, dtype=float),
+        np.asarray(command.values_mps, dtype=float), t_s, split, maps_P, maps_q, K, A, B,
+        axis_sign(axis), plant.total_mass_kg * plant.g_mps2, plant.half_span_m(axis))
+    return AxisResponse(axis, frozen(t_s), v, v_des, accel, phi, phi_dot, f, tau, zmp,
+                        zmp_norm), finite
 
 
 def simulate_axis(plant: Plant, axis: Axis, design: LqrDesign,
                   command: VelocityCommand, t_s: np.ndarray,
                   compiled: bool = True) -> AxisResponse:
     """Simulate one axis from rest (x = 0) on the uniform grid ``t_s``."""
+    if compiled:
+        return closed_loop(plant, axis, design, command, t_s)[0]
     A, B = linear_model(plant, axis)
     K = np.asarray(design.K)
     Acl = A - B @ K
@@ -139,13 +177,6 @@ def simulate_axis(plant: Plant, axis: Axis, design: LqrDesign,
     Phi, Gamma = _zoh(Acl, b, dt)
     breaks = np.asarray(command.times_s, dtype=float)
     v_des = command.sample(t_s)
-    if compiled:
-        x = _states_compiled(Acl, b, Phi, Gamma, command, t_s, v_des)
-        v, phi, phi_dot, f, tau, accel, zmp, zmp_norm = closed_loop_series(
-            x, v_des, K, A, B, axis_sign(axis), plant.total_mass_kg * plant.g_mps2,
-            plant.half_span_m(axis))
-        return AxisResponse(axis, frozen(t_s), v, frozen(v_des), accel, phi, phi_dot, f, tau,
-                            zmp, zmp_norm)
 
     x = np.zeros((len(t_s), 3))
     xk = np.zeros(3)

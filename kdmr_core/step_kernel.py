@@ -32,7 +32,7 @@ _NONE = -1
 _INFO_NONE, _INFO_OK, _INFO_REFERENCE = 0, 1, 2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _first_at_or_after(t, value):  # noqa: ANN001, ANN202
     """Index of the first sample with t >= value (len(t) if none)."""
     for k in range(t.shape[0]):
@@ -41,13 +41,13 @@ def _first_at_or_after(t, value):  # noqa: ANN001, ANN202
     return t.shape[0]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _positive(x):  # noqa: ANN001, ANN202
     """Python's max(0.0, x)."""
     return x if x > 0.0 else 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _last_outside(y, lo, hi, shift, target, band):  # noqa: ANN001, ANN202
     """Last k in [lo, hi) with |(y[k] - shift) - target| > band, or _NONE."""
     last = _NONE
@@ -57,7 +57,7 @@ def _last_outside(y, lo, hi, shift, target, band):  # noqa: ANN001, ANN202
     return last
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _first_abs_max(y, lo, hi, shift):  # noqa: ANN001, ANN202
     """np.argmax(np.abs(y[lo:hi] - shift)) as a global index (the first maximum)."""
     best, at = abs(y[lo] - shift), lo
@@ -68,7 +68,7 @@ def _first_abs_max(y, lo, hi, shift):  # noqa: ANN001, ANN202
     return at
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _metrics(t, v, t_step, t_end, v_from, v_to, band):  # noqa: ANN001, ANN202
     """step_metrics' figures: (samples, undershoot, reverse_s, overshoot, settle or NaN)."""
     n = t.shape[0]
@@ -107,7 +107,7 @@ def _metrics(t, v, t_step, t_end, v_from, v_to, band):  # noqa: ANN001, ANN202
     return hi - lo, _positive(-p_min), reverse, _positive(b_max), settle
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _info(t, v, t_step, t_end, v_from, v_to, band, rise_lo, rise_hi):  # noqa: ANN001, ANN202
     """velocity_step_info's figures: (code, rise or NaN, peak_t, peak, settle or NaN)."""
     lo = _first_at_or_after(t, t_step)

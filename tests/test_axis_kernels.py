@@ -1,25 +1,41 @@
 """The compiled axis kernels equal their numpy references bit for bit.
 
-References: :func:`kdmr_core.simulate.simulate_axis` with ``compiled=False`` (the numpy
-``_response`` from the Python recursion), :func:`kdmr_core.floor.cart_pendulum_zmp_m` and
-:mod:`kdmr_core.traction`'s ``longitudinal_traction`` / ``lateral_traction`` with
+References: the numpy ``_response`` of :mod:`kdmr_core.simulate` on the states of its
+``_states_compiled`` recursion (the compiled path before the fused pass),
+:func:`kdmr_core.floor.cart_pendulum_zmp_m` and :mod:`kdmr_core.traction`'s
+``longitudinal_traction`` / ``lateral_traction`` with
 :func:`kdmr_core.axis_run.traction_of`'s cap. Exact equality (``np.array_equal``), not a
 tolerance: the runs' results must not move by a bit.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from kdmr_core.axis_kernels import closed_loop_series
-from kdmr_core.axis_run import TRACTION_RATIO_CAP, floor_and_traction, floor_zmp_m, traction_of
+from kdmr_core.axis_run import (
+    TRACTION_RATIO_CAP,
+    check_finite,
+    floor_and_traction,
+    floor_zmp_m,
+    traction_of,
+)
 from kdmr_core.command import VelocityCommand
+from kdmr_core.errors import NumericalError
 from kdmr_core.floor import axis_sign, floor_of
 from kdmr_core.lqr import design_axis
-from kdmr_core.plant import Plant, linear_model, zmp_m
+from kdmr_core.plant import Plant, linear_model
 from kdmr_core.presets import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
-from kdmr_core.simulate import AxisResponse, simulate_axis, time_grid
+from kdmr_core.simulate import (
+    AxisResponse,
+    _states_compiled,
+    _zoh,
+    closed_loop,
+    simulate_axis,
+    time_grid,
+)
 from kdmr_core.simulate import _response as _numpy_response
 
 
@@ -29,48 +45,54 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
             and np.array_equal(np.signbit(a), np.signbit(b)))
 
 
+COMMANDS = ([(0.5, 1.5), (1.2345, -0.7), (2.0, 0.0)],  # on and between samples
+            [(0.0, 2.0)],  # at t = 0
+            [],  # at rest
+            [(0.30001, 1.0), (0.30002, -1.0), (0.30007, 0.5), (2.9995, -2.0)])  # 3 in one
+
+
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 @pytest.mark.parametrize("weights", [(MODEL1_Q, MODEL1_R), (MODEL2_Q, MODEL2_R)])
-def test_compiled_closed_loop_equals_the_numpy_reference(plant: Plant, axis: str,
-                                                         weights: tuple) -> None:
-    """simulate_axis's compiled series equal the numpy ``_response`` of the same states
-    exactly (breakpoints on and between samples, so both the plain and the split steps run),
-    and the states themselves stay within rounding of the Python recursion's."""
+@pytest.mark.parametrize("points", COMMANDS)
+def test_fused_closed_loop_equals_the_recursion_and_numpy_series(plant: Plant, axis: str,
+                                                                 weights: tuple,
+                                                                 points: list) -> None:
+    """simulate_axis's compiled series equal the numpy ``_response`` of ``_propagate``'s
+    states (the previous compiled path) exactly, and ``VelocityCommand.sample`` for v_des;
+    the states stay within rounding of the Python recursion's (compiled=False)."""
     design = design_axis(plant, axis, *weights)
-    command = VelocityCommand.from_breakpoints([(0.5, 1.5), (1.2345, -0.7), (2.0, 0.0)])
+    command = VelocityCommand.from_breakpoints(points)
     t = time_grid(3.0, 1e-3)
-    fast = simulate_axis(plant, axis, design, command, t)
+    fast, finite = closed_loop(plant, axis, design, command, t)
+    assert finite
     A, B = linear_model(plant, axis)
-    x = np.stack([fast.v_mps, fast.phi_rad, fast.phi_dot_radps], axis=1)
-    ref = _numpy_response(plant, axis, A, B, design.K, t, command.sample(t), x)
+    K = design.K
+    Acl, b = A - B @ K, B @ K[:, 0]
+    Phi, Gamma = _zoh(Acl, b, 1e-3)
+    v_des = command.sample(t)
+    x = _states_compiled(Acl, b, Phi, Gamma, command, t, v_des)
+    ref = _numpy_response(plant, axis, A, B, K, t, v_des, x)
     for name in ("t_s", "v_mps", "v_des_mps", "accel_mps2", "phi_rad", "phi_dot_radps", "f_n",
                  "tau_nm", "zmp_m", "zmp_norm"):
         assert _same(getattr(fast, name), getattr(ref, name)), name
         assert not getattr(fast, name).flags.writeable, name
     slow = simulate_axis(plant, axis, design, command, t, compiled=False)
     assert np.allclose(fast.v_mps, slow.v_mps, rtol=0, atol=1e-12)
+    assert _same(simulate_axis(plant, axis, design, command, t).v_mps, fast.v_mps)
 
 
-def test_closed_loop_series_on_random_states(plant: Plant) -> None:
-    """Random states and gains: the kernel's u, a and ZMP are numpy's expressions exactly."""
-    rng = np.random.default_rng(3)
-    A, B = linear_model(plant, "pitch")
-    for _ in range(5):
-        x = rng.normal(size=(257, 3)) * rng.uniform(1e-3, 1e3, size=3)
-        v_des = rng.normal(size=257)
-        K = rng.normal(size=(2, 3)) * 10 ** rng.uniform(-3, 4, size=(2, 3))
-        v, phi, phi_dot, f, tau, accel, zmp, zmp_norm = closed_loop_series(
-            x, v_des, K, A, B, axis_sign("pitch"), plant.total_mass_kg * plant.g_mps2,
-            plant.half_span_pitch_m)
-        f_ref = K[0, 0] * (v_des - x[:, 0]) - K[0, 1] * x[:, 1] - K[0, 2] * x[:, 2]
-        tau_ref = K[1, 0] * (v_des - x[:, 0]) - K[1, 1] * x[:, 1] - K[1, 2] * x[:, 2]
-        accel_ref = (A[0, 0] * x[:, 0] + A[0, 1] * x[:, 1] + A[0, 2] * x[:, 2]
-                     + B[0, 0] * f_ref + B[0, 1] * tau_ref)
-        zmp_ref = zmp_m(plant, "pitch", tau_ref)
-        for got, want in ((v, x[:, 0]), (phi, x[:, 1]), (phi_dot, x[:, 2]), (f, f_ref),
-                          (tau, tau_ref), (accel, accel_ref), (zmp, zmp_ref),
-                          (zmp_norm, zmp_ref / plant.half_span_pitch_m)):
-            assert _same(got, want)
+def test_an_overflow_is_flagged_and_named(plant: Plant) -> None:
+    """A gain that blows the loop up: the pass says "maybe not finite", and the exact check
+    names the series and the instant, as before."""
+    design = design_axis(plant, "pitch", MODEL1_Q, MODEL1_R)
+    bad = replace(design, K=-1e6 * design.K)  # positive feedback: diverges
+    command = VelocityCommand.from_breakpoints([(0.1, 1.0)])
+    with np.errstate(over="ignore", invalid="ignore"):
+        response, finite = closed_loop(plant, "pitch", bad, command, time_grid(6.0, 1e-3))
+    assert not finite
+    with pytest.raises(NumericalError, match="not finite from t = ") as info:
+        check_finite(response)
+    assert info.value.field == "pitch"
 
 
 def _response(t: np.ndarray, tau: np.ndarray, f: np.ndarray, accel: np.ndarray,

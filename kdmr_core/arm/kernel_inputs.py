@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _inputs(py, pyd, pv, pf, ptau, pa, px, pxd, rv, rf, rtau, ra, Ap, Bp, Ar, Br, h, T,  # noqa: ANN001, ANN202
             x0, a_base, x_d, x_d_dot, x_d_ddot):
     for k in range(py.shape[0]):
