@@ -129,24 +129,13 @@ class ArmParams:
     def nominal(self) -> SagittalPosture:
         """The nominal bent posture: tool level at ``ee_height_m``, CoM above the pivot.
 
+        Solved once per value (:func:`nominal_posture`): the pendulum of a payload and the
+        arm model of the same parameters share it.
+
         Raises:
             ParameterError: if no elbow-forward posture meets both conditions.
         """
-
-        def conditions(theta: np.ndarray) -> np.ndarray:
-            p = self.sagittal(float(theta[0]), float(theta[1]))
-            return np.array([p.com_m[0], p.tool_m[1] - self.ee_height_m])
-
-        sol = root(conditions, x0=np.array([0.2, -1.1]))
-        posture = self.sagittal(float(sol.x[0]), float(sol.x[1]))
-        if not sol.success or np.max(np.abs(conditions(sol.x))) > 1e-9 or posture.theta3_rad >= 0:
-            raise ParameterError(
-                "arm.payload_kg",
-                f"no elbow-forward posture puts the end-effector ee_height_m = "
-                f"{self.ee_height_m} m high with the centre of mass above the base for a "
-                f"{self.payload_mass_kg:g} kg payload {self.payload_offset_m:g} m beyond the tool",
-            )
-        return posture
+        return nominal_posture(self)
 
     @property
     def pendulum_mass_kg(self) -> float:
@@ -157,6 +146,30 @@ class ArmParams:
     def pendulum_length_m(self) -> float:
         """L: height of their centre of mass above the pivot in the nominal posture [m]."""
         return float(self.nominal.com_m[1])
+
+
+@lru_cache(maxsize=1024)
+def nominal_posture(params: ArmParams) -> SagittalPosture:
+    """:attr:`ArmParams.nominal` of ``params``, kept by value (a root solve, ~0.25 ms).
+
+    Raises:
+        ParameterError: if no elbow-forward posture meets both conditions.
+    """
+
+    def conditions(theta: np.ndarray) -> np.ndarray:
+        p = params.sagittal(float(theta[0]), float(theta[1]))
+        return np.array([p.com_m[0], p.tool_m[1] - params.ee_height_m])
+
+    sol = root(conditions, x0=np.array([0.2, -1.1]))
+    posture = params.sagittal(float(sol.x[0]), float(sol.x[1]))
+    if not sol.success or np.max(np.abs(conditions(sol.x))) > 1e-9 or posture.theta3_rad >= 0:
+        raise ParameterError(
+            "arm.payload_kg",
+            f"no elbow-forward posture puts the end-effector ee_height_m = "
+            f"{params.ee_height_m} m high with the centre of mass above the base for a "
+            f"{params.payload_mass_kg:g} kg payload {params.payload_offset_m:g} m beyond the tool",
+        )
+    return posture
 
 
 @lru_cache(maxsize=4096)
