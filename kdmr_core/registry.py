@@ -155,7 +155,17 @@ class MetricValues(Mapping[str, Any]):
         return {k: _jsonable(v) for k, v in self._values.items()}
 
 
+_PLAIN = (str, int, bool, type(None))
+
+
 def _jsonable(value: Any) -> Any:
+    kind = type(value)
+    if kind in _PLAIN:  # the usual cases first: no dataclass or container checks
+        return value
+    if kind is float:
+        if not math.isfinite(value):
+            raise ValueError(f"a metric is not finite: {value!r}")
+        return value
     if is_dataclass(value) and not isinstance(value, type):
         return _jsonable(asdict(value))
     if isinstance(value, dict):
