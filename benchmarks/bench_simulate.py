@@ -8,8 +8,21 @@ pipelines run in this process on the same scenario:
   numpy arm loop stepped in Python (:func:`kdmr_core.arm.loop.simulate_reference`);
 * ours: :func:`kdmr_core.run.run_scenario` (Schur Riccati, compiled recursions).
 
-Run: ``.venv/bin/python benchmarks/bench_simulate.py [--repeat N]``. The last two lines are
-``resimulate_ms: X`` (median) and ``speedup_vs_baseline: Nx``.
+Beside ``resimulate_ms`` (the same scenario again: its LQR designs come from the design cache,
+as for a slider move that leaves an axis' weights alone), two figures of what is new each time:
+
+* ``fresh_design_ms``: the default scenario with m_c changed every run, so neither axis' design
+  is cached;
+* ``member_ms``: one member of a robustness study (payload and m_c drawn), as a Dask worker
+  runs it (:func:`kdmr_core.study.members.evaluate_member`: request, resolve, run, metrics
+  only).
+
+Ours and the member alternate run by run, so both see the same machine. The machine is shared:
+the 1-minute load average is printed before and after.
+
+Run: ``.venv/bin/python benchmarks/bench_simulate.py [--repeat N]``. The last lines are
+``resimulate_ms: X`` (median), ``fresh_design_ms``, ``member_ms`` and
+``speedup_vs_baseline: Nx``.
 """
 
 from __future__ import annotations
@@ -37,9 +50,12 @@ from kdmr_core.arm.trajectory import (  # noqa: E402
 from kdmr_core.command import VelocityCommand  # noqa: E402
 from kdmr_core.metrics import axis_metrics  # noqa: E402
 from kdmr_core.plant import linear_model, zmp_m  # noqa: E402
-from kdmr_core.run import run_scenario  # noqa: E402
+from kdmr_core.run import result_metrics, run_scenario  # noqa: E402
 from kdmr_core.scenario import default_scenario  # noqa: E402
 from kdmr_core.simulate import AxisResponse, time_grid  # noqa: E402
+from kdmr_core.study.designs import member_values  # noqa: E402
+from kdmr_core.study.members import evaluate_member  # noqa: E402
+from kdmr_core.study.spec import StudySpec, plan  # noqa: E402
 
 
 def baseline(scenario) -> dict:  # noqa: ANN001
@@ -75,6 +91,22 @@ def baseline(scenario) -> dict:  # noqa: ANN001
                                           half, params, params.control_dt_s))}
 
 
+def member_tasks(n: int) -> tuple:
+    """n members of a robustness study of the default scenario (payload 0-10 kg, m_c ~ 93 kg)."""
+    spec = StudySpec.model_validate({
+        "kind": "robustness", "samples": n, "seed": 1,
+        "uncertain": [{"path": "arm.payload_kg", "dist": "uniform", "low": 0, "high": 10},
+                      {"path": "plant.m_c_kg", "dist": "normal", "mean": 93, "sd": 5,
+                       "low": 70, "high": 120}]})
+    checked = plan(spec)
+    tasks = [(i, None, tuple(float(x) for x in v)) for i, v in enumerate(member_values(checked))]
+    return checked, tasks
+
+
+def load_average() -> str:
+    return f"{os.getloadavg()[0]:.2f}"
+
+
 def timed(fn, repeat: int) -> list[float]:  # noqa: ANN001
     out = []
     for _ in range(repeat):
@@ -92,6 +124,7 @@ def main() -> None:
     args = parser.parse_args()
     threadpool_limits(limits=1)
     scenario = default_scenario()
+    print(f"load average (1 min) at the start: {load_average()}")
 
     t0 = time.perf_counter()
     first = run_scenario(scenario)
@@ -108,13 +141,28 @@ def main() -> None:
           f" / {results[-1]['arm'].ee_error_peak_x_m * 1e3:.3f} mm")
     ours_after = timed(lambda: run_scenario(scenario), args.repeat)
     ours_ms = ours_before + ours_after
+    # what is new every time: fresh designs (m_c changes), and study members, alternating
+    fresh = [scenario.model_copy(update={"plant": scenario.plant.model_copy(
+        update={"m_c_kg": 80.0 + 1e-3 * i})}) for i in range(2 * args.repeat)]
+    checked, tasks = member_tasks(2 * args.repeat + 1)
+    evaluate_member(checked.base_request, checked.base, checked.paths, tasks[-1])  # warm
+    fresh_ms, member_ms = [], []
+    for i in range(2 * args.repeat):
+        fresh_ms += timed(lambda i=i: result_metrics(run_scenario(fresh[i])), 1)
+        member_ms += timed(lambda i=i: evaluate_member(checked.base_request, checked.base,
+                                                       checked.paths, tasks[i]), 1)
     print(f"ours_ms before / after the baseline: {statistics.median(ours_before):.2f} / "
           f"{statistics.median(ours_after):.2f} (medians)")
     base, ours = statistics.median(base_ms), statistics.median(ours_ms)
     print(f"baseline_ms: {base:.1f} (median of {len(base_ms)})")
     print(f"ours_ms: median {ours:.2f}, min {min(ours_ms):.2f}, max {max(ours_ms):.2f} "
           f"({len(ours_ms)} runs in all, {len(first.t_s)} samples, 1 kHz CCT)")
+    for name, values in (("fresh design (m_c changed)", fresh_ms), ("study member", member_ms)):
+        print(f"{name}: median {statistics.median(values):.2f}, min {min(values):.2f} ms")
+    print(f"load average (1 min) at the end: {load_average()}")
     print(f"resimulate_ms: {ours:.2f}")
+    print(f"fresh_design_ms: {statistics.median(fresh_ms):.2f}")
+    print(f"member_ms: {statistics.median(member_ms):.2f}")
     print(f"speedup_vs_baseline: {base / ours:.0f}x")
 
 
