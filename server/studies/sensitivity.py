@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from kdmr_core.study.stats import numeric_metrics, regression_sensitivity
+from server.studies.rbd_fast import RbdFast
 
 #: Fewest members for which RBD-FAST is attempted (its harmonic count M = 10 needs more).
 RBD_FAST_MIN_MEMBERS = 64
@@ -23,31 +24,36 @@ RBD_FAST_MIN_MEMBERS = 64
 
 def sensitivity(rows: Sequence[dict[str, Any]], paths: Sequence[str],
                 bounds: Sequence[tuple[float, float]], seed: int) -> dict[str, dict[str, Any]]:
-    """Per numeric metric that varies: SRC and RBD-FAST S1 of each uncertain path."""
-    from SALib.analyze import rbd_fast
+    """Per numeric metric that varies: SRC and RBD-FAST S1 of each uncertain path.
 
-    problem = {"num_vars": len(paths), "names": list(paths), "bounds": [list(b) for b in bounds]}
+    RBD-FAST is SALib's, batched (:class:`server.studies.rbd_fast.RbdFast`: the same
+    numbers), its resampling and sort orders shared by every metric with the same members.
+    ``bounds`` are the parameters' ranges (SALib's problem; its RBD-FAST does not read them).
+    """
+    del bounds  # part of SALib's problem definition; RBD-FAST works on the sample itself
     out: dict[str, dict[str, Any]] = {}
+    analyzers: dict[bytes, RbdFast] = {}
     for name in numeric_metrics():
-        pairs = [(r["values"], r["metrics"][name]) for r in rows
-                 if r["status"] != "failed" and isinstance(r["metrics"].get(name), int | float)
-                 and not isinstance(r["metrics"].get(name), bool)]
-        if len(pairs) < len(paths) + 2:
+        keep = [k for k, r in enumerate(rows)
+                if r["status"] != "failed" and isinstance(r["metrics"].get(name), int | float)
+                and not isinstance(r["metrics"].get(name), bool)]
+        if len(keep) < len(paths) + 2:
             continue
-        x = np.array([p[0] for p in pairs], dtype=float)
-        y = np.array([p[1] for p in pairs], dtype=float)
+        x = np.array([rows[k]["values"] for k in keep], dtype=float)
+        y = np.array([rows[k]["metrics"][name] for k in keep], dtype=float)
         found = regression_sensitivity(x, y, paths)
         if found is None:
             continue
-        if len(pairs) >= RBD_FAST_MIN_MEMBERS:
+        if len(keep) >= RBD_FAST_MIN_MEMBERS:
+            key = np.asarray(keep, dtype=np.int64).tobytes()
+            if key not in analyzers:
+                analyzers[key] = RbdFast(x, seed)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                s = rbd_fast.analyze(problem, x, y, seed=seed)
-            s1 = [float(v) for v in s["S1"]]
+                s1, s1_conf = analyzers[key].analyze(y)
             if all(np.isfinite(s1)):
                 found["s1"] = dict(zip(paths, s1, strict=True))
-                found["s1_conf"] = dict(zip(paths, (float(v) for v in s["S1_conf"]),
-                                            strict=True))
+                found["s1_conf"] = dict(zip(paths, s1_conf, strict=True))
                 found["ranking"] = [paths[j] for j in np.argsort(-np.array(s1))]
         out[name] = found
     return out

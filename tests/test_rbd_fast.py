@@ -1,0 +1,80 @@
+"""The batched RBD-FAST equals SALib's exactly, and so does a study's sensitivity table.
+
+Reference: :func:`SALib.analyze.rbd_fast.analyze` (the definition of the indices the study
+reports), on inputs with ties (resampling draws repeats anyway), odd and even sizes, one to
+three parameters; and the sensitivity table computed with it metric by metric, as before.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from SALib.analyze import rbd_fast
+
+from kdmr_core.study.stats import numeric_metrics, regression_sensitivity
+from server.studies.rbd_fast import RbdFast
+from server.studies.sensitivity import RBD_FAST_MIN_MEMBERS, sensitivity
+
+
+@pytest.mark.parametrize(("n", "d", "seed"), [(64, 1, 0), (200, 2, 1), (999, 2, 2),
+                                              (1000, 3, 3), (333, 2, 4)])
+def test_equals_salib(n: int, d: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(-1, 1, size=(n, d))
+    x[::5, 0] = np.round(x[::5, 0], 1)  # ties in the sort
+    y = np.sin(3 * x[:, 0]) + 0.5 * x[:, -1] ** 2 + 0.05 * rng.normal(size=n)
+    problem = {"num_vars": d, "names": [f"p{i}" for i in range(d)],
+               "bounds": [[-1.0, 1.0]] * d}
+    ref = rbd_fast.analyze(problem, x, y, seed=11)
+    s1, conf = RbdFast(x, 11).analyze(y)
+    assert s1 == [float(v) for v in ref["S1"]]
+    assert conf == [float(v) for v in ref["S1_conf"]]
+
+
+def _reference(rows: list, paths: list, bounds: list, seed: int) -> dict:
+    """The sensitivity table as computed with SALib directly, metric by metric."""
+    problem = {"num_vars": len(paths), "names": list(paths), "bounds": [list(b) for b in bounds]}
+    out = {}
+    for name in numeric_metrics():
+        pairs = [(r["values"], r["metrics"][name]) for r in rows
+                 if r["status"] != "failed" and isinstance(r["metrics"].get(name), int | float)
+                 and not isinstance(r["metrics"].get(name), bool)]
+        if len(pairs) < len(paths) + 2:
+            continue
+        x = np.array([p[0] for p in pairs], dtype=float)
+        y = np.array([p[1] for p in pairs], dtype=float)
+        found = regression_sensitivity(x, y, paths)
+        if found is None:
+            continue
+        if len(pairs) >= RBD_FAST_MIN_MEMBERS:
+            s = rbd_fast.analyze(problem, x, y, seed=seed)
+            s1 = [float(v) for v in s["S1"]]
+            if all(np.isfinite(s1)):
+                found["s1"] = dict(zip(paths, s1, strict=True))
+                found["s1_conf"] = dict(zip(paths, (float(v) for v in s["S1_conf"]),
+                                            strict=True))
+                found["ranking"] = [paths[j] for j in np.argsort(-np.array(s1))]
+        out[name] = found
+    return out
+
+
+def test_a_study_table_equals_salib_metric_by_metric() -> None:
+    """Synthetic member rows (two metrics over two uncertain paths, a few failed members and
+    a metric missing from some rows, so two different member sets share the table)."""
+    rng = np.random.default_rng(5)
+    paths = ["arm.payload_kg", "plant.m_c_kg"]
+    names = [n for n in numeric_metrics()][:3]
+    rows = []
+    for i in range(300):
+        values = [float(rng.uniform(0, 10)), float(rng.normal(93, 5))]
+        metrics = {names[0]: values[0] * 0.1 + rng.normal() * 0.01,
+                   names[1]: np.sin(values[1] / 10) + values[0] ** 2 * 1e-3}
+        if i % 7:
+            metrics[names[2]] = float(values[1] - 90 + rng.normal())
+        rows.append({"values": values, "metrics": metrics,
+                     "status": "failed" if i % 31 == 0 else "ok"})
+    bounds = [(0.0, 10.0), (70.0, 120.0)]
+    got = sensitivity(rows, paths, bounds, 3)
+    assert got == _reference(rows, paths, bounds, 3)
+    assert {names[0], names[1], names[2]} <= set(got)
+    assert all("s1_conf" in got[n] for n in names)
