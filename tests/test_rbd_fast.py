@@ -1,8 +1,10 @@
-"""The batched RBD-FAST equals SALib's exactly, and so does a study's sensitivity table.
+"""The batched RBD-FAST equals SALib's estimates, and so does a study's sensitivity table.
 
 Reference: :func:`SALib.analyze.rbd_fast.analyze` (the definition of the indices the study
-reports), on inputs with ties (resampling draws repeats anyway), odd and even sizes, one to
-three parameters; and the sensitivity table computed with it metric by metric, as before.
+reports), on inputs with ties (resampling draws repeats anyway), odd and even sizes and
+lengths with large prime factors (286 = 2 x 11 x 13), one to three parameters; and the
+sensitivity table computed with it metric by metric, as before. To rounding (rtol 1e-12):
+scipy's FFT of a batch of rows may round differently from one row's (module docstring).
 """
 
 from __future__ import annotations
@@ -15,9 +17,15 @@ from kdmr_core.study.stats import numeric_metrics, regression_sensitivity
 from server.studies.rbd_fast import RbdFast
 from server.studies.sensitivity import RBD_FAST_MIN_MEMBERS, sensitivity
 
+RTOL, ATOL = 1e-12, 1e-14
+
+
+def _close(a: list, b: list) -> bool:
+    return np.allclose(a, b, rtol=RTOL, atol=ATOL)
+
 
 @pytest.mark.parametrize(("n", "d", "seed"), [(64, 1, 0), (200, 2, 1), (999, 2, 2),
-                                              (1000, 3, 3), (333, 2, 4)])
+                                              (1000, 3, 3), (333, 2, 4), (286, 2, 5)])
 def test_equals_salib(n: int, d: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
     x = rng.uniform(-1, 1, size=(n, d))
@@ -27,8 +35,13 @@ def test_equals_salib(n: int, d: int, seed: int) -> None:
                "bounds": [[-1.0, 1.0]] * d}
     ref = rbd_fast.analyze(problem, x, y, seed=11)
     s1, conf = RbdFast(x, 11).analyze(y)
-    assert s1 == [float(v) for v in ref["S1"]]
-    assert conf == [float(v) for v in ref["S1_conf"]]
+    assert _close(s1, [float(v) for v in ref["S1"]])
+    assert _close(conf, [float(v) for v in ref["S1_conf"]])
+    many = RbdFast(x, 11).analyze_many(np.stack([y, 2 * y + 1, y**3]))
+    for row in (0, 2):
+        cube = rbd_fast.analyze(problem, x, y**3, seed=11) if row else ref
+        assert _close(many[0][row], [float(v) for v in cube["S1"]])
+        assert _close(many[1][row], [float(v) for v in cube["S1_conf"]])
 
 
 def _reference(rows: list, paths: list, bounds: list, seed: int) -> dict:
@@ -75,6 +88,13 @@ def test_a_study_table_equals_salib_metric_by_metric() -> None:
                      "status": "failed" if i % 31 == 0 else "ok"})
     bounds = [(0.0, 10.0), (70.0, 120.0)]
     got = sensitivity(rows, paths, bounds, 3)
-    assert got == _reference(rows, paths, bounds, 3)
-    assert {names[0], names[1], names[2]} <= set(got)
-    assert all("s1_conf" in got[n] for n in names)
+    ref = _reference(rows, paths, bounds, 3)
+    assert list(got) == list(ref) and {names[0], names[1], names[2]} <= set(got)
+    for name, found in got.items():
+        want = ref[name]
+        assert found.keys() == want.keys(), name
+        assert (found["r2"], found["src"]) == (want["r2"], want["src"])  # the same code
+        assert found["ranking"] == want["ranking"]
+        for key in ("s1", "s1_conf"):
+            assert _close([found[key][p] for p in paths], [want[key][p] for p in paths])
+    assert sensitivity(rows, paths, bounds, 3) == got  # deterministic

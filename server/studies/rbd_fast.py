@@ -1,13 +1,16 @@
-"""SALib's RBD-FAST first-order indices, batched: the same numbers, ~20x sooner.
+"""SALib's RBD-FAST first-order indices, batched: SALib's estimates, ~20x sooner.
 
 :func:`SALib.analyze.rbd_fast.analyze` estimates S1 and its bootstrap confidence with one
 periodogram per parameter and per resample (100 by default): ~70 ms per metric on 1,000
-members, 43 metrics on a robustness study, ~3 s of a study's wall time. Here the resamples
-of one parameter go through one periodogram of a 2-D array (scipy's ``periodogram`` along the
-last axis computes each row exactly as it computes a 1-D series), the resampling draws are
-the same calls of the same generator in the same order, and the sort orders of the inputs
-(which depend on x alone) are computed once for every metric of a study. The indices equal
-SALib's exactly (``tests/test_rbd_fast.py`` holds them together); SALib stays the definition.
+members, 43 metrics on a robustness study, ~3 s of a study's wall time. Here the series of
+one parameter (every metric's, and every resample's) go through one periodogram of a 2-D
+array, the resampling draws are the same calls of the same generator in the same order, and
+the sort orders of the inputs (which depend on x alone) are computed once for every metric
+of a study. So the estimator is SALib's, on the same resamples; the numbers agree with
+SALib's to rounding (~1e-15 relative), not always to the bit: scipy's FFT transforms a batch
+of rows with vector instructions whose rounding can differ from a single row's for lengths
+with large prime factors (``tests/test_rbd_fast.py``). A study's own numbers are
+deterministic: a seeded study reproduces them exactly.
 """
 
 from __future__ import annotations
@@ -55,11 +58,20 @@ class RbdFast:
 
     def analyze(self, y: np.ndarray) -> tuple[list[float], list[float]]:
         """(S1, S1_conf) per parameter of the output ``y`` (n,)."""
-        y = np.asarray(y, dtype=float)
-        n = y.size
-        s1, conf = [], []
+        s1, conf = self.analyze_many(np.asarray(y, dtype=float)[None, :])
+        return s1[0], conf[0]
+
+    def analyze_many(self, ys: np.ndarray) -> tuple[list[list[float]], list[list[float]]]:
+        """:meth:`analyze` of every row of ``ys`` (k, n): one periodogram per parameter."""
+        ys = np.asarray(ys, dtype=float)
+        k, n = ys.shape
         z = norm.ppf(0.5 + self.conf_level / 2.0)
-        for order, (idx, resampled) in zip(self.order, self.samples, strict=True):
-            s1.append(float(_s1(y[order], self.m, n)))
-            conf.append(float(z * _s1(y[resampled], self.m, idx.shape[1]).std(ddof=1)))
-        return s1, conf
+        s1 = np.empty((k, len(self.order)))
+        conf = np.empty((k, len(self.order)))
+        for i, (order, (idx, resampled)) in enumerate(zip(self.order, self.samples,
+                                                          strict=True)):
+            s1[:, i] = _s1(ys[:, order], self.m, n)
+            boot = _s1(ys[:, resampled], self.m, idx.shape[1])  # (k, resamples)
+            conf[:, i] = [z * row.std(ddof=1) for row in boot]
+        return ([[float(v) for v in row] for row in s1],
+                [[float(v) for v in row] for row in conf])

@@ -32,28 +32,34 @@ def sensitivity(rows: Sequence[dict[str, Any]], paths: Sequence[str],
     """
     del bounds  # part of SALib's problem definition; RBD-FAST works on the sample itself
     out: dict[str, dict[str, Any]] = {}
-    analyzers: dict[bytes, RbdFast] = {}
+    groups: dict[bytes, tuple[np.ndarray, list[tuple[str, np.ndarray]]]] = {}
+    ok = [r for r in rows if r["status"] != "failed"]
     for name in numeric_metrics():
-        keep = [k for k, r in enumerate(rows)
-                if r["status"] != "failed" and isinstance(r["metrics"].get(name), int | float)
-                and not isinstance(r["metrics"].get(name), bool)]
+        keep = [k for k, r in enumerate(ok) if _number(r["metrics"].get(name))]
         if len(keep) < len(paths) + 2:
             continue
-        x = np.array([rows[k]["values"] for k in keep], dtype=float)
-        y = np.array([rows[k]["metrics"][name] for k in keep], dtype=float)
+        x = np.array([ok[k]["values"] for k in keep], dtype=float)
+        y = np.array([ok[k]["metrics"][name] for k in keep], dtype=float)
         found = regression_sensitivity(x, y, paths)
         if found is None:
             continue
-        if len(keep) >= RBD_FAST_MIN_MEMBERS:
+        out[name] = found
+        if len(keep) >= RBD_FAST_MIN_MEMBERS:  # grouped by member set: one pass per group
             key = np.asarray(keep, dtype=np.int64).tobytes()
-            if key not in analyzers:
-                analyzers[key] = RbdFast(x, seed)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                s1, s1_conf = analyzers[key].analyze(y)
+            groups.setdefault(key, (x, []))[1].append((name, y))
+    for x, metrics in groups.values():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            s1s, confs = RbdFast(x, seed).analyze_many(np.stack([y for _, y in metrics]))
+        for (name, _), s1, s1_conf in zip(metrics, s1s, confs, strict=True):
             if all(np.isfinite(s1)):
+                found = out[name]
                 found["s1"] = dict(zip(paths, s1, strict=True))
                 found["s1_conf"] = dict(zip(paths, s1_conf, strict=True))
                 found["ranking"] = [paths[j] for j in np.argsort(-np.array(s1))]
-        out[name] = found
-    return out
+    return {name: out[name] for name in numeric_metrics() if name in out}
+
+
+def _number(value: Any) -> bool:
+    """A number a statistic can use (not a flag, not missing)."""
+    return isinstance(value, int | float) and not isinstance(value, bool)
