@@ -1,28 +1,42 @@
-"""Study throughput: members/s on 1 and 2 workers, dispatch + storage overhead, a tune.
+"""Study throughput: members/s on 1 and 2 workers, dispatch + storage overhead, a tune, RSS.
 
 In one process: a fresh store, the server's own runner (:class:`server.studies.runner.
-StudyRunner`) on an embedded LocalCluster; each cluster is warmed before it is timed.
+StudyRunner`) on an embedded LocalCluster; each cluster's workers are warmed
+(:meth:`server.studies.cluster.Cluster.warm`: imports and compiled kernels) and a small study
+runs before the clock starts.
 
 * ``members_per_s``: a 1,000-member robustness study of the default scenario (payload
-  uniform 0-10 kg, m_c normal 93 +- 5 kg), two workers; ``scaling_2_vs_1_workers`` the
-  same study's rate on two workers over one;
+  uniform 0-10 kg, m_c normal 93 +- 5 kg), two workers, from the POST-equivalent
+  ``runner.create`` to ``done`` (its statistics and sensitivity included);
+  ``scaling_2_vs_1_workers`` the same study's rate on two workers over one;
 * ``overhead_pct``: wall time x workers over the members' own compute time (the same
   members run serially in this process first), minus one;
-* ``tune_200_s``: a 200-trial constrained tune of the Fig. 5 pitch stop (R[0][0], R[1][1]).
+* CPU accounting (psutil, this process and the worker processes): the CPU the workers spent
+  per member against the same member in this process, the server's (this process') CPU per
+  member, and ``cpu_share_pct``, our processes' CPU over the study's wall time x the cores the
+  workers can use. On a machine shared with other sessions a share well under 100 % says
+  the workers were waiting for a core, not for us;
+* ``tune_200_s``: a 200-trial constrained tune of the Fig. 5 pitch stop (R[0][0], R[1][1]);
+* ``--sweep N``: an N-member sweep (1 s runs of the default scenario over pitch.R[0][0] x
+  pitch.R[1][1]) streamed to the store on two workers, with this process' RSS sampled every
+  0.2 s (``sweep_rss_peak_mb``).
 
-Run: ``.venv/bin/python benchmarks/bench_study.py [--members 1000]``.
+Run: ``.venv/bin/python benchmarks/bench_study.py [--members 1000] [--sweep 100000]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import tempfile
+import threading
 import time
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import psutil  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 from kdmr_core.metric_catalog import flat_metrics  # noqa: E402
@@ -49,6 +63,29 @@ TUNE = {"kind": "tune", "base": {"preset": "paper-fig5-left"}, "samples": 200, "
                         {"metric": "arm.status", "op": "==", "value": "ok"}]}
 
 
+def sweep(members: int) -> dict:
+    side = math.isqrt(members)
+    return {"kind": "sweep", "base": {"duration_s": 1.0}, "grid": [side, members // side],
+            "parameters": [{"path": "pitch.R[0][0]", "low": 1e-6, "high": 1e-3, "scale": "log"},
+                           {"path": "pitch.R[1][1]", "low": 1e-6, "high": 1e-2, "scale": "log"}]}
+
+
+class CpuClock:
+    """CPU seconds (user + system) of this process and of its child processes."""
+
+    def __init__(self) -> None:
+        self.me = psutil.Process()
+
+    def read(self) -> tuple[float, float]:
+        kids = 0.0
+        for child in self.me.children(recursive=True):
+            try:
+                kids += sum(child.cpu_times()[:2])
+            except psutil.Error:
+                continue
+        return sum(self.me.cpu_times()[:2]), kids
+
+
 def timed_study(runner: StudyRunner, spec: dict) -> float:
     t0 = time.perf_counter()
     stored = runner.create(StudySpec.model_validate(spec))
@@ -57,36 +94,70 @@ def timed_study(runner: StudyRunner, spec: dict) -> float:
     return time.perf_counter() - t0
 
 
+def rss_sampled(runner: StudyRunner, spec: dict) -> tuple[float, float, float]:
+    """(wall s, peak RSS MB, RSS MB before) of a study, RSS of this process every 0.2 s."""
+    me = psutil.Process()
+    before = me.memory_info().rss / 2**20
+    peak = [before]
+    stop = threading.Event()
+
+    def sample() -> None:
+        while not stop.wait(0.2):
+            peak[0] = max(peak[0], me.memory_info().rss / 2**20)
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    sampler.start()
+    try:
+        wall = timed_study(runner, spec)
+    finally:
+        stop.set()
+        sampler.join()
+    return wall, max(peak[0], me.memory_info().rss / 2**20), before
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--members", type=int, default=1000)
+    parser.add_argument("--sweep", type=int, default=0,
+                        help="also stream a sweep of this many members and sample the RSS")
     args = parser.parse_args()
     threadpool_limits(limits=1)
+    print(f"load average (1 min) at the start: {os.getloadavg()[0]:.2f}")
     robust = {"kind": "robustness", "samples": args.members, "uncertain": UNCERTAIN, "seed": 1}
     checked = plan(StudySpec.model_validate(robust))
     values = member_values(checked)
     tasks = [(i, None, tuple(float(x) for x in v)) for i, v in enumerate(values)]
     evaluate_batch(checked.base_request, checked.base, checked.paths, tasks[:2])  # warm
     n_serial = min(200, len(tasks))
-    t0 = time.perf_counter()
+    clock = CpuClock()
+    t0, (c0, _) = time.perf_counter(), clock.read()
     evaluate_batch(checked.base_request, checked.base, checked.paths, tasks[:n_serial])
     member_ms = (time.perf_counter() - t0) / n_serial * 1e3
-    print(f"one member in this process: {member_ms:.2f} ms")
+    member_cpu_ms = (clock.read()[0] - c0) / n_serial * 1e3
+    print(f"one member in this process: {member_ms:.2f} ms ({member_cpu_ms:.2f} ms CPU)")
 
-    rates = {}
+    rates, cores = {}, psutil.cpu_count() or 2
     with tempfile.TemporaryDirectory() as tmp:
         store = RunStore(Path(tmp) / FILENAME)
         record = (lambda request: ("-", "-", {}))  # noqa: E731 - no best run to store here
         for workers in (1, 2):
             cluster = Cluster(None, workers)
             runner = StudyRunner(StudyStore(store.database), cluster, record)
+            cluster.warm()
             timed_study(runner, {**robust, "samples": 8 * workers, "seed": 99})  # warm up
+            (s0, k0) = clock.read()
             wall = timed_study(runner, robust)
+            (s1, k1) = clock.read()
             rates[workers] = args.members / wall
             compute_s = args.members * member_ms / 1e3
+            overhead = 100 * (wall * workers / compute_s - 1)
+            share = 100 * ((s1 - s0) + (k1 - k0)) / (wall * min(cores, workers))
             print(f"{workers} worker(s): {args.members} members in {wall:.2f} s = "
-                  f"{rates[workers]:.0f} members/s; overhead "
-                  f"{100 * (wall * workers / compute_s - 1):.1f} % of the member compute time")
+                  f"{rates[workers]:.0f} members/s; overhead {overhead:.1f} % of the member "
+                  f"compute time; CPU per member: workers {(k1 - k0) / args.members * 1e3:.2f} "
+                  f"ms, server {(s1 - s0) / args.members * 1e3:.2f} ms; our share of "
+                  f"{min(cores, workers)} cores {share:.0f} %; load "
+                  f"{os.getloadavg()[0]:.2f}")
             if workers == 2:
                 service = TunerService(store, "http://127.0.0.1:0")
 
@@ -96,15 +167,25 @@ def main() -> None:
                     return s.id, service.share_url(s.id), flat_metrics(s.metrics)
 
                 runner.record_run = record_run
+                two_workers = (overhead, share)
                 tune_s = timed_study(runner, TUNE)
-                overhead = 100 * (args.members / rates[2] * 2 / compute_s - 1)
+                if args.sweep:
+                    runner.record_run = record
+                    wall_s, peak_mb, before_mb = rss_sampled(runner, sweep(args.sweep))
+                    print(f"sweep of {args.sweep} members (1 s runs) in {wall_s:.1f} s = "
+                          f"{args.sweep / wall_s:.0f} members/s; RSS {before_mb:.0f} MB "
+                          f"before, peak {peak_mb:.0f} MB")
             runner.shutdown()
             cluster.close()
         store.close()
+    print(f"load average (1 min) at the end: {os.getloadavg()[0]:.2f}")
     print(f"members_per_s: {rates[2]:.0f}")
     print(f"scaling_2_vs_1_workers: {rates[2] / rates[1]:.2f}x")
-    print(f"overhead_pct: {overhead:.1f}")
+    print(f"overhead_pct: {two_workers[0]:.1f}")
+    print(f"cpu_share_pct: {two_workers[1]:.0f}")
     print(f"tune_200_s: {tune_s:.2f}")
+    if args.sweep:
+        print(f"sweep_rss_peak_mb: {peak_mb:.0f}")
 
 
 if __name__ == "__main__":

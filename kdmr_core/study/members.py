@@ -62,6 +62,16 @@ def evaluate_batch(base_request: dict[str, Any], base: dict[str, Any],
     return [evaluate_member(base_request, base, paths, t) for t in tasks]
 
 
+def warm() -> None:
+    """Load what a member needs into this process: the imports and the compiled kernels.
+
+    A worker that has not run a member yet pays ~1-2 s for them (numba's cache loads) in
+    its first task; the cluster runs this on every worker when it connects, before the
+    first study's members arrive.
+    """
+    run_scenario(resolve(ScenarioIn()))
+
+
 def _reason(exc: Exception) -> str:
     errors = getattr(exc, "errors", None)
     if callable(errors):  # pydantic's ValidationError: the first problem, by field

@@ -18,6 +18,16 @@ from typing import Any
 
 from server.admission import cores
 
+#: The embedded cluster's workers: no statistical profiler (it samples every thread's stack
+#: 100 times a second for a dashboard this cluster does not serve), and glibc's own malloc
+#: thresholds instead of the Nanny's MALLOC_TRIM_THRESHOLD_=64 kB, which also fixes the mmap
+#: threshold at 128 kB: every run's larger arrays were then fresh mappings, ~640 page faults
+#: a member against ~2 (measured); a worker's memory is one run's working set either way.
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                       "distributed.nanny.pre-spawn-environ": {
+                           "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
+                           "OPENBLAS_NUM_THREADS": 1}}
+
 
 class ClusterUnavailableError(RuntimeError):
     """The Dask cluster cannot be reached or started (answered 503 with the reason)."""
@@ -41,6 +51,7 @@ class Cluster:
         self._lock = threading.Lock()
         self._client: Any = None
         self._local: Any = None
+        self._warming: list[Any] = []
         self._closed = False
 
     @property
@@ -59,9 +70,12 @@ class Cluster:
                 raise ClusterUnavailableError("the server is shutting down")
             if self._client is None:
                 self._client = self._connect()
+                # warm every worker in the background; kept so the tasks are not released
+                self._warming = self._warm(self._client)
             return self._client
 
     def _connect(self) -> Any:
+        import dask
         from distributed import Client, LocalCluster
 
         if self.scheduler is not None:
@@ -73,9 +87,10 @@ class Cluster:
                     f"the Dask scheduler {self.scheduler} cannot be reached within "
                     f"{self.connect_timeout_s:g} s ({type(exc).__name__}: {exc})") from exc
         try:
-            self._local = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                       processes=True, dashboard_address=None,
-                                       silence_logs=40)
+            with dask.config.set(LOCAL_WORKER_CONFIG):
+                self._local = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                           processes=True, dashboard_address=None,
+                                           silence_logs=40)
             return Client(self._local, set_as_default=False)
         except Exception as exc:  # start-up failures of any kind: say why, answer 503
             if self._local is not None:
@@ -83,6 +98,33 @@ class Cluster:
                 self._local = None
             raise ClusterUnavailableError(f"the local Dask cluster did not start: {exc}") \
                 from exc
+
+    def warm(self, timeout_s: float = 120.0) -> int:
+        """Run :func:`kdmr_core.study.members.warm` on every connected worker and wait.
+
+        Returns:
+            the number of workers warmed.
+
+        Raises:
+            ClusterUnavailableError: the cluster cannot be reached.
+            TimeoutError: a worker did not finish within ``timeout_s``.
+        """
+        client = self.client()
+        futures = self._warm(client)
+        for future in futures:
+            future.result(timeout=timeout_s)
+        return len(futures)
+
+    def _warm(self, client: Any) -> list[Any]:
+        """Warm-up tasks pinned one to each worker (a study's tasks queue behind them)."""
+        from kdmr_core.study.members import warm
+
+        try:
+            workers = list(client.scheduler_info(n_workers=-1)["workers"])
+        except Exception:  # no scheduler answer: nothing to warm
+            return []
+        return [client.submit(warm, workers=[w], allow_other_workers=False, pure=False)
+                for w in workers]
 
     def worker_count(self) -> int:
         """Workers connected now (0 before the cluster started)."""
@@ -99,6 +141,7 @@ class Cluster:
             self._closed = True
             client, local = self._client, self._local
             self._client = self._local = None
+            self._warming = []
         if client is not None:
             client.close()
         if local is not None:

@@ -1,13 +1,15 @@
 """Members on the cluster: batches submitted to Dask, results streamed back in order.
 
 A task carries a batch of members (metrics only, no series) to amortize Dask's per-task
-overhead (~2 ms); at most a few tasks per worker are in flight, so a study of any size
-keeps constant memory in the server. A worker that dies mid-task has its task rescheduled
+overhead (~2 ms); batches shrink as the study nears its end (guided self-scheduling), so the
+workers finish together; at most a few tasks per worker are in flight, so a study of any
+size keeps constant memory in the server. A worker that dies mid-task has its task rescheduled
 by Dask on another worker; a member is stored once however often it ran.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
 from collections.abc import Iterator, Sequence
@@ -18,10 +20,14 @@ from kdmr_core.study.members import MemberTask, evaluate_batch
 from kdmr_core.study.spec import StudyPlan
 from server.studies.cluster import Cluster
 
-#: Most members one task carries.
-BATCH_MAX = 200
+#: Most and fewest members one task carries.
+BATCH_MAX, BATCH_MIN = 128, 4
 #: Tasks in flight per worker.
 IN_FLIGHT_PER_WORKER = 4
+#: A task takes this share of the members left per worker and task in flight (guided
+#: self-scheduling: large tasks first, small ones last, so no worker idles while another
+#: finishes a long last task).
+GUIDED_SHARE = 0.5
 
 
 class StudyStoppedError(Exception):
@@ -46,9 +52,24 @@ class Control:
         return self.cancel.is_set() or self.shutdown.is_set()
 
 
-def batch_size(members: int, workers: int) -> int:
-    """Members per task: enough tasks for every worker to have a few, at most BATCH_MAX."""
-    return max(1, min(BATCH_MAX, math.ceil(members / (max(1, workers) * IN_FLIGHT_PER_WORKER))))
+def batch_size(remaining: int, workers: int) -> int:
+    """Members of the next task when ``remaining`` are not submitted yet (guided).
+
+    ``GUIDED_SHARE`` of an equal split of what is left among the tasks in flight, between
+    BATCH_MIN and BATCH_MAX (never more than is left): for 1,000 members on two workers the
+    first tasks carry 63, the last few 4.
+    """
+    share = GUIDED_SHARE * remaining / (max(1, workers) * IN_FLIGHT_PER_WORKER)
+    return max(1, min(remaining, BATCH_MAX, max(BATCH_MIN, math.ceil(share))))
+
+
+def task_batches(tasks: Sequence[MemberTask], workers: int) -> Iterator[list[MemberTask]]:
+    """``tasks`` in order, cut into the batches :func:`batch_size` gives (generated lazily)."""
+    start = 0
+    while start < len(tasks):
+        size = batch_size(len(tasks) - start, workers)
+        yield list(tasks[start:start + size])
+        start += size
 
 
 def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
@@ -63,15 +84,14 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
 
     client = cluster.client()
     workers = max(1, cluster.worker_count())
-    size = batch_size(len(tasks), workers)
-    chunks = iter([list(tasks[i:i + size]) for i in range(0, len(tasks), size)])
+
+    chunks = task_batches(tasks, workers)
     args = (plan.base_request, plan.base, plan.paths)
 
     def submit(chunk: list[MemberTask]) -> Any:
         return client.submit(evaluate_batch, *args, chunk, pure=False)
 
-    first = [submit(c) for c, _ in zip(chunks, range(workers * IN_FLIGHT_PER_WORKER),
-                                       strict=False)]
+    first = [submit(c) for c in itertools.islice(chunks, workers * IN_FLIGHT_PER_WORKER)]
     pending = as_completed(first, loop=client.loop)
     try:
         for future in pending:

@@ -12,6 +12,7 @@ full runs, summary) is written.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
@@ -30,6 +31,10 @@ from server.studies.tuner import tune
 
 log = logging.getLogger(__name__)
 
+#: Finished members are written together, at least every FLUSH_S seconds or FLUSH_ROWS
+#: rows (a durable commit costs an fsync, ~5 ms here): a server killed mid-study keeps every
+#: member written, and re-runs at most FLUSH_S of finished ones on resume.
+FLUSH_S, FLUSH_ROWS = 0.5, 2000
 #: Stores a member's run as a full run: request -> (run id, share url, flat metrics).
 RecordRun = Callable[[dict[str, Any]], tuple[str, str, dict[str, Any]]]
 
@@ -164,12 +169,31 @@ class StudyRunner:
 
     def _batches(self, study_id: str, checked: StudyPlan, tasks: list[MemberTask],
                  control: Control, elapsed: Callable[[], float]) -> list[dict[str, Any]]:
+        """Run ``tasks``; store their rows as they come, grouped (see FLUSH_S)."""
         out: list[dict[str, Any]] = []
         keep = checked.spec.kind == "tune"
-        for rows in evaluate(self.cluster, checked, tasks, control):
-            self.store.add_members(study_id, rows, elapsed())
-            if keep:
-                out.extend(rows)
+        pending: list[dict[str, Any]] = []
+        last = time.monotonic()
+
+        def flush() -> None:
+            nonlocal last
+            if pending:
+                self.store.add_members(study_id, pending, elapsed())
+                pending.clear()
+            last = time.monotonic()
+
+        try:
+            for rows in evaluate(self.cluster, checked, tasks, control):
+                pending.extend(rows)
+                if keep:
+                    out.extend(rows)
+                if len(pending) >= FLUSH_ROWS or time.monotonic() - last >= FLUSH_S:
+                    flush()
+        except BaseException:
+            with contextlib.suppress(Exception):  # keep what finished; the cause is raised
+                flush()
+            raise
+        flush()
         return out
 
     def _members(self, study_id: str, checked: StudyPlan, control: Control,
@@ -180,6 +204,9 @@ class StudyRunner:
         tasks: list[MemberTask] = [(i, i if sweep else None, tuple(float(x) for x in values[i]))
                                    for i in range(checked.members) if i not in stored]
         self._batches(study_id, checked, tasks, control, elapsed)
+        missing = checked.members - len(self.store.member_indices(study_id))
+        if missing:  # never reported done when it is not
+            raise RuntimeError(f"{missing} of {checked.members} members were not stored")
 
     def _tune(self, study_id: str, checked: StudyPlan, control: Control,
               elapsed: Callable[[], float]) -> None:

@@ -1,0 +1,69 @@
+"""How a study's members reach the workers: guided batches, every member once, stored.
+
+The batches shrink as a study nears its end so the workers finish together; the runner
+writes finished members in groups. A study of more batches than tasks in flight (the case
+a lost batch would show) runs on a real one-worker LocalCluster and must store every member.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from kdmr_core.study.spec import StudySpec
+from server.store import FILENAME, RunStore
+from server.store.studies import StudyStore
+from server.studies.cluster import Cluster
+from server.studies.execute import (
+    BATCH_MAX,
+    BATCH_MIN,
+    IN_FLIGHT_PER_WORKER,
+    batch_size,
+    task_batches,
+)
+from server.studies.runner import StudyRunner
+
+
+@pytest.mark.parametrize(("members", "workers"), [(1, 1), (7, 2), (1000, 2), (100_000, 2),
+                                                  (333, 3)])
+def test_batches_cover_every_member_once_in_order(members: int, workers: int) -> None:
+    tasks = [(i, None, (float(i),)) for i in range(members)]
+    batches = list(task_batches(tasks, workers))
+    assert [t for b in batches for t in b] == tasks
+    sizes = [len(b) for b in batches]
+    assert all(1 <= s <= BATCH_MAX for s in sizes)
+    assert sizes == sorted(sizes, reverse=True)  # large first, small last
+    assert all(s >= BATCH_MIN for s in sizes[:-1]) or members < BATCH_MIN
+    if members >= 1000:  # more batches than tasks in flight: the dispatch loop refills
+        assert len(batches) > workers * IN_FLIGHT_PER_WORKER
+        assert sizes[-1] <= BATCH_MIN
+
+
+def test_batch_size_is_a_share_of_what_is_left() -> None:
+    """1,000 members on 2 workers, 4 tasks in flight each, share 0.5: ceil(62.5) = 63."""
+    assert batch_size(1000, 2) == 63
+    assert batch_size(3, 2) == 3 and batch_size(10, 2) == BATCH_MIN
+    assert batch_size(10**6, 2) == BATCH_MAX
+
+
+def test_a_study_of_many_batches_stores_every_member(tmp_path: Path) -> None:
+    """120 short members on one worker: 4 tasks in flight, ~20 batches; all 120 stored,
+    each once, and the study done (the runner checks the count before saying so)."""
+    store = RunStore(tmp_path / FILENAME)
+    cluster = Cluster(None, 1)
+    try:
+        runner = StudyRunner(StudyStore(store.database), cluster, lambda r: ("-", "-", {}))
+        spec = StudySpec.model_validate({
+            "kind": "sweep", "base": {"duration_s": 0.2}, "samples": 120, "seed": 2,
+            "parameters": [{"path": "pitch.R[0][0]", "low": 1e-6, "high": 1e-3,
+                            "scale": "log"}]})
+        assert len(list(task_batches([(i, i, (0.0,)) for i in range(120)], 1))) > 4
+        done = runner.wait(runner.create(spec).id, timeout_s=300)
+        assert done.status == "done", done.error
+        assert done.done == 120
+        assert sorted(runner.store.member_indices(done.id)) == list(range(120))
+        runner.shutdown()
+    finally:
+        cluster.close()
+        store.close()
