@@ -8,7 +8,10 @@ Starts its own ``kdmr serve`` (127.0.0.1, a fresh data folder) and, with one cli
 * ``GET /api/v1/runs/{id}`` of a stored run, JSON and ``format=npz``;
 
 and, in this process, the body's encoding by the standard library's ``json.dumps`` (the
-encoder the API used before) against the response encoder (orjson over the response model).
+encoder the API used before) against the response encoder (orjson over the response model);
+and the service's POST and GET as the routes run them, alternating call by call, encoded
+whole (``encode``) against with the series JSON cached per run (``run_json``: a new run
+encoded whole, not kept; a stored run's series spliced from the cache).
 Goals (issue 16): POST <= 25 ms, GET <= 15 ms.
 
     .venv/bin/python benchmarks/bench_api.py [--repeat 30]
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import random
 import statistics
 import sys
 import tempfile
@@ -33,6 +37,7 @@ from conftest import LiveServer  # noqa: E402
 
 from kdmr_core.scenario import ScenarioIn  # noqa: E402
 from server.api.encoding import encode  # noqa: E402
+from server.api.run_json import run_json  # noqa: E402
 from server.service import TunerService  # noqa: E402
 from server.store import RunStore  # noqa: E402
 
@@ -58,6 +63,50 @@ def encoders(repeat: int) -> tuple[float, float, int]:
     return stdlib, ours, len(encode(body))
 
 
+def alternating(pairs: dict[str, tuple], repeat: int) -> dict[str, tuple[float, float]]:  # noqa: ANN001
+    """Median ms of each (baseline, new) pair, the two called in turn ``repeat`` times.
+
+    The order is drawn at random each round: store writes have a period of their own (the
+    WAL checkpoint every few full-rate runs), which a fixed order charges to one side
+    (two identical POSTs in a fixed order differed by ~5 ms here).
+    """
+    rng = random.Random(1)
+    out = {}
+    for label, (old, new) in pairs.items():
+        old(), new()  # first calls pay their one-off costs
+        times: tuple[list[float], list[float]] = ([], [])
+        for _ in range(repeat):
+            pair = [(old, times[0]), (new, times[1])]
+            rng.shuffle(pair)
+            for fn, into in pair:
+                t0 = time.perf_counter()
+                fn()
+                into.append(1000 * (time.perf_counter() - t0))
+        out[label] = (statistics.median(times[0]), statistics.median(times[1]))
+    return out
+
+
+def service_calls(repeat: int) -> dict[str, tuple[float, float]]:
+    """The POST and GET service calls, encoded whole and with the series JSON cached."""
+    with tempfile.TemporaryDirectory() as folder:
+        service = TunerService(RunStore(Path(folder) / "runs.sqlite3"), "http://127.0.0.1:8000")
+        counter = iter(range(10**6))
+
+        def new() -> ScenarioIn:
+            return ScenarioIn.model_validate({"pitch": {"v_des": [[1.0, 3.5 + next(counter)
+                                                                   * 1e-9]]}})
+
+        rid = service.store_run(ScenarioIn())[0].id
+        out = alternating({
+            "POST new run": (lambda: encode(service.post_body(new())[0]),
+                             lambda: run_json(service.post_body(new())[0], keep=False)),
+            "GET stored run": (lambda: encode(service.get_body(rid)),
+                               lambda: run_json(service.get_body(rid))),
+        }, repeat)
+        service.runs.close()
+    return out
+
+
 def main() -> None:
     """Start a server, time the calls, print the figures and the ratios to the goals."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -67,6 +116,9 @@ def main() -> None:
     print(f"body of the default run at full rate: {size / 1e6:.1f} MB")
     print(f"encode: json.dumps {stdlib_ms:.1f} ms, response encoder {ours_ms:.1f} ms "
           f"({stdlib_ms / ours_ms:.0f}x)")
+    for label, (old, new) in service_calls(args.repeat).items():
+        print(f"service {label}: {old:.1f} ms encoded whole, {new:.1f} ms with the series "
+              f"JSON cached ({old / new:.2f}x)")
     server = LiveServer(Path(tempfile.mkdtemp(prefix="kdmr-bench-api-")))
     try:
         with httpx.Client(base_url=server.url, timeout=60) as api:

@@ -13,15 +13,17 @@ from server.api.npz import MEDIA_TYPE as NPZ
 from server.api.npz import run_npz
 from server.api.params import BeforeQuery, FormatQuery, LimitQuery, OutputHzQuery, RunIdPath
 from server.api.responses import BAD_INPUT, NOT_FOUND, TOO_LARGE, UNAVAILABLE, run_bodies
+from server.api.run_json import run_json
 from server.schemas import RunPage, RunResponse
 
 router = APIRouter(prefix="/api/v1", tags=["runs"], responses={**BAD_INPUT, **UNAVAILABLE})
 
 
-def _body(body: RunResponse, form: str, **kwargs: object) -> Response:
+def _body(body: RunResponse, form: str, keep: bool = True, **kwargs: object) -> Response:
     if form == "npz":
         return Response(run_npz(body), media_type=NPZ, **kwargs)  # type: ignore[arg-type]
-    return ModelResponse(body, **kwargs)  # type: ignore[arg-type]
+    return Response(run_json(body, keep), media_type="application/json",
+                    **kwargs)  # type: ignore[arg-type]
 
 
 @router.post("/runs", response_model=RunResponse, status_code=201,
@@ -36,7 +38,7 @@ def create_run(service: ServiceDep, base: LinkBaseDep, scenario: ScenarioIn | No
     the stored run (200, same id, same ``created_at``).
     """
     body, created = service.post_body(scenario or ScenarioIn(), output_hz, base)
-    return _body(body, format, status_code=201 if created else 200,
+    return _body(body, format, keep=not created, status_code=201 if created else 200,
                  headers={"Location": f"/api/v1/runs/{body.id}"})
 
 
