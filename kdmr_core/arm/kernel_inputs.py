@@ -47,9 +47,8 @@ def input_series(pitch: tuple[np.ndarray, ...], roll: tuple[np.ndarray, ...],
     out = tuple(np.empty((n, 3)) for _ in range(4))
     c = np.ascontiguousarray
     (Ap, Bp), (Ar, Br) = models
-    _inputs(*(c(a, dtype=float) for a in pitch[:2]), *(c(a, dtype=float) for a in pitch[2:]),
-            *(c(a, dtype=float) for a in roll[:2]), *(c(a, dtype=float) for a in roll[2:]),
-            c(Ap[2], dtype=float), c(Bp[2], dtype=float), c(Ar[2], dtype=float),
-            c(Br[2], dtype=float), float(com_height_m), c(com_to_tool, dtype=float),
-            c(tool_nominal_m, dtype=float), *out)
+    args = (*(c(a, dtype=float) for a in (*pitch, *roll)),
+            *(c(row[2], dtype=float) for row in (Ap, Bp, Ar, Br)), float(com_height_m),
+            c(com_to_tool, dtype=float), c(tool_nominal_m, dtype=float), *out)
+    _inputs(*args)
     return out
