@@ -90,7 +90,7 @@ class Client:
                 time.sleep(min(float(response.headers.get("retry-after", 1)), 5.0))
                 continue
             if response.status_code >= 400:
-                raise ApiError(response.status_code, ErrorOut.model_validate(response.json()))
+                raise ApiError(response.status_code, _problem(response))
             return response
         raise AssertionError("unreachable")
 
@@ -141,6 +141,37 @@ class Client:
     def series_csv(self, run_id: str) -> str:
         """A run's full-rate series as the CSV the server exports."""
         return self._send("GET", f"/api/v1/runs/{run_id}/series.csv").text
+
+    def page(self, limit: int = 20, before: str | None = None,
+             **filters: Any) -> RunPage:
+        """One page of the run listing (``GET /api/v1/runs``); ``filters`` as its query."""
+        params: dict[str, Any] = {"limit": limit, **{k: v for k, v in filters.items()
+                                                     if v is not None}}
+        if before is not None:
+            params["before"] = before
+        return RunPage.model_validate(self._send("GET", "/api/v1/runs", params=params).json())
+
+    def download(self, run_id: str, name: str = "", **params: Any) -> bytes:
+        """A stored run's resource as the server sends it.
+
+        ``name``: ``""`` (the JSON body), ``series.csv``, ``metrics.csv``, ``scenario.yaml``
+        or ``offline.html``; ``params`` go in the query (``format="npz"``).
+        """
+        path = (f"/r/{run_id}/offline.html" if name == "offline.html"
+                else f"/api/v1/runs/{run_id}" + (f"/{name}" if name else ""))
+        return self._send("GET", path, params=params).content
+
+
+def _problem(response: httpx.Response) -> ErrorOut:
+    """The problem details of a refusal (made up for a body that is not ours: a proxy's)."""
+    try:
+        return ErrorOut.model_validate(response.json())
+    except ValueError:
+        reason = response.reason_phrase or "error"
+        return ErrorOut.model_validate({
+            "type": "about:blank", "title": reason, "status": response.status_code,
+            "detail": f"{response.status_code} {reason} from {response.url}",
+            "instance": response.url.path, "message": reason, "errors": []})
 
 
 def _run_of_archive(content: bytes) -> Run:

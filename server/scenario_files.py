@@ -52,6 +52,15 @@ def parse_document(text: str, suffix: str, model: type[M]) -> M:
     Raises:
         ParameterError: unreadable text, or a field that breaks the schema (named).
     """
+    return validate_mapping(load_mapping(text, suffix), model)
+
+
+def load_mapping(text: str, suffix: str) -> dict[str, Any]:
+    """The object a YAML or JSON document holds (an empty document: ``{}``).
+
+    Raises:
+        ParameterError: unreadable text, or not one object (field ``file``).
+    """
     try:
         data: Any = (json.loads(text, parse_constant=_reject_constant) if suffix == ".json"
                      else yaml.load(text, Loader=_Loader))  # noqa: S506 - a SafeLoader
@@ -61,12 +70,29 @@ def parse_document(text: str, suffix: str, model: type[M]) -> M:
         data = {}
     if not isinstance(data, dict):
         raise ParameterError("file", "must hold one object (a mapping of fields)")
+    return data
+
+
+def validate_mapping(data: dict[str, Any], model: type[M]) -> M:
+    """``model`` from ``data``; the first field that breaks the schema is named.
+
+    Raises:
+        ParameterError: naming the field (dotted path) and the rule.
+    """
     try:
         return model.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
         field = ".".join(str(p) for p in err["loc"]) or "file"
         raise ParameterError(field, err["msg"]) from exc
+
+
+def yaml_value(text: str) -> Any:
+    """One value as YAML reads it (``1e-4`` a number, ``true`` a flag, ``[[1, 2]]`` a list)."""
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{text!r} is not a YAML value: {exc}") from exc
 
 
 def read_scenario(path: Path) -> ScenarioIn:
