@@ -6,7 +6,7 @@ import io
 import json
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from types import TracebackType
 from typing import Any
 
@@ -14,6 +14,10 @@ import httpx
 import numpy as np
 
 from server.schemas import ErrorOut, LqrResponse, RunPage, RunResponse, RunSummary
+from server.studies.schemas import StudyResponse
+
+#: The statuses a study ends in.
+STUDY_ENDS = ("done", "cancelled", "failed", "interrupted")
 
 
 class ApiError(RuntimeError):
@@ -141,6 +145,48 @@ class Client:
     def series_csv(self, run_id: str) -> str:
         """A run's full-rate series as the CSV the server exports."""
         return self._send("GET", f"/api/v1/runs/{run_id}/series.csv").text
+
+    def study(self, spec: dict[str, Any], *,
+              progress: Callable[[StudyResponse], None] | None = None,
+              poll_s: float = 0.5, timeout_s: float | None = None) -> StudyResponse:
+        """Post a design study (``POST /api/v1/studies``) and wait for it to finish.
+
+        Args:
+            spec: the study spec (kind, base, parameters, uncertain, objective, ...).
+            progress: called with the study each time its progress changes, e.g.
+                ``lambda s: print(s.progress.done, "/", s.progress.total)``.
+            poll_s: how often to ask [s].
+            timeout_s: give up waiting after this long [s] (the study goes on); None: wait.
+
+        Returns:
+            The study as it ended: done (``best``, ``pareto`` or ``summary``), cancelled,
+            failed or interrupted.
+
+        Raises:
+            ApiError: the server refused the spec (422 naming the field) or the cluster is
+                unreachable (503).
+            TimeoutError: ``timeout_s`` passed first.
+        """
+        posted = StudyResponse.model_validate(
+            self._send("POST", "/api/v1/studies", json=spec).json())
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        seen: tuple[str, int] | None = None
+        while True:
+            study = self.get_study(posted.id)
+            if progress is not None and (study.status, study.progress.done) != seen:
+                seen = (study.status, study.progress.done)
+                progress(study)
+            if study.status in STUDY_ENDS:
+                return study
+            if deadline is not None and time.monotonic() > deadline:
+                raise TimeoutError(f"study {study.id} is still {study.status} after "
+                                   f"{timeout_s} s")
+            time.sleep(poll_s)
+
+    def get_study(self, study_id: str) -> StudyResponse:
+        """A study's state, progress and answer (``GET /api/v1/studies/{id}``)."""
+        return StudyResponse.model_validate(
+            self._send("GET", f"/api/v1/studies/{study_id}").json())
 
     def page(self, limit: int = 20, before: str | None = None,
              **filters: Any) -> RunPage:

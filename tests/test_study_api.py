@@ -192,3 +192,20 @@ def test_sigkill_leaves_it_interrupted_and_resume_completes(tmp_path: Path) -> N
             assert [int(r["index"]) for r in rows] == list(range(400))
     finally:
         live.stop()
+
+
+def test_the_python_client_runs_a_study_with_progress(server: LiveServer,
+                                                      client: httpx.Client) -> None:
+    from kdmr_client import Client
+
+    seen: list[tuple[str, int, int]] = []
+    spec = {"kind": "sweep", "base": {**BASE, "duration_s": 2.0}, "seed": 3, "grid": [3],
+            "parameters": [{"path": "arm.payload_kg", "low": 0.0, "high": 10.0}]}
+    with Client(server.url) as kdmr:
+        study = kdmr.study(spec, poll_s=0.05, progress=lambda s: seen.append(
+            (s.status, s.progress.done, s.progress.total)))
+    assert study.status == "done" and study.progress.done == study.progress.total == 3
+    assert seen[-1] == ("done", 3, 3) and all(total == 3 for _, _, total in seen)
+    assert [d for _, d, _ in seen] == sorted(d for _, d, _ in seen)  # progress only grows
+    assert study.model_dump(mode="json") == client.get(f"/api/v1/studies/{study.id}").json()
+    assert len(members(client, study.id)) == 3
