@@ -145,3 +145,17 @@ def test_a_diverged_arm_is_shown_as_such(dash: ViserTestClient) -> None:
     dash.wait_for(lambda: dash.markdown_with("diverged at t =") is not None)
     assert "⚠ arm diverged" in (dash.markdown_with("diverged at t =") or "")
     assert "diverged at t =" in dash.html()
+
+
+def test_download_offline_copy_sends_the_run_as_one_file(dash: ViserTestClient,
+                                                         live_api: httpx.Client) -> None:
+    rid = ready_id(dash)
+    dash.set_value(dash.find("Download offline copy"), True)
+    name = f"kdmr-run-{rid}.html"
+    dash.wait_for(lambda: name in dash.downloaded(), timeout_s=90)
+    page = dash.downloaded()[name].decode()
+    assert live_api.get(f"/api/v1/runs/{rid}").status_code == 200  # stored on the way
+    served = live_api.get(f"/r/{rid}/offline.html").text  # the same copy REST serves
+    assert page.startswith("<!doctype html>") and "srcdoc=" in page
+    assert f"3D playback of run {rid}" in page
+    assert abs(len(page) - len(served)) < 0.01 * len(served)

@@ -31,3 +31,7 @@ class RunService(Protocol):
     def stored_scenario(self, rid: str) -> tuple[Scenario, str] | None:
         """Full scenario and model version of stored run ``rid``; None if unknown."""
         ...
+
+    def offline_copy(self, rid: str) -> str:
+        """Stored run ``rid`` as one self-contained HTML file (3D playback, charts, metrics)."""
+        ...

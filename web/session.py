@@ -65,6 +65,9 @@ class ClientSession:
             self.pin = gui.add_button("Pin as reference (A/B)")
             self.unpin = gui.add_button("Clear reference")
             self.share = gui.add_button("Share link")
+            self.offline = gui.add_button("Download offline copy",
+                                          hint="one HTML file of this run: 3D playback, "
+                                               "charts, metrics; opens with no server")
             self.link = gui.add_text("link", "", disabled=True)
             self.yaml_link = gui.add_text("YAML", "", disabled=True,
                                           hint="the run's scenario for `kdmr run`")
@@ -75,6 +78,7 @@ class ClientSession:
         self.pin.on_click(lambda _: self.pin_reference(self.shown.run if self.shown else None))
         self.unpin.on_click(lambda _: self.pin_reference(None))
         self.share.on_click(lambda _: self.show_share_links())
+        self.offline.on_click(lambda _: self.download_offline_copy())
         self.controls.reset.on_click(lambda _: self.load_preset(self.controls.preset.value))
         self.controls.preset.on_update(self._preset_chosen)
         self.playback.start()
@@ -138,6 +142,20 @@ class ClientSession:
             self.link.value = self.share_link()
             base = self.link.value.split("/r/")[0]
             self.yaml_link.value = f"{base}/api/v1/runs/{self.shown.rid}/scenario.yaml"
+
+    def download_offline_copy(self) -> None:
+        """Store the run on screen and send its offline copy to this browser as a file."""
+        if self.shown is None:
+            return
+        self.show_share_links()  # stored now, and its link on screen
+        rid = self.shown.rid
+        self.offline.disabled = True
+        try:
+            page = self.service.offline_copy(rid)
+            self.client.send_file_download(f"kdmr-run-{rid}.html", page.encode(),
+                                           save_immediately=True)
+        finally:
+            self.offline.disabled = False
 
     def share_link(self) -> str:
         """Store the run on screen; its link, with this client's camera and playback time."""
