@@ -135,7 +135,8 @@ def test_a_browser_logs_in_once_and_the_cookie_opens_the_dashboard(
     assert "HttpOnly" in cookie and "SameSite=lax" in cookie
     session = logged.cookies["kdmr_session"]
     guarded.cookies.clear()
-    opened = guarded.get(f"/r/{stored[0]}", cookies={"kdmr_session": session})
+    guarded.cookies.set("kdmr_session", session)
+    opened = guarded.get(f"/r/{stored[0]}")
     assert opened.status_code == 200 and "viser-user:run" in opened.text
     guarded.cookies.clear()
 
