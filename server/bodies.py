@@ -24,8 +24,8 @@ from kdmr_core.metric_catalog import METRIC_GROUPS, flat_metrics
 from kdmr_core.plant import AXES, Axis, Plant, linear_model
 from kdmr_core.run import RunResult, result_metrics
 from server.schemas import LqrResponse, RunResponse, RunSummary
+from server.store import RunMeta, StoredRun
 from server.store import RunSummary as StoredSummary
-from server.store import StoredRun
 
 #: Bounds of ``output_hz`` [Hz]: below the minimum every run is one sample anyway; above the
 #: maximum no run has samples (1 / the smallest dt_s).
@@ -84,7 +84,8 @@ def run_body(run: StoredRun, share_url: str, output_hz: float | None = None,
     dt_s = float(run.scenario["dt_s"])
     stride = decimation_stride(dt_s, output_hz)
     return RunResponse.model_validate({
-        "id": run.id, "share_url": share_url, "read_only_url": read_only_url,
+        "id": run.id, **record_fields(run.meta), "share_url": share_url,
+        "read_only_url": read_only_url,
         "created_at": run.created_at,
         "model_version": run.model_version, "scenario": run.scenario,
         "lqr": run.designs["lqr"], "metrics": run.metrics, "series_stride": stride,
@@ -103,8 +104,15 @@ def summary_body(run: StoredSummary, share_url: str) -> RunSummary:
                         if m.key_metric and m.key in values}
                 if keys:
                     metrics[prefix] = keys
-    return RunSummary(id=run.id, share_url=share_url, created_at=run.created_at,
-                      model_version=run.model_version, preset=run.preset, metrics=metrics)
+    return RunSummary(id=run.id, **record_fields(run.meta), share_url=share_url,
+                      created_at=run.created_at, model_version=run.model_version,
+                      preset=run.preset, metrics=metrics)
+
+
+def record_fields(meta: RunMeta) -> dict[str, Any]:
+    """A run's metadata as the fields of its body and its listing item."""
+    return {"name": meta.name, "notes": meta.notes, "tags": list(meta.tags),
+            "updated_at": meta.updated_at}
 
 
 def csv_cell(value: Any) -> str:

@@ -1,12 +1,12 @@
 """One mapping from errors to HTTP answers, as RFC 9457 problem details.
 
-Bad input is 422 naming the field and the rule; an unknown run is 404 naming the id; a run
-store that fails (disk full, read-only, lock wait timed out) is 503, and so is a server whose
-simulation slots and queue are full (both with ``Retry-After``). A body over the size limit
-is 413 (answered by :mod:`server.body_limit` before the app runs). Every answer is
-``application/problem+json`` with ``type``, ``title``, ``status``, ``detail``, ``instance``,
-and ``errors[*].field`` (``server.schemas.ErrorOut``); an unexpected failure is still 500, in
-the same shape, and its cause is logged, not sent.
+Bad input is 422 naming the field and the rule; an unknown run is 404 naming the id, a deleted
+one 410 saying when it was deleted; a run store that fails (disk full, read-only, lock wait
+timed out) is 503, and so is a server whose simulation slots and queue are full (both with
+``Retry-After``). A body over the size limit is 413 (answered by :mod:`server.body_limit`
+before the app runs). Every answer is ``application/problem+json`` with ``type``, ``title``,
+``status``, ``detail``, ``instance``, and ``errors[*].field`` (``server.schemas.ErrorOut``);
+an unexpected failure is still 500, in the same shape, and its cause is logged, not sent.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from starlette.exceptions import HTTPException
 from kdmr_core.errors import KdmrError, ParameterError
 from kdmr_core.fields import dotted
 from server.admission import ServerBusyError
-from server.store import RunConflictError, RunNotFoundError, StoreError
+from server.store import RunConflictError, RunGoneError, RunNotFoundError, StoreError
 from server.store.studies import StudyNotFoundError
 from server.studies.cluster import ClusterUnavailableError
 
@@ -39,6 +39,7 @@ TITLES: Mapping[str, str] = {
     "numerical_error": "The parameters cannot be computed accurately",
     "model_error": "The model refused the request",
     "not_found": "Not found",
+    "gone": "Deleted: the run was stored, then deleted",
     "conflict": "Conflict with a stored run",
     "store_error": "The run store cannot be used",
     "cluster_unavailable": "The study cluster cannot be reached",
@@ -111,6 +112,13 @@ async def _run_not_found(request: Request, exc: Exception) -> JSONResponse:
     where = "query" if exc.field == "before" else "path"
     return _answer(request, 404, "not_found", [{"field": exc.field, "loc": [where, exc.field],
                                                 "msg": str(exc), "type": "not_found"}])
+
+
+async def _run_gone(request: Request, exc: Exception) -> JSONResponse:
+    """A deleted run: 410 naming the id and when it was deleted (its tombstone)."""
+    assert isinstance(exc, RunGoneError)
+    return _answer(request, 410, "gone", [{"field": exc.field, "loc": ["path", exc.field],
+                                           "msg": str(exc), "type": "gone"}])
 
 
 async def _run_conflict(request: Request, exc: Exception) -> JSONResponse:
@@ -191,6 +199,7 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(ParameterError, _parameter_error)
     app.add_exception_handler(KdmrError, _kdmr_error)
     app.add_exception_handler(RunNotFoundError, _run_not_found)
+    app.add_exception_handler(RunGoneError, _run_gone)
     app.add_exception_handler(RunConflictError, _run_conflict)
     app.add_exception_handler(StoreError, _store_error)
     app.add_exception_handler(StudyNotFoundError, _run_not_found)

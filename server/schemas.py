@@ -7,6 +7,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
@@ -84,10 +85,84 @@ SERIES_DESCRIPTION = (
     "motor.1_v .. motor.5_v [V] (eq. (17)); decimated to series_hz when output_hz is given")
 
 
-class RunResponse(BaseModel):
-    """A stored run: its id and link, full scenario, designs, metrics and series."""
+#: Rules of a run's metadata (``PATCH /api/v1/runs/{id}``).
+RUN_NAME_MAX = 200
+RUN_NOTES_MAX = 10_000
+RUN_TAGS_MAX = 32
+TAG_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,39}$"
 
+
+def _empty_is_none(text: str | None) -> str | None:
+    return text or None
+
+
+def _unique(tags: list[str] | None) -> list[str]:
+    return list(dict.fromkeys(tags or []))
+
+
+#: A run's name: what a team calls it (the id still names its content).
+RunName = Annotated[str | None, Field(
+    max_length=RUN_NAME_MAX, description=f"the run's name, at most {RUN_NAME_MAX} characters; "
+                                         "null when it has none (sending null or an empty "
+                                         "string clears it)",
+    examples=["pitch R x4, softer launch"]), AfterValidator(_empty_is_none)]
+#: A run's notes: free text.
+RunNotes = Annotated[str | None, Field(
+    max_length=RUN_NOTES_MAX, description=f"free notes on the run, at most {RUN_NOTES_MAX} "
+                                          "characters; null when it has none (sending null "
+                                          "or an empty string clears them)"),
+    AfterValidator(_empty_is_none)]
+#: One tag: a letter or digit, then up to 39 letters, digits, '.', '_' or '-'.
+Tag = Annotated[str, Field(pattern=TAG_PATTERN, max_length=40,
+                           description="a tag: a letter or digit, then up to 39 letters, "
+                                       "digits, '.', '_' or '-' (case-sensitive)",
+                           examples=["floor-test"])]
+#: A run's tags, in the order given, duplicates removed.
+RunTags = Annotated[list[Tag] | None, Field(
+    max_length=RUN_TAGS_MAX, description=f"the run's tags, at most {RUN_TAGS_MAX}, in the "
+                                         "order given, duplicates removed; null or [] "
+                                         "clears them",
+    examples=[["floor-test", "v2"]]), AfterValidator(_unique)]
+
+
+class RunPatch(BaseModel):
+    """A change of a run's metadata: only the fields sent change, null clears one.
+
+    The run's content (scenario, designs, metrics, series) and so its id never change.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    name: RunName = None
+    notes: RunNotes = None
+    tags: RunTags = None
+
+    def changes(self) -> dict[str, Any]:
+        """The fields sent, by name (tags as a list; a null ``tags`` clears them: [])."""
+        return {f: getattr(self, f) for f in ("name", "notes", "tags") if f in
+                self.model_fields_set}
+
+
+class RunRecord(BaseModel):
+    """A run's id and metadata as sent back: the same in a run's body and in the listing."""
+
+    model_config = ConfigDict(json_schema_serialization_defaults_required=True)
     id: str = Field(description=RUN_ID_DESCRIPTION, examples=[RUN_ID_EXAMPLE])
+    name: RunName = None
+    notes: RunNotes = None
+    tags: list[str] = Field(default_factory=list, description="the run's tags, in the order "
+                                                               "given (see PATCH); [] when none")
+    updated_at: datetime | None = Field(
+        default=None, description="when the name, notes or tags last changed (UTC); null when "
+                                  "they never did (the content never changes)")
+
+    @field_serializer("updated_at")
+    def _updated(self, moment: datetime | None) -> str | None:
+        return None if moment is None else iso_utc(moment)
+
+
+class RunResponse(RunRecord):
+    """A stored run: its id and link, metadata, full scenario, designs, metrics and series."""
+
     share_url: str = Field(description="absolute link to the run's page, built from the "
                                        "server's public URL; opens the same run anywhere",
                            examples=[f"http://127.0.0.1:8000/r/{RUN_ID_EXAMPLE}"])
@@ -115,10 +190,9 @@ class RunResponse(BaseModel):
         return iso_utc(moment)
 
 
-class RunSummary(BaseModel):
-    """A run in a listing: no series, only the key metrics."""
+class RunSummary(RunRecord):
+    """A run in a listing: its metadata and key metrics, no series."""
 
-    id: str = Field(description=RUN_ID_DESCRIPTION, examples=[RUN_ID_EXAMPLE])
     share_url: str = Field(description="absolute link to the run's page")
     created_at: datetime = Field(description="when the run was first stored (UTC)")
     model_version: str = Field(description="version of the model that computed the run")
@@ -133,11 +207,13 @@ class RunSummary(BaseModel):
 
 
 class RunPage(BaseModel):
-    """One page of the run listing, newest first."""
+    """One page of the run listing, in the order asked for (default: newest first)."""
 
-    items: list[RunSummary] = Field(description="at most `limit` runs, newest first")
+    items: list[RunSummary] = Field(description="at most `limit` runs of the listing, in its "
+                                                "order (`sort`; default newest first)")
     next_before: str | None = Field(
-        description="pass as `before` to get the next (older) page; null on the last page",
+        description="pass as `before`, with the same filters and sort, to get the next page; "
+                    "null on the last page",
         examples=[RUN_ID_EXAMPLE])
 
 

@@ -73,8 +73,10 @@ def test_every_route_refuses_a_request_without_a_token_and_serves_one_with_it(
         guarded: TestClient, stored: tuple[str, str]) -> None:
     routes = _http_routes(guarded)
     assert len(routes) > 20  # the whole API, the pages, the dashboard
+    spare = guarded.post("/api/v1/runs", json={"duration_s": 0.7}, headers=BEARER).json()["id"]
     for method, template in routes:
-        path = _concrete(template, stored[0])
+        # DELETE really deletes: it gets a run of its own, the others keep theirs
+        path = _concrete(template, spare if method == "DELETE" else stored[0])
         bare = guarded.request(method, path, json={} if method != "GET" else None,
                                headers={"accept": "application/json"})
         if template in OPEN:

@@ -12,6 +12,9 @@ BAD_INPUT: dict[int | str, dict[str, Any]] = {
 #: An unknown run id: 404 naming the id.
 NOT_FOUND: dict[int | str, dict[str, Any]] = {
     404: {"model": ErrorOut, "description": "no run with this id"}}
+#: A deleted run: 410 naming the id and when it was deleted.
+GONE: dict[int | str, dict[str, Any]] = {
+    410: {"model": ErrorOut, "description": "the run was deleted (the answer says when)"}}
 #: A body over the server's size limit: 413, refused before it is parsed.
 TOO_LARGE: dict[int | str, dict[str, Any]] = {
     413: {"model": ErrorOut, "description": "request body over the size limit"}}

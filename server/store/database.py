@@ -120,6 +120,8 @@ class Database:
                 db = sqlite3.connect(self.path, timeout=self._busy_timeout_s,
                                      isolation_level=None, check_same_thread=False)
                 db.execute("PRAGMA synchronous = FULL")
+            # the listing's case-insensitive search (server.store.listing): Unicode folding
+            db.create_function("casefold", 1, _casefold, deterministic=True)
             self._local.db = db
             with self._lock:
                 self._connections.append(db)
@@ -170,15 +172,18 @@ class Database:
             with transaction(db):
                 yield db
 
-    def check_writable(self) -> None:
+    def check_writable(self, refused: str = "new ones cannot be stored") -> None:
         """Raise at once if writes cannot work (a read-only store), before work is done.
+
+        Args:
+            refused: what cannot be done, for the message ("new ones cannot be stored").
 
         Raises:
             StoreError: the store was opened read-only.
         """
         if self.read_only:
             raise StoreError(self.path, "is read-only (its data folder cannot be written): "
-                                        "stored runs can be read, new ones cannot be stored")
+                                        f"stored runs can be read, {refused}")
 
 
 def cursor_seq(db: sqlite3.Connection, table: str, before: str | None) -> int | None:
@@ -203,6 +208,10 @@ def transaction(db: sqlite3.Connection) -> Iterator[None]:
         if db.in_transaction:
             db.execute("ROLLBACK")
         raise
+
+
+def _casefold(text: str | None) -> str | None:
+    return None if text is None else text.casefold()
 
 
 def _writable(path: Path) -> bool:

@@ -1,7 +1,8 @@
-"""Errors of the store: an unusable file, an unknown run, a content conflict."""
+"""Errors of the store: an unusable file, an unknown or deleted run, a content conflict."""
 
 from __future__ import annotations
 
+from datetime import UTC, datetime
 from pathlib import Path
 
 
@@ -27,10 +28,28 @@ class RunNotFoundError(LookupError):
         field: the request field that carried it (``run_id`` or ``before``).
     """
 
-    def __init__(self, run_id: str, field: str = "run_id") -> None:
+    def __init__(self, run_id: str, field: str = "run_id", message: str | None = None) -> None:
         self.run_id = run_id
         self.field = field
-        super().__init__(f"no run with id {run_id!r}")
+        super().__init__(message or f"no run with id {run_id!r}")
+
+
+class RunGoneError(LookupError):
+    """The run with this id was deleted (its tombstone is kept): 410 Gone, not 404.
+
+    Attributes:
+        run_id: the id asked for.
+        deleted_at: when it was deleted (UTC).
+        field: the request field that carried it.
+    """
+
+    def __init__(self, run_id: str, deleted_at: datetime, field: str = "run_id") -> None:
+        self.run_id = run_id
+        self.deleted_at = deleted_at
+        self.field = field
+        when = deleted_at.astimezone(UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
+        super().__init__(f"run {run_id!r} was deleted at {when}; it is gone from this server "
+                         "(storing the same scenario again re-creates it)")
 
 
 class RunConflictError(RuntimeError):

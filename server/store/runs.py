@@ -1,16 +1,22 @@
 """The run store: every run a client was told about, in the store's SQLite file.
 
-A run is written once under its content-addressed id and never changed (saving the same id
-again returns the stored run); its series are compressed by :mod:`server.store.codec`. The
-file itself, its schema and its failure modes are :mod:`server.store.database`'s.
+A run's content is written once under its content-addressed id and never changed (saving the
+same id again returns the stored run); its series are compressed by
+:mod:`server.store.codec`. What a team edits is its metadata (:class:`RunMeta`: name, notes,
+tags), kept beside the content; a deleted run leaves a tombstone, so its id answers
+"deleted at ..." (:class:`RunGoneError`), until the same run is stored again. The listing's
+filters and orders are :mod:`server.store.listing`'s; the file itself, its schema and its
+failure modes are :mod:`server.store.database`'s.
 """
 
 from __future__ import annotations
 
+import enum
 import json
+import sqlite3
 import zlib
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from types import MappingProxyType
@@ -20,8 +26,43 @@ import numpy as np
 
 from kdmr_core.arrays import frozen
 from server.store.codec import SERIES_CODEC, decode_series, dumps, encode_series
-from server.store.database import Database, cursor_seq, transaction
-from server.store.errors import RunConflictError, RunNotFoundError, StoreError
+from server.store.database import Database, transaction
+from server.store.errors import RunConflictError, RunGoneError, RunNotFoundError, StoreError
+from server.store.listing import COLUMNS, RunFilter, page_query, position_query
+
+
+class Keep(enum.Enum):
+    """"Leave this field as it is" in :meth:`RunStore.update_meta` (None clears instead)."""
+
+    KEEP = "keep"
+
+
+#: Leave a metadata field unchanged.
+KEEP = Keep.KEEP
+
+
+@dataclass(frozen=True)
+class RunMeta:
+    """What a team edits of a run; its content (and so its id) never changes.
+
+    Attributes:
+        name: a short name, or None.
+        notes: free notes, or None.
+        tags: tags in the order given, no duplicates.
+        updated_at: when the metadata last changed (UTC); None: never.
+    """
+
+    name: str | None = None
+    notes: str | None = None
+    tags: tuple[str, ...] = ()
+    updated_at: datetime | None = None
+
+    @classmethod
+    def from_row(cls, name: str | None, notes: str | None, tags_json: str,
+                 updated_at: str | None) -> RunMeta:
+        """The metadata from its columns (``name, notes, tags_json, updated_at``)."""
+        return cls(name, notes, tuple(json.loads(tags_json)),
+                   None if updated_at is None else datetime.fromisoformat(updated_at))
 
 
 @dataclass(frozen=True)
@@ -36,6 +77,7 @@ class StoredRun:
         designs: controller designs by kind, e.g. ``{"lqr": {...}}`` (JSON object).
         metrics: metrics by group, e.g. ``{"pitch": {...}, "roll": {...}}`` (JSON object).
         series: name -> read-only 1-D float64 array, in stored order.
+        meta: its name, notes and tags (none for a run not stored).
     """
 
     id: str
@@ -45,6 +87,7 @@ class StoredRun:
     designs: dict[str, Any]
     metrics: dict[str, Any]
     series: Mapping[str, np.ndarray]
+    meta: RunMeta = field(default_factory=RunMeta)
 
     @property
     def preset(self) -> str | None:
@@ -62,6 +105,13 @@ class RunSummary:
     created_at: datetime
     preset: str | None
     metrics: dict[str, Any]
+    meta: RunMeta = field(default_factory=RunMeta)
+
+    @classmethod
+    def from_row(cls, row: Sequence[Any]) -> RunSummary:
+        """The summary from a row of :data:`server.store.listing.COLUMNS`."""
+        return cls(row[0], row[1], datetime.fromisoformat(row[2]), row[3], json.loads(row[4]),
+                   RunMeta.from_row(*row[5:9]))
 
 
 class RunStore:
@@ -123,20 +173,24 @@ class RunStore:
                dumps(scenario), dumps(designs), dumps(metrics), names, lengths,
                SERIES_CODEC, blob)
         self.database.check_writable()
-        with self.database.errors(writing="the run"):
-            db = self.database.connection()
-            with transaction(db):
-                inserted = db.execute(
-                    "INSERT OR IGNORE INTO runs (id, created_at, model_version, preset, "
-                    "scenario_json, designs_json, metrics_json, series_names, series_lengths, "
-                    "series_codec, series_blob) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                    row).rowcount == 1
-        if inserted:
-            return StoredRun(run_id, model_version, created_at, json.loads(row[4]),
-                             json.loads(row[5]), json.loads(row[6]),
-                             _read_only_copies(series)), True
-        stored = self.get(run_id)
-        assert stored is not None, "runs are never deleted"
+        while True:
+            with self.database.errors(writing="the run"):
+                db = self.database.connection()
+                with transaction(db):
+                    inserted = db.execute(
+                        "INSERT OR IGNORE INTO runs (id, created_at, model_version, preset, "
+                        "scenario_json, designs_json, metrics_json, series_names, "
+                        "series_lengths, series_codec, series_blob) "
+                        "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", row).rowcount == 1
+                    if inserted:  # stored again after a deletion: no longer gone
+                        db.execute("DELETE FROM deleted_runs WHERE id = ?", (run_id,))
+            if inserted:
+                return StoredRun(run_id, model_version, created_at, json.loads(row[4]),
+                                 json.loads(row[5]), json.loads(row[6]),
+                                 _read_only_copies(series)), True
+            stored = self.get(run_id)
+            if stored is not None:
+                break  # else deleted since the INSERT found it: store it again
         if stored.model_version != model_version or _physics(stored.scenario) != _physics(
                 scenario):
             raise RunConflictError(f"run {run_id!r} is stored with another model version or "
@@ -162,8 +216,8 @@ class RunStore:
         with self.database.errors():
             row = self.database.connection().execute(
                 "SELECT model_version, created_at, scenario_json, designs_json, metrics_json, "
-                "series_names, series_lengths, series_codec, series_blob FROM runs WHERE id = ?",
-                (run_id,)).fetchone()
+                "series_names, series_lengths, series_codec, series_blob, name, notes, "
+                "tags_json, updated_at FROM runs WHERE id = ?", (run_id,)).fetchone()
         if row is None:
             return None
         try:
@@ -171,27 +225,130 @@ class RunStore:
         except (ValueError, zlib.error) as exc:
             raise StoreError(self.path, f"run {run_id!r} has unreadable series: {exc}") from exc
         return StoredRun(run_id, row[0], datetime.fromisoformat(row[1]), json.loads(row[2]),
-                         json.loads(row[3]), json.loads(row[4]), series)
+                         json.loads(row[3]), json.loads(row[4]), series,
+                         RunMeta.from_row(*row[9:13]))
 
-    def recent(self, limit: int, before: str | None = None) -> list[RunSummary]:
-        """Up to ``limit`` runs, newest first, stored before run ``before`` (if given).
+    def recent(self, limit: int, before: str | None = None,
+               listing: RunFilter | None = None) -> list[RunSummary]:
+        """Up to ``limit`` runs of ``listing`` (default: all, newest first) after run ``before``.
 
         Raises:
-            RunNotFoundError: ``before`` is not a stored run (field ``before``).
+            RunNotFoundError: ``before`` is not in this listing (field ``before``).
+            StoreError: the database failed.
+        """
+        listing = listing or RunFilter()
+        with self.database.errors():
+            db = self.database.connection()
+            rows = db.execute(*page_query(listing, before, limit)).fetchall()
+            if not rows and before is not None and db.execute(
+                    *position_query(listing, before)).fetchone() is None:
+                raise RunNotFoundError(before, field="before", message=(
+                    f"no run with id {before!r} in this listing (not stored, deleted, or "
+                    "left out by its filters); pass the next_before of a page of the same "
+                    "listing"))
+        return [RunSummary.from_row(r) for r in rows]
+
+    def summary(self, run_id: str) -> RunSummary:
+        """What a listing shows of run ``run_id``.
+
+        Raises:
+            RunNotFoundError: no run has this id.
+            RunGoneError: it was deleted.
             StoreError: the database failed.
         """
         with self.database.errors():
             db = self.database.connection()
-            seq = cursor_seq(db, "runs", before)
-            if seq is None:
-                raise RunNotFoundError(str(before), field="before")
-            rows = db.execute(
-                "SELECT id, model_version, created_at, preset, metrics_json FROM runs "
-                "WHERE seq < ? ORDER BY seq DESC LIMIT ?", (seq, limit)).fetchall()
-        return [RunSummary(r[0], r[1], datetime.fromisoformat(r[2]), r[3], json.loads(r[4]))
-                for r in rows]
+            row = db.execute(f"SELECT {', '.join(COLUMNS)} FROM runs WHERE id = ?",
+                             (run_id,)).fetchone()
+            if row is None:
+                raise _missing(db, run_id)
+        return RunSummary.from_row(row)
+
+    def meta(self, run_id: str) -> RunMeta:
+        """The metadata of run ``run_id`` (without reading its content).
+
+        Raises:
+            RunNotFoundError: no run has this id.
+            RunGoneError: it was deleted.
+            StoreError: the database failed.
+        """
+        with self.database.errors():
+            db = self.database.connection()
+            row = db.execute("SELECT name, notes, tags_json, updated_at FROM runs WHERE id = ?",
+                             (run_id,)).fetchone()
+            if row is None:
+                raise _missing(db, run_id)
+        return RunMeta.from_row(*row)
+
+    def missing(self, run_id: str) -> RunNotFoundError | RunGoneError:
+        """The error for an id with no stored run: gone if it was deleted, else not found.
+
+        Raises:
+            StoreError: the database failed.
+        """
+        with self.database.errors():
+            return _missing(self.database.connection(), run_id)
+
+    def update_meta(self, run_id: str, *, name: str | None | Keep = KEEP,
+                    notes: str | None | Keep = KEEP,
+                    tags: Sequence[str] | Keep = KEEP) -> RunSummary:
+        """Change the metadata of run ``run_id``: only the fields given; None clears.
+
+        ``updated_at`` moves only when a value changes. The content is never touched. The
+        commit is durable when this returns. The values' rules (lengths, tag pattern) are the
+        request model's (:class:`server.schemas.RunPatch`).
+
+        Returns:
+            The run's summary, with its metadata as stored now.
+
+        Raises:
+            RunNotFoundError: no run has this id.
+            RunGoneError: it was deleted.
+            StoreError: the store is read-only or the database failed (nothing changed).
+        """
+        self.database.check_writable(refused="their names, notes and tags cannot be changed")
+        with self.database.writing("the run's name, notes and tags") as db:
+            row = db.execute("SELECT name, notes, tags_json FROM runs WHERE id = ?",
+                             (run_id,)).fetchone()
+            if row is None:
+                raise _missing(db, run_id)
+            old = (row[0], row[1], tuple(json.loads(row[2])))
+            new = (old[0] if name is KEEP else name, old[1] if notes is KEEP else notes,
+                   old[2] if isinstance(tags, Keep) else tuple(dict.fromkeys(tags)))
+            if new != old:
+                db.execute("UPDATE runs SET name = ?, notes = ?, tags_json = ?, updated_at = ? "
+                           "WHERE id = ?", (new[0], new[1], dumps(list(new[2])),
+                                            datetime.now(UTC).isoformat(), run_id))
+        return self.summary(run_id)
+
+    def delete(self, run_id: str) -> datetime:
+        """Delete run ``run_id`` and keep its tombstone, in one durable transaction.
+
+        Returns:
+            When it was deleted (UTC).
+
+        Raises:
+            RunNotFoundError: no run has this id (and none was deleted).
+            RunGoneError: it was deleted already.
+            StoreError: the store is read-only or the database failed (nothing changed).
+        """
+        self.database.check_writable(refused="not deleted")
+        deleted_at = datetime.now(UTC)
+        with self.database.writing("the deletion") as db:
+            if db.execute("DELETE FROM runs WHERE id = ?", (run_id,)).rowcount == 0:
+                raise _missing(db, run_id)
+            db.execute("INSERT OR REPLACE INTO deleted_runs (id, deleted_at) VALUES (?, ?)",
+                       (run_id, deleted_at.isoformat()))
+        return deleted_at
 
 
+def _missing(db: sqlite3.Connection, run_id: str) -> RunNotFoundError | RunGoneError:
+    """Gone (with its deletion time) if ``run_id`` has a tombstone, else not found."""
+    found = db.execute("SELECT deleted_at FROM deleted_runs WHERE id = ?",
+                       (run_id,)).fetchone()
+    if found is None:
+        return RunNotFoundError(run_id)
+    return RunGoneError(run_id, datetime.fromisoformat(found[0]))
 
 
 def _read_only_copies(series: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:

@@ -30,6 +30,19 @@ result (best / Pareto members, summary) as JSON; one row per finished member wit
 parameter values (in the spec's path order), status, reason and scalar metrics by dotted
 name. A tune's optimizer is rebuilt on resume from its stored members (the spec and seed
 are in ``spec_json``), so nothing else needs keeping.
+
+Version 3 (runs as team records, :mod:`server.store.runs`): ``runs`` gains the metadata a team
+edits while the content stays as stored (the id still names the content):
+
+============== ======= ===============================================================
+name           TEXT    a short name, or NULL
+notes          TEXT    free notes, or NULL
+tags_json      TEXT    JSON list of tags, in the order given (``[]`` when none)
+updated_at     TEXT    when the metadata last changed, ISO 8601 UTC; NULL: never
+============== ======= ===============================================================
+
+and table ``deleted_runs`` (``id``, ``deleted_at``) keeps a tombstone of every deleted run, so
+its id answers "gone since ..." rather than "unknown"; storing the same run again removes it.
 """
 
 from __future__ import annotations
@@ -91,8 +104,22 @@ def _studies_v2(db: sqlite3.Connection) -> None:
         ) WITHOUT ROWID""")
 
 
+def _run_records_v3(db: sqlite3.Connection) -> None:
+    """Runs as team records (issue 15): name, notes, tags, their change time; tombstones."""
+    db.execute("ALTER TABLE runs ADD COLUMN name TEXT")
+    db.execute("ALTER TABLE runs ADD COLUMN notes TEXT")
+    db.execute("ALTER TABLE runs ADD COLUMN tags_json TEXT NOT NULL DEFAULT '[]'")
+    db.execute("ALTER TABLE runs ADD COLUMN updated_at TEXT")
+    db.execute("""
+        CREATE TABLE deleted_runs (
+            id         TEXT PRIMARY KEY,
+            deleted_at TEXT NOT NULL
+        ) WITHOUT ROWID""")
+
+
 #: ``MIGRATIONS[v]`` takes the schema from version v to v + 1.
-MIGRATIONS: tuple[Callable[[sqlite3.Connection], None], ...] = (_create_v1, _studies_v2)
+MIGRATIONS: tuple[Callable[[sqlite3.Connection], None], ...] = (_create_v1, _studies_v2,
+                                                                 _run_records_v3)
 #: The current ``PRAGMA user_version``.
 SCHEMA_VERSION = len(MIGRATIONS)
 
@@ -100,7 +127,8 @@ SCHEMA_VERSION = len(MIGRATIONS)
 TABLES: dict[str, tuple[str, ...]] = {
     "runs": ("seq", "id", "created_at", "model_version", "preset", "scenario_json",
              "designs_json", "metrics_json", "series_names", "series_lengths", "series_codec",
-             "series_blob"),
+             "series_blob", "name", "notes", "tags_json", "updated_at"),
+    "deleted_runs": ("id", "deleted_at"),
     "studies": ("seq", "id", "created_at", "updated_at", "kind", "spec_json", "status",
                 "total", "done", "failed", "elapsed_s", "result_json", "error"),
     "study_members": ("study_id", "idx", "trial", "status", "reason", "values_json",

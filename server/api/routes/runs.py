@@ -1,4 +1,9 @@
-"""Runs: a scenario in, designs, metrics and time series out; stored, listed, exported."""
+"""Runs: a scenario in, designs, metrics and time series out; stored, listed, exported.
+
+A stored run is also a team record: PATCH names, annotates and tags it (its content and id
+never change), DELETE deletes it (its id answers 410 from then on), and the listing filters
+and sorts by them.
+"""
 
 from __future__ import annotations
 
@@ -11,9 +16,30 @@ from server.api.deps import LinkBaseDep, ServiceDep
 from server.api.encoding import ModelResponse
 from server.api.npz import MEDIA_TYPE as NPZ
 from server.api.npz import run_npz
-from server.api.params import BeforeQuery, FormatQuery, LimitQuery, OutputHzQuery, RunIdPath
-from server.api.responses import BAD_INPUT, NOT_FOUND, TOO_LARGE, UNAVAILABLE, run_bodies
-from server.schemas import RunPage, RunResponse
+from server.api.params import (
+    BeforeQuery,
+    FormatQuery,
+    LimitQuery,
+    OutputHzQuery,
+    PresetQuery,
+    RunIdPath,
+    SortQuery,
+    TagQuery,
+    TextQuery,
+)
+from server.api.responses import (
+    BAD_INPUT,
+    GONE,
+    NOT_FOUND,
+    TOO_LARGE,
+    UNAVAILABLE,
+    run_bodies,
+)
+from server.schemas import RunPage, RunPatch, RunResponse, RunSummary
+from server.store import SORT_DEFAULT
+
+#: A stored run's routes: unknown id 404, deleted run 410.
+STORED = {**NOT_FOUND, **GONE}
 
 router = APIRouter(prefix="/api/v1", tags=["runs"], responses={**BAD_INPUT, **UNAVAILABLE})
 
@@ -42,30 +68,58 @@ def create_run(service: ServiceDep, base: LinkBaseDep, scenario: ScenarioIn | No
 
 @router.get("/runs", response_model=RunPage, responses=NOT_FOUND)
 def list_runs(service: ServiceDep, base: LinkBaseDep, limit: LimitQuery = 20,
-              before: BeforeQuery = None) -> ModelResponse:
-    """Stored runs, newest first; follow ``next_before`` for older pages."""
-    return ModelResponse(service.recent_runs(limit, before, base))
+              before: BeforeQuery = None, tag: TagQuery = None, preset: PresetQuery = None,
+              q: TextQuery = None, sort: SortQuery = SORT_DEFAULT) -> ModelResponse:
+    """Stored runs, newest first unless ``sort`` says otherwise, filtered by tag, preset, text.
+
+    Follow ``next_before`` (with the same filters and sort) for the next page: every
+    matching run is listed exactly once.
+    """
+    return ModelResponse(service.recent_runs(limit, before, base, tags=tag or (),
+                                             preset=preset, q=q, sort=sort))
 
 
 @router.get("/runs/{run_id}", response_model=RunResponse,
-            responses={**NOT_FOUND, **run_bodies(s200="the stored run")})
+            responses={**STORED, **run_bodies(s200="the stored run")})
 def get_run(run_id: RunIdPath, service: ServiceDep, request: Request, base: LinkBaseDep,
             output_hz: OutputHzQuery = None, format: FormatQuery = "json") -> Response:
-    """A stored run: the same body as the POST that stored it.
+    """A stored run: the same body as the POST that stored it (with its metadata as now).
 
-    Its ETag covers the run and the server address its share link is built from; send it
-    back as ``If-None-Match`` to get 304 when nothing changed.
+    Its ETag covers the run, its name, notes and tags, and the server address its share link
+    is built from; send it back as ``If-None-Match`` to get 304 when nothing changed.
     """
-    service.check_run(run_id)
-    tag = etag(run_id, representation(request), service.share_url(run_id, base))
+    tag = etag(run_id, representation(request), service.share_url(run_id, base),
+               service.run_revision(run_id))
     return conditional(request, tag, REVALIDATE,
                        lambda: _body(service.get_body(run_id, output_hz, base), format))
+
+
+@router.patch("/runs/{run_id}", response_model=RunSummary, responses=STORED)
+def update_run(run_id: RunIdPath, patch: RunPatch, service: ServiceDep,
+               base: LinkBaseDep) -> ModelResponse:
+    """Name, annotate or tag a stored run: only the fields sent change, null clears one.
+
+    The content (scenario, designs, metrics, series) and so the id never change. Answers
+    the run as the listing shows it, with its metadata as stored now.
+    """
+    return ModelResponse(service.update_run_meta(run_id, patch, base))
+
+
+@router.delete("/runs/{run_id}", status_code=204, response_class=Response,
+               responses={204: {"description": "deleted"}, **STORED})
+def delete_run(run_id: RunIdPath, service: ServiceDep) -> Response:
+    """Delete a stored run: its id, share link and exports answer 410 Gone from then on.
+
+    Posting the same scenario again stores the run again (201, the same id).
+    """
+    service.delete_run(run_id)
+    return Response(status_code=204)
 
 
 @router.get("/runs/{run_id}/series.csv", response_class=StreamingResponse,
             responses={200: {"content": {"text/csv": {}},
                              "description": "header row of series names, one row per sample"},
-                       **NOT_FOUND})
+                       **STORED})
 def get_series_csv(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
     """The run's series at full rate as CSV; numbers round-trip exactly (repr precision)."""
     service.check_run(run_id)
@@ -80,7 +134,7 @@ def get_series_csv(run_id: RunIdPath, service: ServiceDep, request: Request) -> 
             responses={200: {"content": {"text/csv": {}},
                              "description": "a header row of metric names (pitch.peak_accel_g, "
                                             "arm.voltage_peak_v, ...) and one row of values"},
-                       **NOT_FOUND})
+                       **STORED})
 def get_metrics_csv(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
     """The run's scalar metrics as CSV, by the names REST and study tables use."""
     service.check_run(run_id)
@@ -94,7 +148,7 @@ def get_metrics_csv(run_id: RunIdPath, service: ServiceDep, request: Request) ->
 @router.get("/runs/{run_id}/scenario.yaml", response_class=Response,
             responses={200: {"content": {"application/yaml": {}},
                              "description": "the run's full scenario, for `kdmr run`"},
-                       **NOT_FOUND})
+                       **STORED})
 def get_scenario_yaml(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
     """The run's complete scenario (tuned gains included) as YAML that `kdmr run` reads back."""
     service.check_run(run_id)

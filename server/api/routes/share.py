@@ -1,7 +1,11 @@
-"""Share links: ``/r/{id}`` opens a stored run in the dashboard (or as a summary page)."""
+"""Share links: ``/r/{id}`` opens a stored run in the dashboard (or as a summary page).
+
+Once the run is deleted, each of its pages answers 410 with a page saying so (and when).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request
@@ -12,7 +16,10 @@ from server.api.deps import LinkBaseDep, ServiceDep
 from server.api.params import RunIdPath
 from server.api.responses import BAD_INPUT, NOT_FOUND, UNAVAILABLE
 from server.dashboard import VIEW_PATTERN, page_for_run
+from server.gone_page import render_gone_page
+from server.service import TunerService
 from server.share_page import render_share_page
+from server.store import RunGoneError
 
 router = APIRouter(tags=["share"], responses={**BAD_INPUT, **UNAVAILABLE})
 
@@ -26,45 +33,64 @@ ViewQuery = Annotated[str | None, Query(
 
 #: The pages are HTML; their errors stay JSON like every other error (so documented apart).
 HTML_PAGE: dict[int | str, dict[str, Any]] = {
-    200: {"content": {"text/html": {}}, "description": "the page"}, **NOT_FOUND}
+    200: {"content": {"text/html": {}}, "description": "the page"}, **NOT_FOUND,
+    410: {"content": {"text/html": {}},
+          "description": "the run was deleted: a page saying when, linking to the dashboard"}}
 
 
 @router.get("/r/{run_id}", responses=HTML_PAGE)
 def open_run_page(run_id: RunIdPath, service: ServiceDep, request: Request, base: LinkBaseDep,
-                  view: ViewQuery = None) -> HTMLResponse:
+                  view: ViewQuery = None) -> Response:
     """What ``share_url`` opens: the dashboard showing the stored run with its sliders set.
 
     Opened with a read-only key instead of a token (``read_only_url``) it is the run's
     offline page: its 3D playback, charts and metrics, and nothing else of the server's.
     Without the dashboard (``dashboard=False``) it is the summary page.
     """
-    run = service.get_run(run_id)  # 404 before any page is served
-    if _keyed(request):
-        return HTMLResponse(service.offline_copy(run.id))
-    if getattr(request.app.state, "dashboard_enabled", False):
-        return HTMLResponse(page_for_run(run.id, view))
-    return HTMLResponse(render_share_page(run, service.link_base(base)))
+    def page() -> Response:
+        run = service.get_run(run_id)  # 404 / 410 before any page is served
+        if _keyed(request):
+            return HTMLResponse(service.offline_copy(run.id))
+        if getattr(request.app.state, "dashboard_enabled", False):
+            return HTMLResponse(page_for_run(run.id, view))
+        return HTMLResponse(render_share_page(run, service.link_base(base)))
+
+    return _unless_gone(service, base, page)
 
 
 @router.get("/r/{run_id}/offline.html", responses=HTML_PAGE)
-def get_offline_copy(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
+def get_offline_copy(run_id: RunIdPath, service: ServiceDep, request: Request,
+                     base: LinkBaseDep) -> Response:
     """The run as one self-contained HTML file: 3D playback, charts and metrics.
 
     It opens from disk or any static host, with no KDMR server and no request leaving it.
     """
-    service.check_run(run_id)
-    return conditional(request, etag(run_id, representation(request)), IMMUTABLE,
-                       lambda: HTMLResponse(service.offline_copy(run_id), headers={
-                           "content-disposition":
-                           f'attachment; filename="kdmr-run-{run_id}.html"'}))
+    def page() -> Response:
+        service.check_run(run_id)
+        return conditional(request, etag(run_id, representation(request)), IMMUTABLE,
+                           lambda: HTMLResponse(service.offline_copy(run_id), headers={
+                               "content-disposition":
+                               f'attachment; filename="kdmr-run-{run_id}.html"'}))
+
+    return _unless_gone(service, base, page)
 
 
 @router.get("/r/{run_id}/summary", responses=HTML_PAGE)
 def get_run_summary(run_id: RunIdPath, service: ServiceDep, request: Request,
-                    base: LinkBaseDep) -> HTMLResponse:
+                    base: LinkBaseDep) -> Response:
     """A stored run's scenario, metrics and main curves as a plain page (no WebGL needed)."""
     key = request.query_params.get("key") if _keyed(request) else None
-    return HTMLResponse(render_share_page(service.get_run(run_id), service.link_base(base), key))
+    return _unless_gone(service, base, lambda: HTMLResponse(
+        render_share_page(service.get_run(run_id), service.link_base(base), key)))
+
+
+def _unless_gone(service: TunerService, base: str, page: Callable[[], Response]) -> Response:
+    """``page()``, or 410 with the page saying the run was deleted (and when)."""
+    try:
+        return page()
+    except RunGoneError as gone:
+        return HTMLResponse(render_gone_page(gone.run_id, gone.deleted_at,
+                                             service.link_base(base)), status_code=410)
 
 
 def _keyed(request: Request) -> bool:
