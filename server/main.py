@@ -123,7 +123,8 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
     app.add_middleware(TokenAuth, auth=auth)
     if settings.cors_origins:  # off unless configured
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
-                           allow_methods=["GET", "POST"], allow_headers=["content-type"])
+                           allow_methods=["GET", "POST", "PATCH", "DELETE"],
+                           allow_headers=["content-type"])
     app.add_middleware(ForwardedHeaders, trusted=TrustedProxies(settings.forwarded_allow_ips),
                        root_path=settings.root_path)
     return app

@@ -92,10 +92,6 @@ RUN_TAGS_MAX = 32
 TAG_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,39}$"
 
 
-def _empty_is_none(text: str | None) -> str | None:
-    return text or None
-
-
 def _unique(tags: list[str] | None) -> list[str]:
     return list(dict.fromkeys(tags or []))
 
@@ -105,13 +101,12 @@ RunName = Annotated[str | None, Field(
     max_length=RUN_NAME_MAX, description=f"the run's name, at most {RUN_NAME_MAX} characters; "
                                          "null when it has none (sending null or an empty "
                                          "string clears it)",
-    examples=["pitch R x4, softer launch"]), AfterValidator(_empty_is_none)]
+    examples=["pitch R x4, softer launch"])]
 #: A run's notes: free text.
 RunNotes = Annotated[str | None, Field(
     max_length=RUN_NOTES_MAX, description=f"free notes on the run, at most {RUN_NOTES_MAX} "
                                           "characters; null when it has none (sending null "
-                                          "or an empty string clears them)"),
-    AfterValidator(_empty_is_none)]
+                                          "or an empty string clears them)")]
 #: One tag: a letter or digit, then up to 39 letters, digits, '.', '_' or '-'.
 Tag = Annotated[str, Field(pattern=TAG_PATTERN, max_length=40,
                            description="a tag: a letter or digit, then up to 39 letters, "

@@ -2,8 +2,9 @@
 
 A run is content-addressed: its id names its scenario and model version, so its series,
 metrics and scenario never change. Those representations are sent ``immutable``; the run's
-JSON body holds a share link built from the server's address, so it is revalidated
-(``no-cache``) instead, and its ETag covers that address. A client that sends the ETag back in
+JSON body holds a share link built from the server's address and the run's metadata (name,
+notes, tags, which PATCH changes), so it is revalidated (``no-cache``) instead, and its ETag
+covers that address and that metadata. A client that sends the ETag back in
 ``If-None-Match`` gets 304 with no body.
 """
 

@@ -32,7 +32,7 @@ from server.store.listing import COLUMNS, RunFilter, page_query, position_query
 
 
 class Keep(enum.Enum):
-    """"Leave this field as it is" in :meth:`RunStore.update_meta` (None clears instead)."""
+    """The marker "leave this field as it is" of :meth:`RunStore.update_meta` (None clears)."""
 
     KEEP = "keep"
 
@@ -256,29 +256,20 @@ class RunStore:
             RunGoneError: it was deleted.
             StoreError: the database failed.
         """
-        with self.database.errors():
-            db = self.database.connection()
-            row = db.execute(f"SELECT {', '.join(COLUMNS)} FROM runs WHERE id = ?",
-                             (run_id,)).fetchone()
-            if row is None:
-                raise _missing(db, run_id)
-        return RunSummary.from_row(row)
+        return RunSummary.from_row(self._row(", ".join(COLUMNS), run_id))
 
     def meta(self, run_id: str) -> RunMeta:
-        """The metadata of run ``run_id`` (without reading its content).
+        """The metadata of run ``run_id`` (without reading its content); raises as summary."""
+        return RunMeta.from_row(*self._row("name, notes, tags_json, updated_at", run_id))
 
-        Raises:
-            RunNotFoundError: no run has this id.
-            RunGoneError: it was deleted.
-            StoreError: the database failed.
-        """
+    def _row(self, columns: str, run_id: str) -> tuple[Any, ...]:
+        """``columns`` of run ``run_id``'s row; not found or gone if it has none."""
         with self.database.errors():
             db = self.database.connection()
-            row = db.execute("SELECT name, notes, tags_json, updated_at FROM runs WHERE id = ?",
-                             (run_id,)).fetchone()
+            row = db.execute(f"SELECT {columns} FROM runs WHERE id = ?", (run_id,)).fetchone()
             if row is None:
                 raise _missing(db, run_id)
-        return RunMeta.from_row(*row)
+        return tuple(row)
 
     def missing(self, run_id: str) -> RunNotFoundError | RunGoneError:
         """The error for an id with no stored run: gone if it was deleted, else not found.
@@ -292,7 +283,7 @@ class RunStore:
     def update_meta(self, run_id: str, *, name: str | None | Keep = KEEP,
                     notes: str | None | Keep = KEEP,
                     tags: Sequence[str] | Keep = KEEP) -> RunSummary:
-        """Change the metadata of run ``run_id``: only the fields given; None clears.
+        """Change the metadata of run ``run_id``: only the fields given; None (or "") clears.
 
         ``updated_at`` moves only when a value changes. The content is never touched. The
         commit is durable when this returns. The values' rules (lengths, tag pattern) are the
@@ -313,7 +304,8 @@ class RunStore:
             if row is None:
                 raise _missing(db, run_id)
             old = (row[0], row[1], tuple(json.loads(row[2])))
-            new = (old[0] if name is KEEP else name, old[1] if notes is KEEP else notes,
+            new = (old[0] if isinstance(name, Keep) else name or None,  # "" clears too
+                   old[1] if isinstance(notes, Keep) else notes or None,
                    old[2] if isinstance(tags, Keep) else tuple(dict.fromkeys(tags)))
             if new != old:
                 db.execute("UPDATE runs SET name = ?, notes = ?, tags_json = ?, updated_at = ? "
