@@ -248,12 +248,12 @@ def test_a_delete_and_an_edit_survive_sigkill_right_after_they_return(tmp_path: 
         assert isinstance(gone, RunGoneError) and gone.deleted_at is not None
         meta = store.meta("run1")
         assert (meta.name, meta.tags) == ("renamed", ("kept",)) and meta.updated_at is not None
-        assert isinstance(store.missing("never"), RunNotFoundError)
+        assert type(store.missing("never")) is RunNotFoundError  # unknown, not gone
         with pytest.raises(RunGoneError):
             store.delete("run0")
         store.save("run0", "test", {"i": 0}, {}, {}, {"t_s": [0.0, 1.0]})  # back again
-        assert store.get("run0") is not None and isinstance(store.missing("run0"),
-                                                            RunNotFoundError)
+        assert store.get("run0") is not None
+        assert type(store.missing("run0")) is RunNotFoundError  # the tombstone went
     finally:
         store.close()
 

@@ -34,8 +34,11 @@ class RunNotFoundError(LookupError):
         super().__init__(message or f"no run with id {run_id!r}")
 
 
-class RunGoneError(LookupError):
+class RunGoneError(RunNotFoundError):
     """The run with this id was deleted (its tombstone is kept): 410 Gone, not 404.
+
+    A kind of :class:`RunNotFoundError`, so code that handles an unknown run handles a
+    deleted one too; the REST API answers it apart (410, saying when).
 
     Attributes:
         run_id: the id asked for.
@@ -44,12 +47,11 @@ class RunGoneError(LookupError):
     """
 
     def __init__(self, run_id: str, deleted_at: datetime, field: str = "run_id") -> None:
-        self.run_id = run_id
         self.deleted_at = deleted_at
-        self.field = field
         when = deleted_at.astimezone(UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
-        super().__init__(f"run {run_id!r} was deleted at {when}; it is gone from this server "
-                         "(storing the same scenario again re-creates it)")
+        super().__init__(run_id, field, f"run {run_id!r} was deleted at {when}; it is gone "
+                                        "from this server (storing the same scenario again "
+                                        "re-creates it)")
 
 
 class RunConflictError(RuntimeError):
