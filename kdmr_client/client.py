@@ -188,6 +188,18 @@ class Client:
         return StudyResponse.model_validate(
             self._send("GET", f"/api/v1/studies/{study_id}").json())
 
+    def edit(self, run_id: str, **changes: Any) -> RunSummary:
+        """Change a run's ``name``, ``notes`` or ``tags`` (``PATCH /api/v1/runs/{id}``).
+
+        A None clears one; the content and the id never change.
+        """
+        return RunSummary.model_validate(
+            self._send("PATCH", f"/api/v1/runs/{run_id}", json=changes).json())
+
+    def delete(self, run_id: str) -> None:
+        """Delete a run (``DELETE /api/v1/runs/{id}``): its links answer 410 Gone after."""
+        self._send("DELETE", f"/api/v1/runs/{run_id}")
+
     def page(self, limit: int = 20, before: str | None = None,
              **filters: Any) -> RunPage:
         """One page of the run listing (``GET /api/v1/runs``); ``filters`` as its query."""

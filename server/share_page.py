@@ -29,7 +29,7 @@ STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2rem auto; max-width: 60rem; color: #222; }
 table { border-collapse: collapse; } td, th { padding: 0.2rem 0.8rem; text-align: right; }
 th:first-child, td:first-child { text-align: left; } tr:nth-child(even) { background: #f4f4f4; }
-pre { background: #f4f4f4; padding: 1rem; overflow-x: auto; }
+pre { background: #f4f4f4; padding: 1rem; overflow-x: auto; } .notes { white-space: pre-wrap; }
 svg { background: #fafafa; border: 1px solid #ddd; }
 """
 
@@ -90,12 +90,18 @@ def render_share_page(run: StoredRun, base: str, key: str | None = None) -> str:
     docs = "" if key else f' &middot; <a href="{escape(base)}/docs">API docs</a>'
     plots = plots_html(run.series)
     scenario = escape(json.dumps(run.scenario, indent=2))
+    meta = run.meta
+    record = "".join(filter(None, (
+        meta.name and f"<p class='name'><b>{escape(meta.name)}</b></p>",
+        meta.tags and "<p>" + " ".join(f"<code>{escape(t)}</code>" for t in meta.tags) + "</p>",
+        meta.notes and f"<p class='notes'>{escape(meta.notes)}</p>")))
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">
 <title>KDMR Tuner run {rid}</title><style>{STYLE}</style></head>
 <body>
 <h1>KDMR Tuner run <code>{rid}</code></h1>
+{record}
 <p>preset <b>{escape(run.preset or "none")}</b> &middot; model version
 {escape(run.model_version)} &middot; stored {escape(run.created_at.isoformat())}</p>
 <p><a href="{api}{q}">JSON</a> &middot;

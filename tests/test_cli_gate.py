@@ -176,3 +176,40 @@ def test_server_option_posts_and_reads_over_rest(
     assert code == BAD_INPUT and "duration_s" in err
     code, _, err = kdmr("runs", "ls", "--server", "http://127.0.0.1:9", capsys=capsys)
     assert code == UNAVAILABLE and "cannot reach http://127.0.0.1:9" in err
+
+
+def test_runs_edit_ls_filters_and_rm(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                     capsys: pytest.CaptureFixture[str]) -> None:
+    store = ("--data-dir", str(tmp_path))
+    ids = []
+    for payload in (2, 4, 6):
+        _, out, _ = kdmr("run", "-", *store, "--json", stdin=f"duration_s: 1\narm: "
+                         f"{{payload_kg: {payload}}}\n", monkeypatch=monkeypatch, capsys=capsys)
+        ids.append(json.loads(out)["id"])
+    kdmr("runs", "edit", ids[0], *store, "--name", "Light payload", "--tag", "lab",
+         "--tag", "v2", capsys=capsys)
+    kdmr("runs", "edit", ids[2], *store, "--notes", "the heavy one", "--tag", "lab",
+         capsys=capsys)
+
+    def listed(*filters: str) -> list[str]:
+        code, out, _ = kdmr("runs", "ls", *store, "--json", *filters, capsys=capsys)
+        assert code == OK
+        return [i["id"] for i in json.loads(out)["items"]]
+
+    assert listed() == ids[::-1]  # newest first
+    assert listed("--tag", "lab") == [ids[2], ids[0]]
+    assert listed("--tag", "lab", "--tag", "v2") == [ids[0]]
+    assert listed("-q", "HEAVY") == [ids[2]] and listed("-q", "light") == [ids[0]]
+    peaks = {}
+    for rid in ids:
+        _, out, _ = kdmr("runs", "show", rid, *store, "--json", capsys=capsys)
+        peaks[rid] = json.loads(out)["metrics"]["arm"]["voltage_peak_v"]
+    assert listed("--sort=-arm.voltage_peak_v") == sorted(ids, key=lambda r: -peaks[r])
+    code, out, _ = kdmr("runs", "show", ids[0], *store, capsys=capsys)
+    assert "name:  Light payload" in out and "tags:  lab, v2" in out
+    code, _, err = kdmr("runs", "ls", *store, "--sort", "pitch.bogus", capsys=capsys)
+    assert code == BAD_INPUT and "sort" in err
+    assert kdmr("runs", "rm", ids[1], *store, capsys=capsys)[0] == OK
+    assert listed() == [ids[2], ids[0]]
+    code, _, err = kdmr("runs", "show", ids[1], *store, capsys=capsys)
+    assert code == UNAVAILABLE and "deleted" in err

@@ -51,3 +51,18 @@ def test_page_plots_the_series_it_has() -> None:
     assert 'href="https://tools.example.org/kdmr/api/v1/runs/abcdefghijklmnop/series.csv"' in html
     assert html.count("<polyline") == 3  # roll series absent: no roll plots
     assert "<td>peak_accel_g</td><td>0.5</td>" in html
+
+
+def test_a_runs_name_tags_and_notes_are_shown_escaped() -> None:
+    from dataclasses import replace
+
+    from server.store.runs import RunMeta
+
+    run = replace(run_with({"preset": None}, {}, {}),
+                  meta=RunMeta(name=HOSTILE, notes=f"line one\n{HOSTILE}", tags=("lab", "v2")))
+    page = Collector()
+    html = render_share_page(run, "https://x.example")
+    page.feed(html)
+    assert "script" not in page.tags
+    assert sum(HOSTILE in t for t in page.text) >= 2  # name and notes, as text
+    assert "<code>lab</code> <code>v2</code>" in html

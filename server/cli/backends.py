@@ -8,13 +8,14 @@ server runs; a server is reached with :class:`kdmr_client.Client`.
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
 from kdmr_core.scenario import ScenarioIn
 from server.cli.common import settings_from_args, use_numba_cache
 from server.cli.exits import BAD_INPUT, UNAVAILABLE, CliError
-from server.schemas import RunPage, RunResponse
+from server.schemas import RunPage, RunResponse, RunSummary
 
 #: What ``-o`` writes, by suffix.
 EXPORTS = {".json": "the REST body (JSON)", ".npz": "the REST body, series as numpy arrays",
@@ -37,6 +38,16 @@ def export_suffix(path: Path, field: str = "-o") -> str:
     return suffix
 
 
+@dataclass(frozen=True)
+class Listing:
+    """Which runs a listing shows and in which order (the REST listing's query)."""
+
+    tags: tuple[str, ...] = ()
+    preset: str | None = None
+    q: str | None = None
+    sort: str = "-created_at"
+
+
 class Runs(Protocol):
     """Runs somewhere: stored, read, listed, exported."""
 
@@ -48,12 +59,20 @@ class Runs(Protocol):
         """A stored run's full-rate body."""
         ...
 
-    def page(self, limit: int, before: str | None, **filters: Any) -> RunPage:
-        """One page of the listing, newest first."""
+    def page(self, limit: int, before: str | None, listing: Listing) -> RunPage:
+        """One page of the listing, filtered and sorted."""
         ...
 
     def export(self, run_id: str, suffix: str) -> bytes:
         """A stored run as the file :data:`EXPORTS` names for ``suffix``."""
+        ...
+
+    def edit(self, run_id: str, changes: dict[str, Any]) -> RunSummary:
+        """Change a run's name, notes or tags (a PATCH body)."""
+        ...
+
+    def delete(self, run_id: str) -> None:
+        """Delete a run."""
         ...
 
     def link(self, body: RunResponse) -> str | None:
@@ -92,9 +111,10 @@ class LocalRuns:
         """A stored run."""
         return self.service.get_body(run_id)
 
-    def page(self, limit: int, before: str | None, **filters: Any) -> RunPage:
+    def page(self, limit: int, before: str | None, listing: Listing) -> RunPage:
         """One page of the listing."""
-        return self.service.recent_runs(limit, before, None, **filters)
+        return self.service.recent_runs(limit, before, None, tags=listing.tags,
+                                        preset=listing.preset, q=listing.q, sort=listing.sort)
 
     def export(self, run_id: str, suffix: str) -> bytes:
         """A stored run as a file."""
@@ -111,6 +131,17 @@ class LocalRuns:
         if suffix == ".html":
             return service.offline_copy(run_id).encode()
         return service.scenario_yaml(run_id).encode()
+
+    def edit(self, run_id: str, changes: dict[str, Any]) -> RunSummary:
+        """Change a run's metadata."""
+        from server.scenario_files import validate_mapping
+        from server.schemas import RunPatch
+
+        return self.service.update_run_meta(run_id, validate_mapping(changes, RunPatch))
+
+    def delete(self, run_id: str) -> None:
+        """Delete a run."""
+        self.service.delete_run(run_id)
 
     def link(self, body: RunResponse) -> str | None:
         """The share link, when ``--public-url`` says where this store is served."""
@@ -138,9 +169,10 @@ class RemoteRuns:
         """A stored run."""
         return self._call(self.client.get, run_id)
 
-    def page(self, limit: int, before: str | None, **filters: Any) -> RunPage:
+    def page(self, limit: int, before: str | None, listing: Listing) -> RunPage:
         """One page of the listing."""
-        return self._call(self.client.page, limit, before, **filters)
+        return self._call(self.client.page, limit, before, tag=list(listing.tags) or None,
+                          preset=listing.preset, q=listing.q, sort=listing.sort)
 
     def export(self, run_id: str, suffix: str) -> bytes:
         """A stored run as the server exports it."""
@@ -149,6 +181,14 @@ class RemoteRuns:
         name = {".json": "", ".csv": "series.csv", ".html": "offline.html"}.get(
             suffix, "scenario.yaml")
         return self._call(self.client.download, run_id, name)
+
+    def edit(self, run_id: str, changes: dict[str, Any]) -> RunSummary:
+        """PATCH the run."""
+        return self._call(self.client.edit, run_id, **changes)
+
+    def delete(self, run_id: str) -> None:
+        """DELETE the run."""
+        self._call(self.client.delete, run_id)
 
     def link(self, body: RunResponse) -> str | None:
         """The share link the server gave (built from the address used to reach it)."""
