@@ -9,9 +9,8 @@ answers gone), ``recent_runs`` lists them filtered and sorted.
 
 from __future__ import annotations
 
-import json
 import re
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping
 from datetime import UTC, datetime
 
 import numpy as np
@@ -40,21 +39,17 @@ from server.bodies import (
     metrics_csv,
     result_parts,
     run_body,
-    summary_body,
 )
 from server.offline_page import render_offline_page
+from server.records import RunRecords
 from server.scenario_files import scenario_yaml
 from server.schemas import (
     LqrRequest,
     LqrResponse,
     Preset,
-    RunPage,
-    RunPatch,
     RunResponse,
-    RunSummary,
-    iso_utc,
 )
-from server.store import SORT_DEFAULT, RunFilter, RunStore, StoredRun
+from server.store import RunStore, StoredRun
 
 #: Renders a run's 3D playback (its series, its plant) as a standalone HTML page.
 PlaybackRenderer = Callable[[Mapping[str, np.ndarray], Plant], str]
@@ -63,7 +58,7 @@ PlaybackRenderer = Callable[[Mapping[str, np.ndarray], Plant], str]
 _NOT_STORED = datetime.fromtimestamp(0, UTC)
 
 
-class TunerService:
+class TunerService(RunRecords):
     """Runs scenarios, stores them and designs gains; holds no per-request state.
 
     Args:
@@ -171,47 +166,6 @@ class TunerService:
         if not self.runs.exists(rid):
             raise self.runs.missing(rid)
 
-    def run_revision(self, rid: str) -> str:
-        """What of run ``rid`` can change, as text: its metadata (part of its JSON's ETag).
-
-        Raises:
-            RunNotFoundError: no run has this id.
-            RunGoneError: it was deleted.
-        """
-        meta = self.runs.meta(rid)
-        return json.dumps([meta.name, meta.notes, list(meta.tags),
-                           None if meta.updated_at is None else iso_utc(meta.updated_at)])
-
-    def update_run_meta(self, rid: str, patch: RunPatch, base: str | None = None) -> RunSummary:
-        """Change the name, notes or tags of run ``rid``: only the fields ``patch`` holds.
-
-        The content, and so the id, never changes. ``base`` is the reader's address, for
-        the summary's share link.
-
-        Returns:
-            The run as the listing shows it, with its metadata as stored now.
-
-        Raises:
-            RunNotFoundError: no run has this id.
-            RunGoneError: it was deleted.
-            StoreError: the store is read-only or failed (nothing changed).
-        """
-        summary = self.runs.update_meta(rid, **patch.changes())
-        return summary_body(summary, self.share_url(rid, base))
-
-    def delete_run(self, rid: str) -> datetime:
-        """Delete run ``rid``; its id answers gone (410) from now on, until stored again.
-
-        Returns:
-            When it was deleted (UTC).
-
-        Raises:
-            RunNotFoundError: no run has this id.
-            RunGoneError: it was deleted already.
-            StoreError: the store is read-only or failed (nothing changed).
-        """
-        return self.runs.delete(rid)
-
     def get_body(self, rid: str, output_hz: float | None = None,
                  base: str | None = None) -> RunResponse:
         """The body of ``GET /api/v1/runs/{id}``: the same as the POST that stored it."""
@@ -262,32 +216,6 @@ class TunerService:
         scenario, designs, metrics, series = result_parts(result)
         run = StoredRun(rid, MODEL_VERSION, _NOT_STORED, scenario, designs, metrics, series)
         return run_body(run, self.share_url(rid))
-
-    def recent_runs(self, limit: int, before: str | None = None, base: str | None = None, *,
-                    tags: Sequence[str] = (), preset: str | None = None, q: str | None = None,
-                    sort: str = SORT_DEFAULT) -> RunPage:
-        """A page of the run listing: newest first unless ``sort`` says otherwise.
-
-        Args:
-            limit: most runs on the page.
-            before: the previous page's ``next_before`` (same filters and sort); None: the
-                first page.
-            base: the reader's address, for the share links.
-            tags: only runs carrying every one of these tags.
-            preset: only runs whose scenario started from this preset.
-            q: only runs whose name or notes contain this text (case-insensitive).
-            sort: ``created_at``, ``-created_at`` (default) or a scalar metric's dotted name,
-                ``-`` in front for descending; runs without the metric last, ties newest
-                first.
-
-        Raises:
-            ParameterError: ``sort`` is not one of those (field ``sort``).
-            RunNotFoundError: ``before`` is not in this listing.
-        """
-        listing = RunFilter(tuple(tags), preset, q, sort)
-        runs = self.runs.recent(limit + 1, before, listing)
-        items = [summary_body(r, self.share_url(r.id, base)) for r in runs[:limit]]
-        return RunPage(items=items, next_before=items[-1].id if len(runs) > limit else None)
 
     def series_csv(self, rid: str) -> Iterator[str]:
         """The full-rate series of run ``rid`` as CSV text, in chunks (:func:`csv_chunks`).

@@ -91,10 +91,11 @@ def render_share_page(run: StoredRun, base: str, key: str | None = None) -> str:
     plots = plots_html(run.series)
     scenario = escape(json.dumps(run.scenario, indent=2))
     meta = run.meta
-    record = "".join(filter(None, (
-        meta.name and f"<p class='name'><b>{escape(meta.name)}</b></p>",
-        meta.tags and "<p>" + " ".join(f"<code>{escape(t)}</code>" for t in meta.tags) + "</p>",
-        meta.notes and f"<p class='notes'>{escape(meta.notes)}</p>")))
+    record = "".join((
+        f"<p class='name'><b>{escape(meta.name)}</b></p>" if meta.name else "",
+        "<p>" + " ".join(f"<code>{escape(t)}</code>" for t in meta.tags) + "</p>"
+        if meta.tags else "",
+        f"<p class='notes'>{escape(meta.notes)}</p>" if meta.notes else ""))
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">

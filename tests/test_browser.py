@@ -93,3 +93,25 @@ def test_share_link_opens_the_same_run_with_its_gains_in_another_browser(
         assert slider_input(teammate, "v target [m/s]", 0).input_value() == "2.5"
         assert metric(teammate, "peak |a| [g]") == metric(page, "peak |a| [g]")
         teammate.screenshot(path=str(SHOTS / "shared.png"))
+
+
+def test_a_shared_runs_name_and_notes_show_and_recent_runs_open(
+        live_server: LiveServer, live_api: httpx.Client) -> None:
+    rid = live_api.post("/api/v1/runs", json={"preset": "paper-fig6", "duration_s": 2.0},
+                        params={"output_hz": 1}).json()["id"]
+    name, notes = "Fig. 6 at 2 s, for the review", "Model 2 weights; the arm leans 12 mm"
+    assert live_api.patch(f"/api/v1/runs/{rid}", json={"name": name, "notes": notes,
+                                                       "tags": ["review"]}).status_code == 200
+    with browser_pages(2) as (page, other):
+        page.goto(f"{live_server.url}/r/{rid}")
+        assert ready_run(page) == rid
+        for text in (name, notes, "review"):  # the record's fields, filled from the store
+            page.wait_for_function("n => [...document.querySelectorAll('input, textarea')]"
+                                   ".some(e => e.value === n)", arg=text)
+        other.goto(f"{live_server.url}/")
+        first = ready_run(other)
+        other.get_by_text("Recent runs", exact=True).click()
+        other.get_by_role("link", name=name).click()  # opens it in this dashboard
+        other.wait_for_url(f"**/r/{rid}")
+        assert ready_run(other, not_id=first if first != rid else None) == rid
+        other.screenshot(path=str(SHOTS / "recent-runs.png"))

@@ -159,3 +159,34 @@ def test_download_offline_copy_sends_the_run_as_one_file(dash: ViserTestClient,
     assert page.startswith("<!doctype html>") and "srcdoc=" in page
     assert f"3D playback of run {rid}" in page
     assert abs(len(page) - len(served)) < 0.01 * len(served)
+
+
+def html_with(client: ViserTestClient, text: str) -> str | None:
+    """Content of the HTML element that contains ``text``, if one does."""
+    return next((e["props"].get("content") for e in client.gui.values()
+                 if e["type"] == "GuiHtmlMessage" and text in (e["props"].get("content") or "")),
+                None)
+
+
+def test_save_record_stores_the_run_with_its_name_notes_and_tags(
+        dash: ViserTestClient, live_api: httpx.Client, live_server: LiveServer) -> None:
+    rid = ready_id(dash)
+    dash.set_value(dash.find("name"), "Fig. 5 stop, stiffer wrist")
+    dash.set_value(dash.find("notes"), "for the lab test\nsecond line")
+    dash.set_value(dash.find("tags"), "lab, v2, lab")
+    dash.pump(0.3)
+    dash.set_value(dash.find("Save record"), True)
+    dash.wait_for(lambda: dash.markdown_with(f"saved · run `{rid}`") is not None)
+    body = live_api.get(f"/api/v1/runs/{rid}", params={"output_hz": 1}).json()
+    assert (body["name"], body["notes"], body["tags"]) == (
+        "Fig. 5 stop, stiffer wrist", "for the lab test\nsecond line", ["lab", "v2"])
+    dash.wait_for(lambda: html_with(dash, "Fig. 5 stop, stiffer wrist") is not None)
+    recent = html_with(dash, "Fig. 5 stop, stiffer wrist") or ""
+    assert f"/r/{rid}'" in recent and "<code>lab</code>" in recent  # a link that opens it
+    dash.set_value(dash.find("tags"), "not a tag!")
+    dash.pump(0.3)
+    dash.set_value(dash.find("Save record"), True)
+    dash.wait_for(lambda: dash.markdown_with("tags") is not None and
+                  dash.markdown_with("⚠") is not None)
+    assert live_api.get(f"/api/v1/runs/{rid}", params={"output_hz": 1}).json()["tags"] == [
+        "lab", "v2"]  # refused: nothing changed

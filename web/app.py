@@ -34,8 +34,7 @@ class Dashboard:
         client.camera.look_at = CAMERA_LOOK_AT_M
         base, rid, view = self._page_keys(client)  # before the first run: a shared one wins
         session = ClientSession(client, self.service, resolve(ScenarioIn(preset="paper-fig5")),
-                                start=not rid)
-        session.link_base = base
+                                start=not rid, link_base=base)
         with self._lock:
             self.sessions[client.client_id] = session
         if rid and not session.show_stored(rid, view):

@@ -6,9 +6,30 @@ to :class:`web.app.Dashboard`, and the REST routes call the very same ones.
 
 from __future__ import annotations
 
-from typing import Protocol
+from collections.abc import Sequence
+from datetime import datetime
+from typing import Any, Protocol
 
 from kdmr_core import RunResult, Scenario, ScenarioIn
+
+
+class RunRecord(Protocol):
+    """A stored run as the listing shows it (the REST API's ``RunSummary``)."""
+
+    id: str
+    name: str | None
+    notes: str | None
+    tags: list[str]
+    created_at: datetime
+    preset: str | None
+    share_url: str
+    metrics: dict[str, dict[str, Any]]
+
+
+class RunListing(Protocol):
+    """A page of the run listing (the REST API's ``RunPage``)."""
+
+    items: Sequence[RunRecord]
 
 
 class RunService(Protocol):
@@ -34,4 +55,22 @@ class RunService(Protocol):
 
     def offline_copy(self, rid: str) -> str:
         """Stored run ``rid`` as one self-contained HTML file (3D playback, charts, metrics)."""
+        ...
+
+    def record(self, rid: str, base: str | None = None) -> RunRecord | None:
+        """Stored run ``rid``'s record (name, notes, tags, key metrics); None if not stored."""
+        ...
+
+    def set_record(self, rid: str, changes: dict[str, Any],
+                   base: str | None = None) -> RunRecord:
+        """Change stored run ``rid``'s name, notes or tags by ``PATCH``'s rules.
+
+        Raises:
+            ValueError: naming the field the rules refuse.
+        """
+        ...
+
+    def recent_runs(self, limit: int, before: str | None = None,
+                    base: str | None = None) -> RunListing:
+        """The newest stored runs, their links built on ``base``."""
         ...

@@ -19,6 +19,7 @@ from web.metrics_panel import metrics_html
 from web.playback import Playback
 from web.plots import Plots
 from web.protocol import RunService
+from web.records import RecordPanel, markdown_text
 from web.runner import RunWorker
 from web.scene import Frames, RobotScene
 from web.views import View
@@ -42,14 +43,14 @@ class ClientSession:
     """Everything one client sees; every change re-runs the shared service (latest wins)."""
 
     def __init__(self, client: viser.ClientHandle, service: RunService,
-                 scenario: Scenario, start: bool = True) -> None:
+                 scenario: Scenario, start: bool = True, link_base: str | None = None) -> None:
         self.client = client
         self.service = service
         self.shown: Shown | None = None
         self.reference: RunResult | None = None
         self.notice = ""
         #: The address this client's page was opened at (the base of its links); None: unknown.
-        self.link_base: str | None = None
+        self.link_base = link_base
         gui = client.gui
         gui.configure_theme(control_width="medium", show_share_button=False,
                             brand_color=(47, 84, 150))
@@ -71,8 +72,10 @@ class ClientSession:
             self.link = gui.add_text("link", "", disabled=True)
             self.yaml_link = gui.add_text("YAML", "", disabled=True,
                                           hint="the run's scenario for `kdmr run`")
+        self.records = RecordPanel(gui, service, self._store_shown, link_base)
         with gui.add_folder("Tuning"):
             self.controls = Controls(gui, scenario, self.request_run)
+        self.records.add_recent(gui)
         self.plots = Plots(gui)
         self.scene = RobotScene(client)
         self.pin.on_click(lambda _: self.pin_reference(self.shown.run if self.shown else None))
@@ -95,9 +98,11 @@ class ClientSession:
         """Show a new result: panels first, then the scene; the playback then holds a while."""
         try:
             self.shown = Shown(rid, run)  # one reference swap: the playback thread reads it
+            name = self.records.show(rid)
             status = None
             if not self.worker.has_pending:
                 note = f" · {self.notice}" if self.notice else ""
+                note += f" · **{markdown_text(name)}**" if name else ""
                 if run.arm.metrics.status != "ok":  # shown as such, not as a good result
                     note += f" · **⚠ arm {run.arm.metrics.status}**"
                 status = f"**ready** · run `{rid}` · {elapsed_ms:.0f} ms{note}"
@@ -142,6 +147,14 @@ class ClientSession:
             self.link.value = self.share_link()
             base = self.link.value.split("/r/")[0]
             self.yaml_link.value = f"{base}/api/v1/runs/{self.shown.rid}/scenario.yaml"
+            self.records.refresh_recent()
+
+    def _store_shown(self) -> str | None:
+        """Store the run on screen (if new) and show its links; its id, None if none."""
+        if self.shown is None:
+            return None
+        self.show_share_links()
+        return self.shown.rid
 
     def download_offline_copy(self) -> None:
         """Store the run on screen and send its offline copy to this browser as a file."""
