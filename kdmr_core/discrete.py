@@ -100,12 +100,12 @@ def check_period(dt_s: object, field: str = "dt_s") -> float:
 
 def design_discrete(A: np.ndarray, B: np.ndarray, Q: object, R: object, dt_s: float,
                     field_q: str = "Q", field_r: str = "R",
-                    field_dt: str = "dt_s") -> DiscreteLqr:
+                    field_dt: str = "dt_s", checked: bool = False) -> DiscreteLqr:
     """The lqrd gain of (A, B) with the continuous weights Q, R at period ``dt_s``.
 
     The continuous problem is checked first by :func:`kdmr_core.lqr.design_lqr` (weights,
     stabilizability, detectability), so a bad Q or R gets the same error as the continuous
-    design.
+    design; ``checked=True`` skips that when the caller has just designed it.
 
     Raises:
         ParameterError: bad weights, an unstabilizable or undetectable problem, a bad period.
@@ -113,7 +113,8 @@ def design_discrete(A: np.ndarray, B: np.ndarray, Q: object, R: object, dt_s: fl
             period at which the sampled plant loses controllability); named ``field_dt``.
     """
     dt = check_period(dt_s, field_dt)
-    design_lqr(A, B, Q, R, field_q, field_r)
+    if not checked:
+        design_lqr(A, B, Q, R, field_q, field_r)
     Qm, Rm = np.asarray(Q, dtype=float), np.asarray(R, dtype=float)
     Phi, Gamma, Qd, Rd, N = sampled_cost(A, B, Qm, Rm, dt)
     try:
@@ -130,10 +131,11 @@ def design_discrete(A: np.ndarray, B: np.ndarray, Q: object, R: object, dt_s: fl
 
 
 def design_discrete_axis(plant: Plant, axis: Axis, Q: object, R: object, dt_s: float,
-                         prefix: str | None = None, field_dt: str = "dt_s") -> DiscreteLqr:
+                         prefix: str | None = None, field_dt: str = "dt_s",
+                         checked: bool = False) -> DiscreteLqr:
     """:func:`design_discrete` for the pitch or roll model (fields named under ``prefix``)."""
     A, B = linear_model(plant, axis)
     p = axis if prefix is None else prefix
     dot = "." if p else ""
     return design_discrete(A, B, Q, R, dt_s, field_q=f"{p}{dot}Q", field_r=f"{p}{dot}R",
-                           field_dt=field_dt)
+                           field_dt=field_dt, checked=checked)

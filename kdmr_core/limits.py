@@ -36,5 +36,10 @@ TORQUE_CONSTANT_MAX_NMPA = 10.0
 SUPPLY_MAX_V = 1000.0
 CONTROL_RATE_MIN_HZ = 100.0
 CONTROL_RATE_MAX_HZ = 10_000.0
+#: An axis' LQR controller rate (``pitch.control_rate_hz``): slower than 10 Hz the sampled
+#: pendulum (6.2 rad/s open-loop) grows by e^0.6 a period and the discrete design is fragile.
+AXIS_CONTROL_RATE_MIN_HZ = 10.0
+#: Widest settling band of the step metrics, as a fraction of the step.
+SETTLING_BAND_MAX = 0.5
 #: Most CCT steps (duration_s x control_rate_hz) of one run: ~1 us each, 60 s at 2 kHz.
 CONTROL_STEPS_MAX = 120_000

@@ -6,8 +6,9 @@ next step (or the end of the run). Per step:
 * undershoot (reverse action): the largest excursion of v *against* the step direction,
   measured from v at the step time, and how long v stays on the wrong side of that value;
 * overshoot: the largest excursion of v *beyond* the new command;
-* settling time: from the step until |v - v_des| stays within 2 % of the step size
-  (None when it has not settled by the end of the window);
+* settling time: from the step until |v - v_des| stays within the settling band (2 % of the
+  step size by default, the axis' ``settling_band``) (None when it has not settled by the end
+  of the window);
 * rise and peak time as python-control's ``step_info`` defines them on the step's window,
   from the step instant (rise: 10 % to 90 % of the step; peak: the largest |v - v_from|),
   by :func:`kdmr_core.step_info.velocity_step_info`.
@@ -47,7 +48,8 @@ class StepMetrics:
     overshoot_pct: Annotated[float, Field(
         description="overshoot in % of the step size, >= 0 [%]")]
     settling_time_s: Annotated[float | None, Field(
-        description="until |v - v_des| stays within 2 % of the step [s]; null if never")]
+        description="until |v - v_des| stays within the settling band of the step [s]; null "
+                    "if never")]
 
 
 def _window(t_s: np.ndarray, t_step: float, t_end: float) -> np.ndarray:
@@ -56,8 +58,11 @@ def _window(t_s: np.ndarray, t_step: float, t_end: float) -> np.ndarray:
 
 
 def step_metrics(t_s: np.ndarray, v: np.ndarray, t_step: float, t_end: float,
-                 v_from: float, v_to: float) -> StepMetrics:
-    """Undershoot, overshoot and settling of the step at ``t_step`` inside [t_step, t_end)."""
+                 v_from: float, v_to: float, band: float = SETTLING_BAND) -> StepMetrics:
+    """Undershoot, overshoot and settling of the step at ``t_step`` inside [t_step, t_end).
+
+    Settled means within ``band`` x |step| of the new command.
+    """
     size = v_to - v_from
     direction = np.sign(size)
     inside = _window(t_s, t_step, t_end)
@@ -78,7 +83,7 @@ def step_metrics(t_s: np.ndarray, v: np.ndarray, t_step: float, t_end: float,
         reverse_s = 0.0
     beyond = direction * (vw - v_to)
     overshoot = float(max(0.0, beyond.max()))
-    settle = settling_time(tw, vw, v_to, SETTLING_BAND * abs(size))
+    settle = settling_time(tw, vw, v_to, band * abs(size))
     return StepMetrics(t_step, v_from, v_to, undershoot, reverse_s, overshoot,
                        100.0 * overshoot / abs(size), settle)
 
@@ -91,6 +96,7 @@ class AxisContext:
     command: VelocityCommand
     g_mps2: float
     half_span_m: float
+    band: float = SETTLING_BAND
 
     @cached_property
     def windows(self) -> tuple[tuple[float, float, float, float], ...]:
@@ -104,13 +110,13 @@ class AxisContext:
     def steps(self) -> tuple[StepMetrics, ...]:
         """Per-step metrics, in time order."""
         r = self.response
-        return tuple(step_metrics(r.t_s, r.v_mps, *w) for w in self.windows)
+        return tuple(step_metrics(r.t_s, r.v_mps, *w, band=self.band) for w in self.windows)
 
     @cached_property
     def step_infos(self) -> tuple[StepInfo, ...]:
         """Rise, peak and settling times of every step (python-control's step_info)."""
         r = self.response
-        return tuple(velocity_step_info(r.t_s, r.v_mps, t0, a, b, t_end_s=t1)
+        return tuple(velocity_step_info(r.t_s, r.v_mps, t0, a, b, band=self.band, t_end_s=t1)
                      for t0, t1, a, b in self.windows)
 
     @cached_property
@@ -171,16 +177,22 @@ def overshoot_pct(c: AxisContext) -> float:
 
 
 @AXIS.metric("s", annotation=float | None, better="lower", thresholds=_NONE_WARNS,
-             label="settling 2 % [s]", fmt="{:.2f}", key_metric=True)
+             label="settling [s]", fmt="{:.2f}", key_metric=True)
 def settling_time_s(c: AxisContext) -> float | None:
     """Longest settling time of the steps; null if a step never settled.
 
-    A step has settled when |v - v_des| stays within 2 % of the step size.
+    A step has settled when |v - v_des| stays within settling_band of the step size.
     """
     settles = [s.settling_time_s for s in c.steps]
     if any(s is None for s in settles):
         return None
     return max((s for s in settles if s is not None), default=0.0)
+
+
+@AXIS.metric("-", label="settling band [%]", fmt="{:g}", scale=100.0)
+def settling_band(c: AxisContext) -> float:
+    """The band settling_time_s uses, as a fraction of each step's size (the axis' setting)."""
+    return c.band
 
 
 @AXIS.metric("s", annotation=float | None, better="lower", thresholds=_NONE_WARNS,
@@ -262,6 +274,9 @@ def _slowest(times: Iterable[float | None]) -> float | None:
 
 
 def axis_metrics(response: AxisResponse, command: VelocityCommand, g_mps2: float,
-                 half_span_m: float) -> MetricValues:
-    """Every axis metric of ``response`` to ``command`` (see :data:`AXIS`)."""
-    return AXIS.compute(AxisContext(response, command, g_mps2, half_span_m))
+                 half_span_m: float, band: float = SETTLING_BAND) -> MetricValues:
+    """Every axis metric of ``response`` to ``command`` (see :data:`AXIS`).
+
+    Steps settle within ``band`` x |step|.
+    """
+    return AXIS.compute(AxisContext(response, command, g_mps2, half_span_m, band))

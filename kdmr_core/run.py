@@ -14,8 +14,9 @@ from kdmr_core.lqr import LqrDesign, design_axis
 from kdmr_core.metrics import axis_metrics
 from kdmr_core.plant import AXES, Axis
 from kdmr_core.registry import MetricValues
+from kdmr_core.sampled import simulate_controller
 from kdmr_core.scenario import Scenario
-from kdmr_core.simulate import AxisResponse, simulate_axis, time_grid
+from kdmr_core.simulate import AxisResponse, time_grid
 
 #: Bumped whenever a change alters results, so that stored ids stay honest.
 #: 2: the arm in the loop (CCT, whole-system ZMP, motor voltages).
@@ -109,12 +110,12 @@ def run_scenario(scenario: Scenario, compiled: bool = True) -> RunResult:
         design = design_axis(plant, axis, spec.Q, spec.R)
         command = VelocityCommand.from_breakpoints(spec.v_des, field=f"{axis}.v_des")
         with np.errstate(over="ignore", invalid="ignore"):  # reported below, by name
-            fine = simulate_axis(plant, axis, design, command, t_loop)
+            fine = simulate_controller(plant, axis, spec, design, command, t_loop)
         check_finite(fine)
         response = fine if stride == 1 else every(fine, stride, t)
         runs[axis] = AxisRun(design, response,
                              axis_metrics(response, command, plant.g_mps2,
-                                          plant.half_span_m(axis)))
+                                          plant.half_span_m(axis), spec.settling_band))
         on_loop_grid[axis] = fine
     arm = run_arm(arm_of(), plant, scenario.arm, t, runs["pitch"].response,
                   runs["roll"].response, (on_loop_grid["pitch"], on_loop_grid["roll"]),

@@ -15,7 +15,7 @@ import base64
 import hashlib
 import json
 from functools import lru_cache
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import AfterValidator, Field
 
@@ -71,6 +71,24 @@ class AxisScenario(CoreModel):
     R: InputWeight = Field(description="2x2 input weight on [f_n, tau_nm], symmetric PD")
     v_des: Command = Field(description="velocity command as breakpoints [[t_s, v_mps], ...]; "
                                        "see the array's own description")
+    controller: Literal["continuous", "discrete"] = Field(
+        default="continuous",
+        description="the gain the simulation runs: continuous (eq. (21), the paper's) or the "
+                    "discrete lqrd gain, sampled and held at control_rate_hz "
+                    "(docs/model.md, section 17)")
+    control_rate_hz: float = quantity(
+        "the axis controller's rate: the period of the discrete gain (reported either way); "
+        "for the discrete controller a whole multiple or a whole fraction of the simulation's "
+        "rate (1 / dt_s, or the arm's control rate when faster)", "Hz", default=1000.0,
+        ge=limits.AXIS_CONTROL_RATE_MIN_HZ, le=limits.CONTROL_RATE_MAX_HZ)
+    settling_band: float = quantity(
+        "settling band of the step metrics and the design's step: |v - v_des| within this "
+        "fraction of the step size", "-", default=0.02, gt=0.0, le=limits.SETTLING_BAND_MAX)
+
+    @property
+    def control_period_s(self) -> float:
+        """Period of the discrete gain, 1 / control_rate_hz [s]."""
+        return 1.0 / self.control_rate_hz
 
 
 class Scenario(CoreModel):

@@ -165,6 +165,17 @@ def _response(plant: Plant, axis: Axis, A: np.ndarray, B: np.ndarray, K: np.ndar
     # u = K (x_d - x), column by column ((n, 3) @ (3, 2) products are slow on these shapes)
     f = K[0, 0] * (v_des - v) - K[0, 1] * phi - K[0, 2] * phi_dot
     tau = K[1, 0] * (v_des - v) - K[1, 1] * phi - K[1, 2] * phi_dot
+    return axis_response(plant, axis, A, B, t_s, v_des, x, f, tau)
+
+
+def axis_response(plant: Plant, axis: Axis, A: np.ndarray, B: np.ndarray, t_s: np.ndarray,
+                  v_des: np.ndarray, x: np.ndarray, f: np.ndarray,
+                  tau: np.ndarray) -> AxisResponse:
+    """The response's series from the states ``x`` (n, 3) and the inputs in force at t_s.
+
+    The acceleration is eq. (2)'s first row with those inputs, the ZMP eq. (3)'s.
+    """
+    v, phi, phi_dot = (np.ascontiguousarray(x[:, i]) for i in range(3))
     accel = A[0, 0] * v + A[0, 1] * phi + A[0, 2] * phi_dot + B[0, 0] * f + B[0, 1] * tau
     zmp = zmp_m(plant, axis, tau)
     return AxisResponse(

@@ -18,11 +18,14 @@ from typing import Any
 import numpy as np
 
 from kdmr_core import limits
+from kdmr_core.design_insight import axis_insight, design_step
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import LqrDesign
 from kdmr_core.metric_catalog import METRIC_GROUPS
 from kdmr_core.plant import AXES, Axis, Plant, linear_model
 from kdmr_core.run import RunResult
+from kdmr_core.scenario import AxisScenario
+from server.insight_bodies import complex_pairs, insight_fields
 from server.schemas import LqrResponse, RunResponse, RunSummary
 from server.store import RunSummary as StoredSummary
 from server.store import StoredRun
@@ -54,18 +57,27 @@ def decimation_stride(dt_s: float, output_hz: float | None) -> int:
     return max(1, math.ceil((1.0 / dt_s) / output_hz - 1e-9))
 
 
-def _complex_pairs(values: np.ndarray) -> list[tuple[float, float]]:
-    return [(float(z.real), float(z.imag)) for z in np.sort_complex(np.asarray(values))]
+def lqr_body(axis: Axis, design: LqrDesign, plant: Plant, spec: AxisScenario,
+             prefix: str | None = None) -> LqrResponse:
+    """The body of one axis' design (``POST /api/v1/lqr``, a run's ``lqr`` block).
 
+    ``spec`` gives the weights, the controller's rate (for the discrete gain) and the
+    settling band (for the design's step); errors name its fields under ``prefix`` (default
+    the axis).
 
-def lqr_body(axis: Axis, design: LqrDesign, plant: Plant, Q: object, R: object) -> LqrResponse:
-    """The body of one axis' design (``POST /api/v1/lqr``, a run's ``lqr`` block)."""
+    Raises:
+        ParameterError: no stabilizing discrete gain at the rate (also NumericalError).
+    """
     A, B = linear_model(plant, axis)
+    insight = axis_insight(plant, axis, design, spec.Q, spec.R, spec.control_period_s,
+                           prefix=prefix)
+    step = design_step(plant, axis, design, spec.settling_band)
     return LqrResponse(
         axis=axis, K=design.K.tolist(), S=design.S.tolist(),
-        Q=np.asarray(Q, dtype=float).tolist(), R=np.asarray(R, dtype=float).tolist(),
-        closed_loop_poles=_complex_pairs(design.closed_loop_poles),
-        zeros=_complex_pairs(design.zeros), A=A.tolist(), B=B.tolist(), plant=plant)
+        Q=np.asarray(spec.Q, dtype=float).tolist(), R=np.asarray(spec.R, dtype=float).tolist(),
+        closed_loop_poles=complex_pairs(design.closed_loop_poles),
+        zeros=complex_pairs(design.zeros), A=A.tolist(), B=B.tolist(), plant=plant,
+        **insight_fields(insight, step))
 
 
 def result_parts(result: RunResult) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any],
@@ -73,8 +85,7 @@ def result_parts(result: RunResult) -> tuple[dict[str, Any], dict[str, Any], dic
     """A result as the parts a run is stored as: scenario, designs, metrics, series (JSON)."""
     scenario = result.scenario
     lqr = {axis: lqr_body(axis, result.axis(axis).design, scenario.plant,
-                          getattr(scenario, axis).Q, getattr(scenario, axis).R)
-           .model_dump(mode="json") for axis in AXES}
+                          getattr(scenario, axis)).model_dump(mode="json") for axis in AXES}
     metrics: dict[str, Any] = {axis: result.axis(axis).metrics.as_json() for axis in AXES}
     metrics["arm"] = result.arm.metrics.as_json()
     return scenario.model_dump(mode="json"), {"lqr": lqr}, metrics, result.series()

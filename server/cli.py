@@ -1,9 +1,8 @@
-"""The ``kdmr`` command line: serve, run a scenario file, design gains."""
+"""The ``kdmr`` command line: serve, run a scenario file, design gains, export them."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import threading
@@ -12,6 +11,8 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+from server.cli_design import add_commands
 
 
 def settings_from_args(args: argparse.Namespace) -> Any:
@@ -161,32 +162,6 @@ def _run(args: argparse.Namespace) -> None:
           + (f"\nwrote {args.output}" if args.output else ""))
 
 
-def _lqr(args: argparse.Namespace) -> None:
-    from kdmr_core.errors import KdmrError
-    from server.schemas import LqrRequest
-    from server.service import TunerService
-
-    try:
-        body = TunerService(None, "").design(LqrRequest(axis=args.axis, preset=args.preset))
-    except KdmrError as exc:
-        sys.exit(f"kdmr lqr: {exc}")
-    if args.json:
-        print(json.dumps(body.model_dump(mode="json"), indent=1))
-        return
-
-    def fmt(rows: list[list[float]]) -> str:
-        return "\n".join("  [" + ", ".join(f"{x: .6g}" for x in r) + "]" for r in rows)
-
-    def pairs(zs: list[tuple[float, float]]) -> str:
-        return ", ".join(f"{re:.4g}{im:+.4g}j" if im else f"{re:.4g}" for re, im in zs)
-
-    print(f"{args.axis} axis, preset {args.preset or '(defaults)'}: u = K (x_d - x), "
-          "x = [v, phi, phi_dot], u = [f, tau]")
-    print(f"K =\n{fmt(body.K)}")
-    print(f"closed-loop poles: {pairs(body.closed_loop_poles)}")
-    print(f"zeros of v/f:      {pairs(body.zeros)}")
-
-
 def _urdf(_: argparse.Namespace) -> None:
     from server.service import TunerService
 
@@ -241,11 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--public-url", default=None, help="base URL of the printed share link")
     run.set_defaults(func=_run)
 
-    lqr = sub.add_parser("lqr", help="LQR gains, poles and zeros of one axis")
-    lqr.add_argument("--axis", choices=["pitch", "roll"], default="pitch")
-    lqr.add_argument("--preset", default=None, help="take Q, R from this preset")
-    lqr.add_argument("--json", action="store_true", help="print the REST body")
-    lqr.set_defaults(func=_lqr)
+    add_commands(sub)  # lqr, gains
 
     urdf = sub.add_parser("urdf", help="print the URDF of KDMR-1 (kdmr urdf > kdmr1.urdf)")
     urdf.set_defaults(func=_urdf)

@@ -26,8 +26,10 @@ from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis
 from kdmr_core.plant import AXES, INPUT_NAMES, STATE_NAMES, Axis, Plant
 from kdmr_core.run import MODEL_VERSION
+from kdmr_core.scenario import Scenario
+from server.scenario_files import GAINS_FORMAT
 
-FORMAT_NAME = "kdmr-gains"
+FORMAT_NAME = GAINS_FORMAT
 FORMAT_VERSION = 1
 SIGN_CONVENTION = "u = K (x_d - x), x_d = [v_des, 0, 0]"
 STATE_UNITS = ("m/s", "rad", "rad/s")
@@ -57,7 +59,9 @@ class AxisGains:
         axis: ``"pitch"`` or ``"roll"``.
         Q: state weight (3 x 3); R: input weight (2 x 2).
         K_continuous: continuous LQR gain (2 x 3), eq. (21).
-        K_discrete: the lqrd gain at the document's control period (2 x 3).
+        K_discrete: the lqrd gain at ``control_period_s`` (2 x 3).
+        control_period_s: this axis' control period [s].
+        controller: the gain the scenario's simulation ran (``continuous`` or ``discrete``).
     """
 
     axis: Axis
@@ -65,6 +69,8 @@ class AxisGains:
     R: np.ndarray
     K_continuous: np.ndarray
     K_discrete: np.ndarray
+    control_period_s: float
+    controller: str = "continuous"
 
 
 @dataclass(frozen=True)
@@ -73,18 +79,22 @@ class GainsDocument:
 
     Attributes:
         model_version: :data:`kdmr_core.run.MODEL_VERSION` of the models used.
-        control_period_s: period of the discrete gains [s].
+        control_period_s: period of the discrete gains of both axes [s]; None when the axes
+            run at different rates (each axis has its own, ``AxisGains.control_period_s``).
         plant: the plant parameters.
         pitch, roll: each axis' weights and gains.
         arm: the arm's settings (CCT and wrist gains, ...) as sorted (name, value) pairs.
+        scenario: the complete scenario the gains come from (JSON data), when known: the
+            YAML and JSON exports carry it, so ``kdmr run`` reads them back to the same run.
     """
 
     model_version: str
-    control_period_s: float
+    control_period_s: float | None
     plant: Plant
     pitch: AxisGains
     roll: AxisGains
     arm: tuple[tuple[str, float | bool], ...]
+    scenario: Mapping[str, Any] | None = None
 
     @property
     def axes(self) -> tuple[AxisGains, AxisGains]:
@@ -93,7 +103,7 @@ class GainsDocument:
 
     def to_dict(self) -> dict[str, Any]:
         """The document as plain Python values (the JSON and YAML structure)."""
-        return {
+        out = {
             "format": FORMAT_NAME,
             "format_version": FORMAT_VERSION,
             "model_version": self.model_version,
@@ -108,9 +118,14 @@ class GainsDocument:
             "plant": {k: float(v) for k, v in self.plant.__dict__.items()},
             "axes": {g.axis: {"frame": FRAMES[g.axis], "Q": g.Q.tolist(), "R": g.R.tolist(),
                               "K_continuous": g.K_continuous.tolist(),
-                              "K_discrete": g.K_discrete.tolist()} for g in self.axes},
+                              "K_discrete": g.K_discrete.tolist(),
+                              "control_period_s": g.control_period_s,
+                              "controller": g.controller} for g in self.axes},
             "arm": dict(self.arm),
         }
+        if self.scenario is not None:
+            out["scenario"] = dict(self.scenario)
+        return out
 
 
 def _arm_settings(arm: Mapping[str, object]) -> tuple[tuple[str, float | bool], ...]:
@@ -130,22 +145,25 @@ def _arm_settings(arm: Mapping[str, object]) -> tuple[tuple[str, float | bool], 
 
 
 def build_gains_document(plant: Plant, weights: Mapping[str, tuple[object, object]],
-                         control_period_s: float, arm: Mapping[str, object],
-                         model_version: str = MODEL_VERSION) -> GainsDocument:
+                         control_period_s: float | Mapping[str, float],
+                         arm: Mapping[str, object], model_version: str = MODEL_VERSION,
+                         controllers: Mapping[str, str] | None = None,
+                         scenario: Mapping[str, Any] | None = None) -> GainsDocument:
     """Design both axes (continuous and discrete) and collect the document.
 
     Args:
         plant: the plant parameters.
         weights: ``{"pitch": (Q, R), "roll": (Q, R)}``.
-        control_period_s: the controller's period [s] (e.g. 1 / the arm's control rate).
+        control_period_s: the controller's period [s], one for both axes or one per axis.
         arm: the arm's settings as a plain dict, e.g. ``ArmScenario(...).model_dump()``.
         model_version: the models' version.
+        controllers: the gain each axis' simulation ran (default ``continuous``).
+        scenario: the complete scenario as JSON data, to carry along (YAML, JSON).
 
     Raises:
         ParameterError: a missing axis, bad weights or period, a bad arm setting or model
             version.
     """
-    dt = check_period(control_period_s, "control_period_s")
     if not isinstance(model_version, str) or not _VERSION.match(model_version):
         raise ParameterError("model_version", "must be 1-64 characters of [A-Za-z0-9._+-]")
     axes = []
@@ -153,12 +171,35 @@ def build_gains_document(plant: Plant, weights: Mapping[str, tuple[object, objec
         if axis not in weights:
             raise ParameterError(axis, "the weights (Q, R) of both axes are needed")
         Q, R = weights[axis]
+        if isinstance(control_period_s, Mapping):
+            field = f"{axis}.control_period_s"
+            dt = check_period(control_period_s.get(axis), field)
+        else:
+            field = "control_period_s"
+            dt = check_period(control_period_s, field)
         design = design_axis(plant, axis, Q, R)
-        discrete = design_discrete_axis(plant, axis, Q, R, dt, field_dt="control_period_s")
+        discrete = design_discrete_axis(plant, axis, Q, R, dt, field_dt=field, checked=True)
         axes.append(AxisGains(axis, frozen(np.asarray(Q, dtype=float)),
-                              frozen(np.asarray(R, dtype=float)), design.K, discrete.K))
-    return GainsDocument(model_version, dt, plant, axes[0], axes[1],
-                         _arm_settings(arm))
+                              frozen(np.asarray(R, dtype=float)), design.K, discrete.K, dt,
+                              (controllers or {}).get(axis, "continuous")))
+    common = axes[0].control_period_s if (axes[0].control_period_s
+                                          == axes[1].control_period_s) else None
+    return GainsDocument(model_version, common, plant, axes[0], axes[1],
+                         _arm_settings(arm), scenario)
+
+
+def scenario_gains_document(scenario: Scenario,
+                            model_version: str = MODEL_VERSION) -> GainsDocument:
+    """The document of a complete scenario: its weights, rates, controllers, plant and arm.
+
+    Each axis' discrete gain is at its own ``control_rate_hz``; the scenario travels along.
+    """
+    axes = {axis: getattr(scenario, axis) for axis in AXES}
+    return build_gains_document(
+        scenario.plant, {a: (s.Q, s.R) for a, s in axes.items()},
+        {a: s.control_period_s for a, s in axes.items()}, scenario.arm.model_dump(),
+        model_version, controllers={a: s.controller for a, s in axes.items()},
+        scenario=scenario.model_dump(mode="json"))
 
 
 def _num(x: float) -> str:
@@ -225,9 +266,13 @@ def render_ros2_params(doc: GainsDocument, node_name: str = "kdmr_controller") -
         "matrix_layout": "row-major", "K_shape": [2, 3], "Q_shape": [3, 3], "R_shape": [2, 2],
         "control_period_s": doc.control_period_s,
     }
+    if doc.control_period_s is None:  # the axes' own periods below
+        del params["control_period_s"]
     for g in doc.axes:
         params[g.axis] = {name: [float(v) for v in getattr(g, name).ravel()]
                           for name in ("K_discrete", "K_continuous", "Q", "R")}
+        params[g.axis]["control_period_s"] = g.control_period_s
+        params[g.axis]["controller"] = g.controller
     params["plant"] = d["plant"]
     params["arm"] = d["arm"]
     comments = "".join(f"# {line}\n" for line in _header_lines(doc))
@@ -243,7 +288,8 @@ def _c_control(axis: Axis) -> str:
     k = f"KDMR_{axis.upper()}_K_DISCRETE"
     return (
         f"/* u = K_d (x_d - x), x_d = [v_des, 0, 0]: the {axis} controller, called every\n"
-        f" * KDMR_CONTROL_PERIOD_S with the sampled state; hold u until the next call. */\n"
+        f" * KDMR_{axis.upper()}_CONTROL_PERIOD_S with the sampled state; hold u until the next "
+        "call. */\n"
         f"static inline void kdmr_{axis}_control(const double x[3], double v_des, "
         f"double u[2])\n"
         "{\n"
@@ -265,11 +311,16 @@ def render_c_header(doc: GainsDocument) -> str:
     intro = "/*\n" + "".join(f" * {line}\n" for line in _header_lines(doc)) + " */\n"
     parts = [intro, "#ifndef KDMR_GAINS_H\n#define KDMR_GAINS_H\n\n",
              "#define KDMR_N_STATES 3\n#define KDMR_N_INPUTS 2\n\n",
-             f'static const char KDMR_MODEL_VERSION[] = "{_c_string(doc.model_version)}";\n',
-             f"static const double KDMR_CONTROL_PERIOD_S = {_num(doc.control_period_s)};\n\n"]
+             f'static const char KDMR_MODEL_VERSION[] = "{_c_string(doc.model_version)}";\n']
+    if doc.control_period_s is not None:  # both axes at one rate
+        parts.append(f"static const double KDMR_CONTROL_PERIOD_S = "
+                     f"{_num(doc.control_period_s)};\n")
+    parts.append("\n")
     for g in doc.axes:
         a = g.axis.upper()
         parts.append(f"/* {g.axis}: {FRAMES[g.axis]} */\n")
+        parts.append(f"static const double KDMR_{a}_CONTROL_PERIOD_S = "
+                     f"{_num(g.control_period_s)};\n")
         for name in ("K_discrete", "K_continuous", "Q", "R"):
             parts.append(_c_matrix(f"KDMR_{a}_{name.upper()}", getattr(g, name)))
         parts.append("\n")
@@ -314,9 +365,12 @@ def render_matlab(doc: GainsDocument, name: str = "kdmr") -> str:
               f"{name}.sign_convention = {_m_string(SIGN_CONVENTION)};"]
     for key in ("state_order", "state_units", "input_order", "input_units"):
         lines.append(f"{name}.{key} = {{" + ", ".join(_m_string(s) for s in d[key]) + "};")
-    lines.append(f"{name}.control_period_s = {_num(doc.control_period_s)};")
+    if doc.control_period_s is not None:
+        lines.append(f"{name}.control_period_s = {_num(doc.control_period_s)};")
     for g in doc.axes:
         lines.append(f"{name}.{g.axis}.frame = {_m_string(FRAMES[g.axis])};")
+        lines.append(f"{name}.{g.axis}.control_period_s = {_num(g.control_period_s)};")
+        lines.append(f"{name}.{g.axis}.controller = {_m_string(g.controller)};")
         for key in ("K_discrete", "K_continuous", "Q", "R"):
             lines.append(f"{name}.{g.axis}.{key} = {_m_matrix(getattr(g, key))};")
     lines += [f"{name}.plant.{k} = {_num(v)};" for k, v in doc.plant.__dict__.items()]
@@ -343,3 +397,27 @@ EXPORT_FORMATS: dict[str, ExportFormat] = {
     "matlab": ExportFormat("text/x-matlab", ".m", render_matlab),
     "ros2": ExportFormat("application/yaml", ".ros2.yaml", render_ros2_params),
 }
+#: Format name by file-name extension (``gains.h`` -> ``c``), as the REST routes spell them.
+FORMAT_BY_EXTENSION = {f.suffix[1:]: name for name, f in EXPORT_FORMATS.items()}
+
+
+@dataclass(frozen=True)
+class GainsFile:
+    """One rendered export: its file name, media type and text."""
+
+    filename: str
+    media_type: str
+    text: str
+
+
+def gains_file(doc: GainsDocument, fmt: str, stem: str) -> GainsFile:
+    """``doc`` rendered as ``fmt`` (a key of :data:`EXPORT_FORMATS`), named ``stem + suffix``.
+
+    Raises:
+        ParameterError: an unknown format (named ``format``).
+    """
+    if fmt not in EXPORT_FORMATS:
+        raise ParameterError("format", f"must be one of {', '.join(EXPORT_FORMATS)}, "
+                                       f"got {fmt!r}")
+    f = EXPORT_FORMATS[fmt]
+    return GainsFile(stem + f.suffix, f.media_type, f.render(doc))

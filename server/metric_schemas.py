@@ -17,7 +17,7 @@ from kdmr_core.registry import MetricGroup
 
 #: Metrics declared after model version 2's first runs were stored: older stored runs lack
 #: them, so the schema lets them be absent (null) there.
-ADDED_SINCE_FIRST_RUNS = frozenset({"rise_time_s", "peak_time_s"})
+ADDED_SINCE_FIRST_RUNS = frozenset({"rise_time_s", "peak_time_s", "settling_band"})
 
 
 def _describe(m: Any) -> str:

@@ -1,6 +1,7 @@
 """Scenario files (YAML or JSON) in the REST schema, and the YAML a tuned run exports.
 
-A file holds the same object as a ``POST /api/v1/runs`` body; every field is optional. YAML
+A file holds the same object as a ``POST /api/v1/runs`` body; every field is optional; a
+gains export (``kdmr-gains`` YAML or JSON) is read as the scenario it carries. YAML
 numbers such as ``3e-5`` (no dot) are read as numbers, as a person writing weights expects
 (PyYAML's YAML 1.1 rules would read them as text).
 """
@@ -17,6 +18,9 @@ from pydantic import ValidationError
 
 from kdmr_core.errors import ParameterError
 from kdmr_core.scenario import Scenario, ScenarioIn
+
+#: The ``format`` of a gains export (server/gains_export.py), which carries its scenario.
+GAINS_FORMAT = "kdmr-gains"
 
 SUFFIXES = (".yaml", ".yml", ".json")
 
@@ -51,6 +55,12 @@ def parse_scenario(text: str, suffix: str) -> ScenarioIn:
         data = {}
     if not isinstance(data, dict):
         raise ParameterError("file", "must hold one object (a mapping of scenario fields)")
+    if data.get("format") == GAINS_FORMAT:  # an exported controller carries its scenario
+        if not isinstance(data.get("scenario"), dict):
+            raise ParameterError("scenario", f"a {GAINS_FORMAT} file must hold the scenario "
+                                             "it was exported from (the YAML and JSON "
+                                             "exports do)")
+        data = data["scenario"]
     try:
         return ScenarioIn.model_validate(data)
     except ValidationError as exc:

@@ -17,10 +17,17 @@ from pydantic import (
 )
 
 from kdmr_core.plant import Plant
-from kdmr_core.scenario import InputWeight, PlantIn, PresetName, Scenario, StateWeight
+from kdmr_core.scenario import AxisIn, InputWeight, PlantIn, PresetName, Scenario, StateWeight
+from server.insight_schemas import (
+    ChannelZerosOut,
+    Complex,
+    DesignStepOut,
+    DiscretePoleOut,
+    LoopResponseOut,
+    MarginsOut,
+    PoleOut,
+)
 from server.metric_schemas import RunMetricsOut
-
-Complex = tuple[float, float]
 
 
 def _as_array(value: object) -> np.ndarray:
@@ -33,6 +40,17 @@ SeriesValues = Annotated[
     np.ndarray, PlainValidator(_as_array),
     PlainSerializer(lambda a: a.tolist(), when_used="json"),
     WithJsonSchema({"type": "array", "items": {"type": "number"}})]
+
+
+def _axis_field(name: str) -> Any:
+    """The request field ``name`` of an axis (``AxisIn``): declared once on AxisScenario."""
+    return AxisIn.model_fields[name]
+
+
+def _limit(description: str, required: bool = False) -> Any:
+    """A Bryson limit: a finite JSON number > 0 (optional unless ``required``)."""
+    return Field(... if required else None, description=description, strict=True,
+                 allow_inf_nan=False, gt=0.0)
 
 
 def iso_utc(moment: datetime) -> str:
@@ -50,10 +68,41 @@ class LqrRequest(BaseModel):
     Q: StateWeight | None = Field(default=None, description="3x3 state weight, symmetric PSD")
     R: InputWeight | None = Field(default=None, description="2x2 input weight, symmetric PD")
     plant: PlantIn | None = Field(default=None, description="plant parameters to override")
+    # the axis' own fields, with their limits (declared once, on AxisScenario)
+    control_rate_hz: float | None = _axis_field("control_rate_hz")
+    settling_band: float | None = _axis_field("settling_band")
+
+
+class BrysonRequest(BaseModel):
+    """Bryson's rule: Q = diag(1 / x_max^2), R = diag(1 / u_max^2).
+
+    From the largest acceptable excursions; a state left out is not weighted (docs/model.md,
+    section 12).
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    axis: Literal["pitch", "roll"] = Field(description="pitch (forward, x) or roll "
+                                                       "(sideways, y)")
+    v_error_max_mps: float | None = _limit("largest acceptable |v_des - v| [m/s]; required "
+                                           "in practice: the cart's velocity mode shows only "
+                                           "in v")
+    phi_max_rad: float | None = _limit("largest acceptable |phi| [rad]; leave out to leave "
+                                       "it unweighted")
+    phi_dot_max_radps: float | None = _limit("largest acceptable |phi_dot| [rad/s]; leave "
+                                             "out to leave it unweighted")
+    f_max_n: float = _limit("largest acceptable |f| [N]", required=True)
+    tau_max_nm: float = _limit("largest acceptable |tau| [N m]", required=True)
+    plant: PlantIn | None = Field(default=None, description="plant parameters to override")
+    control_rate_hz: float | None = _axis_field("control_rate_hz")
+    settling_band: float | None = _axis_field("settling_band")
 
 
 class LqrResponse(BaseModel):
-    """Gain, Riccati solution, poles and zeros of one axis' design."""
+    """Gain, Riccati solution, poles and zeros of one axis' design, and its insight.
+
+    The insight fields (``poles`` .. ``step``) are null only in runs stored before they
+    existed.
+    """
 
     axis: Literal["pitch", "roll"] = Field(description="the axis designed")
     K: list[list[float]] = Field(description="2x3 gain of u = K (x_d - x), u = [f_n, tau_nm], "
@@ -68,6 +117,28 @@ class LqrResponse(BaseModel):
     A: list[list[float]] = Field(description="3x3 state matrix of eq. (1), SI units")
     B: list[list[float]] = Field(description="3x2 input matrix of eq. (1), SI units")
     plant: Plant = Field(description="the plant the design was computed with")
+    poles: list[PoleOut] | None = Field(
+        default=None, description="closed-loop poles with damping and natural frequency, "
+                                  "slowest first")
+    channel_zeros: list[ChannelZerosOut] | None = Field(
+        default=None, description="open-loop zeros of v and phi from f and tau; v from f "
+                                  "has +-sqrt(g/l), the right-half-plane one is the reverse "
+                                  "action")
+    margins: list[MarginsOut] | None = Field(
+        default=None, description="the loop broken at f, then at tau (the other closed): "
+                                  "gain, phase and disk margins (an infinite margin is null)")
+    loop_response: list[LoopResponseOut] | None = Field(
+        default=None, description="frequency response of each broken loop, for a Bode plot")
+    step: DesignStepOut | None = Field(
+        default=None, description="the continuous loop's 1 m/s step: rise, peak and settling "
+                                  "time (settling_band), undershoot, overshoot")
+    K_discrete: list[list[float]] | None = Field(
+        default=None, description="2x3 lqrd gain at dt_s: u_k = K_discrete (x_d - x_k), "
+                                  "held for dt_s (docs/model.md, section 12)")
+    dt_s: float | None = Field(default=None, description="control period of K_discrete, "
+                                                         "1 / control_rate_hz [s]")
+    discrete_poles: list[DiscretePoleOut] | None = Field(
+        default=None, description="poles z of the discrete closed loop Phi - Gamma K_discrete")
 
 
 RUN_ID_DESCRIPTION = (

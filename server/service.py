@@ -11,8 +11,10 @@ import re
 from collections.abc import Iterator
 from datetime import UTC, datetime
 
+from kdmr_core.bryson import BrysonLimits, bryson_weights, check_detectable
 from kdmr_core.errors import KdmrError
 from kdmr_core.lqr import design_axis
+from kdmr_core.plant import linear_model
 from kdmr_core.presets import PRESETS
 from kdmr_core.run import MODEL_VERSION, RunResult, arm_model, run_scenario
 from kdmr_core.scenario import (
@@ -27,8 +29,16 @@ from kdmr_core.scenario import (
 from kdmr_core.urdf import robot_urdf
 from server.admission import Admission, cores
 from server.bodies import csv_chunks, lqr_body, result_parts, run_body, summary_body
+from server.gains_export import GainsFile, gains_file, scenario_gains_document
 from server.scenario_files import scenario_yaml
-from server.schemas import LqrRequest, LqrResponse, Preset, RunPage, RunResponse
+from server.schemas import (
+    BrysonRequest,
+    LqrRequest,
+    LqrResponse,
+    Preset,
+    RunPage,
+    RunResponse,
+)
 from server.store import RunNotFoundError, RunStore, StoredRun
 
 #: The creation time of a result that is not stored (its body still has the field).
@@ -175,14 +185,51 @@ class TunerService:
             f"re-run with: kdmr run kdmr-{rid}.yaml",
         )
 
+    def gains(self, rid: str, fmt: str) -> GainsFile:
+        """The controller of stored run ``rid`` exported as ``fmt`` (``EXPORT_FORMATS``).
+
+        Raises:
+            RunNotFoundError: no run has this id.
+            ParameterError: an unknown format.
+        """
+        scenario = Scenario.model_validate(self.get_run(rid).scenario)
+        return gains_file(scenario_gains_document(scenario), fmt, f"kdmr-gains-{rid}")
+
+    def gains_file(self, request: ScenarioIn, fmt: str) -> tuple[str, bytes]:
+        """File name and content of the controller of ``request``, exported as ``fmt``.
+
+        The dashboard's download button calls it; the file is named after the run's id, the
+        same file ``GET /api/v1/runs/{id}/gains.*`` gives once the run is stored.
+        """
+        scenario = resolve(request)
+        rid = run_id(scenario, MODEL_VERSION)
+        exported = gains_file(scenario_gains_document(scenario), fmt, f"kdmr-gains-{rid}")
+        return exported.filename, exported.text.encode()
+
     def design(self, request: LqrRequest) -> LqrResponse:
-        """An LQR design of one axis; missing weights and plant fields take the defaults."""
-        axis_in = AxisIn(Q=request.Q, R=request.R)
+        """An LQR design of one axis with its insight; missing fields take the defaults."""
+        axis_in = AxisIn(Q=request.Q, R=request.R, control_rate_hz=request.control_rate_hz,
+                         settling_band=request.settling_band)
         scenario = resolve(ScenarioIn(preset=request.preset, plant=request.plant,
                                       **{request.axis: axis_in}))
         spec = getattr(scenario, request.axis)
         design = design_axis(scenario.plant, request.axis, spec.Q, spec.R, prefix="")
-        return lqr_body(request.axis, design, scenario.plant, spec.Q, spec.R)
+        return lqr_body(request.axis, design, scenario.plant, spec, prefix="")
+
+    def design_bryson(self, request: BrysonRequest) -> LqrResponse:
+        """The design of Bryson's weights from the request's limits (errors name them)."""
+        axis_in = AxisIn(control_rate_hz=request.control_rate_hz,
+                         settling_band=request.settling_band)
+        scenario = resolve(ScenarioIn(plant=request.plant, **{request.axis: axis_in}))
+        limits = BrysonLimits(request.v_error_max_mps, request.phi_max_rad,
+                              request.phi_dot_max_radps, request.f_max_n, request.tau_max_nm)
+        A, _ = linear_model(scenario.plant, request.axis)
+        check_detectable(limits, A)
+        Q, R = bryson_weights(limits)
+        spec = getattr(scenario, request.axis).model_copy(update={"Q": Q.tolist(),
+                                                                  "R": R.tolist()})
+        design = design_axis(scenario.plant, request.axis, spec.Q, spec.R, prefix="")
+        return lqr_body(request.axis, design, scenario.plant, spec, prefix="")
 
     @staticmethod
     def robot_urdf() -> str:

@@ -8,6 +8,7 @@ from fastapi import Path, Query
 
 from kdmr_core.scenario import RUN_ID_LENGTH, RUN_ID_PATTERN
 from server.bodies import OUTPUT_HZ_MAX, OUTPUT_HZ_MIN
+from server.gains_export import FORMAT_BY_EXTENSION
 from server.schemas import RUN_ID_DESCRIPTION, RUN_ID_EXAMPLE
 
 #: Most runs one listing page holds.
@@ -34,3 +35,7 @@ BeforeQuery = Annotated[str | None, Query(
     description="cursor: list the runs stored before this run id (the previous page's "
                 "next_before); leave out for the newest",
     examples=[RUN_ID_EXAMPLE])]
+
+GainsExtension = Annotated[str, Path(
+    pattern="^(" + "|".join(e.replace(".", r"\.") for e in FORMAT_BY_EXTENSION) + ")$",
+    description="the format: " + ", ".join(FORMAT_BY_EXTENSION), examples=["h"])]

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import APIRouter
 from fastapi.responses import Response, StreamingResponse
 
 from kdmr_core.scenario import ScenarioIn
 from server.api.deps import ServiceDep
 from server.api.encoding import ModelResponse
-from server.api.params import BeforeQuery, LimitQuery, OutputHzQuery, RunIdPath
+from server.api.params import BeforeQuery, GainsExtension, LimitQuery, OutputHzQuery, RunIdPath
 from server.api.responses import BAD_INPUT, NOT_FOUND, TOO_LARGE, UNAVAILABLE
+from server.gains_export import EXPORT_FORMATS, FORMAT_BY_EXTENSION
 from server.schemas import RunPage, RunResponse
 
 router = APIRouter(prefix="/api/v1", tags=["runs"], responses={**BAD_INPUT, **UNAVAILABLE})
@@ -58,3 +61,25 @@ def get_scenario_yaml(run_id: RunIdPath, service: ServiceDep) -> Response:
     """The run's complete scenario (tuned gains included) as YAML that `kdmr run` reads back."""
     return Response(service.scenario_yaml(run_id), media_type="application/yaml", headers={
         "content-disposition": f'attachment; filename="kdmr-{run_id}.yaml"'})
+
+
+#: The export's media types, documented for the one route that serves them all.
+_GAINS_CONTENT: dict[str, dict[str, Any]] = {f.media_type: {} for f in EXPORT_FORMATS.values()}
+
+
+@router.get("/runs/{run_id}/gains.{extension}", response_class=Response,
+            responses={200: {"content": _GAINS_CONTENT,
+                             "description": "the tuned controller: yaml, json, h (C99 "
+                                            "header), m (MATLAB), ros2.yaml (ROS 2 "
+                                            "parameters)"},
+                       **NOT_FOUND})
+def get_gains(run_id: RunIdPath, extension: GainsExtension,
+              service: ServiceDep) -> Response:
+    """The run's controller, to download: one file in the format the extension names.
+
+    K continuous and discrete, u = K (x_d - x), state and input order with units, control
+    periods, Q, R, the plant, the arm's gains, the model version.
+    """
+    exported = service.gains(run_id, FORMAT_BY_EXTENSION[extension])
+    return Response(exported.text, media_type=exported.media_type, headers={
+        "content-disposition": f'attachment; filename="{exported.filename}"'})
