@@ -397,8 +397,10 @@ EXPORT_FORMATS: dict[str, ExportFormat] = {
     "matlab": ExportFormat("text/x-matlab", ".m", render_matlab),
     "ros2": ExportFormat("application/yaml", ".ros2.yaml", render_ros2_params),
 }
-#: Format name by file-name extension (``gains.h`` -> ``c``), as the REST routes spell them.
-FORMAT_BY_EXTENSION = {f.suffix[1:]: name for name, f in EXPORT_FORMATS.items()}
+#: What each format is, in words (the routes' and the CLI's help).
+GAINS_DESCRIPTIONS = {"yaml": "YAML (kdmr run reads it back)", "json": "JSON",
+                      "c": "a C99 header", "matlab": "a MATLAB script",
+                      "ros2": "a ROS 2 parameters file"}
 
 
 @dataclass(frozen=True)

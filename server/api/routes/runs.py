@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
 
 from fastapi import APIRouter
 from fastapi.responses import Response, StreamingResponse
@@ -10,10 +10,11 @@ from fastapi.responses import Response, StreamingResponse
 from kdmr_core.scenario import ScenarioIn
 from server.api.deps import ServiceDep
 from server.api.encoding import ModelResponse
-from server.api.params import BeforeQuery, GainsExtension, LimitQuery, OutputHzQuery, RunIdPath
+from server.api.params import BeforeQuery, LimitQuery, OutputHzQuery, RunIdPath
 from server.api.responses import BAD_INPUT, NOT_FOUND, TOO_LARGE, UNAVAILABLE
-from server.gains_export import EXPORT_FORMATS, FORMAT_BY_EXTENSION
+from server.gains_export import EXPORT_FORMATS, GAINS_DESCRIPTIONS
 from server.schemas import RunPage, RunResponse
+from server.service import TunerService
 
 router = APIRouter(prefix="/api/v1", tags=["runs"], responses={**BAD_INPUT, **UNAVAILABLE})
 
@@ -53,6 +54,17 @@ def get_series_csv(run_id: RunIdPath, service: ServiceDep) -> StreamingResponse:
         "content-disposition": f'attachment; filename="kdmr-run-{run_id}.csv"'})
 
 
+@router.get("/runs/{run_id}/metrics.csv", response_class=Response,
+            responses={200: {"content": {"text/csv": {}},
+                             "description": "a header row of metric names (pitch.peak_accel_g, "
+                                            "arm.voltage_peak_v, ...) and one row of values"},
+                       **NOT_FOUND})
+def get_metrics_csv(run_id: RunIdPath, service: ServiceDep) -> Response:
+    """The run's scalar metrics as CSV, by the names REST and study tables use."""
+    return Response(service.metrics_csv(run_id), media_type="text/csv; charset=utf-8", headers={
+        "content-disposition": f'attachment; filename="kdmr-run-{run_id}-metrics.csv"'})
+
+
 @router.get("/runs/{run_id}/scenario.yaml", response_class=Response,
             responses={200: {"content": {"application/yaml": {}},
                              "description": "the run's full scenario, for `kdmr run`"},
@@ -63,23 +75,22 @@ def get_scenario_yaml(run_id: RunIdPath, service: ServiceDep) -> Response:
         "content-disposition": f'attachment; filename="kdmr-{run_id}.yaml"'})
 
 
-#: The export's media types, documented for the one route that serves them all.
-_GAINS_CONTENT: dict[str, dict[str, Any]] = {f.media_type: {} for f in EXPORT_FORMATS.values()}
+def _gains_route(fmt: str) -> Callable[[str, TunerService], Response]:
+    def get_gains(run_id: RunIdPath, service: ServiceDep) -> Response:
+        exported = service.gains(run_id, fmt)
+        return Response(exported.text, media_type=exported.media_type, headers={
+            "content-disposition": f'attachment; filename="{exported.filename}"'})
+
+    get_gains.__doc__ = (f"The run's controller as {GAINS_DESCRIPTIONS[fmt]}: K continuous "
+                         "and discrete, u = K (x_d - x), state and input order with units, "
+                         "control periods, Q, R, the plant, the arm's gains, the model version.")
+    return get_gains
 
 
-@router.get("/runs/{run_id}/gains.{extension}", response_class=Response,
-            responses={200: {"content": _GAINS_CONTENT,
-                             "description": "the tuned controller: yaml, json, h (C99 "
-                                            "header), m (MATLAB), ros2.yaml (ROS 2 "
-                                            "parameters)"},
-                       **NOT_FOUND})
-def get_gains(run_id: RunIdPath, extension: GainsExtension,
-              service: ServiceDep) -> Response:
-    """The run's controller, to download: one file in the format the extension names.
-
-    K continuous and discrete, u = K (x_d - x), state and input order with units, control
-    periods, Q, R, the plant, the arm's gains, the model version.
-    """
-    exported = service.gains(run_id, FORMAT_BY_EXTENSION[extension])
-    return Response(exported.text, media_type=exported.media_type, headers={
-        "content-disposition": f'attachment; filename="{exported.filename}"'})
+for _name, _fmt in EXPORT_FORMATS.items():  # one documented route a format: its own media type
+    router.add_api_route(
+        f"/runs/{{run_id}}/gains{_fmt.suffix}", _gains_route(_name), methods=["GET"],
+        response_class=Response, name=f"get_gains_{_name}", summary=f"Get gains{_fmt.suffix}",
+        responses={200: {"content": {_fmt.media_type: {}},
+                         "description": f"the tuned controller ({GAINS_DESCRIPTIONS[_name]})"},
+                   **NOT_FOUND})
