@@ -144,7 +144,7 @@ class LqrResponse(BaseModel):
 RUN_ID_DESCRIPTION = (
     "run id: 16 characters of lowercase base32 (a-z, 2-7), content-addressed: the same "
     "scenario (defaults filled in, preset label ignored) and model version give the same id")
-RUN_ID_EXAMPLE = "fsd5wmiyq5w4zdje"  # paper-fig5-left, model version 2
+RUN_ID_EXAMPLE = "3mvptbszis6oguob"  # paper-fig5-left, model version 2 (axis controller fields)
 SERIES_DESCRIPTION = (
     "named float series of equal length, one value per sample: t_s [s] and, per axis, "
     "<axis>.v_mps, .v_des_mps [m/s], .accel_mps2 [m/s^2], .phi_rad [rad], .phi_dot_radps "
