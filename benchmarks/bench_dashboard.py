@@ -15,6 +15,10 @@ The baseline, in the same process, is the simulation alone (the shared service f
 the ratio shows what the web path adds.
 
     .venv/bin/python benchmarks/bench_dashboard.py [--n 15] [--pause] [--idle S] [--query Q]
+        [--tab Design]
+
+``--tab`` shows that tab of the charts' panel while measuring (default: the first, Pitch);
+the panels' time then includes drawing that tab's charts.
 """
 
 from __future__ import annotations
@@ -107,7 +111,8 @@ _RESULT = """() => {
 }"""
 
 
-def browser_ms(url: str, n: int, pause: bool, idle_s: float) -> list[tuple[float, float, float]]:
+def browser_ms(url: str, n: int, pause: bool, idle_s: float,
+               tab: str | None = None) -> list[tuple[float, float, float]]:
     """Click a slider's track ``n`` times (two alternating values); page-timed samples."""
     out = []
     with browser_pages(1) as (page,):
@@ -116,6 +121,8 @@ def browser_ms(url: str, n: int, pause: bool, idle_s: float) -> list[tuple[float
         rid = ready_run(page)
         if pause:
             page.get_by_role("button", name="Pause").click()
+        if tab:
+            page.get_by_role("tab", name=tab).click()
         track = slider_thumb(page, "log10 R f", 0).locator("xpath=..")
         for i in range(n):
             time.sleep(idle_s)  # the previous update's settle frames end
@@ -138,13 +145,15 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=15)
     parser.add_argument("--pause", action="store_true", help="pause the playback first")
     parser.add_argument("--query", default="", help="page URL query, e.g. ?fixedDpr=1")
+    parser.add_argument("--tab", default=None, help="chart tab to show, e.g. Design")
     parser.add_argument("--idle", type=float, default=0.5,
                         help="seconds between releases (0: back to back, the end of a drag)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as data:
         server = LiveServer(Path(data))
         try:
-            samples = browser_ms(server.url + "/" + args.query, args.n, args.pause, args.idle)
+            samples = browser_ms(server.url + "/" + args.query, args.n, args.pause, args.idle,
+                                 args.tab)
         finally:
             server.stop()
     sim = simulation_ms(args.n)

@@ -36,7 +36,12 @@ from server.bodies import (
     run_body,
     summary_body,
 )
-from server.gains_export import GainsFile, gains_file, scenario_gains_document
+from server.gains_export import (
+    EXPORT_FORMATS,
+    GainsFile,
+    gains_file,
+    scenario_gains_document,
+)
 from server.scenario_files import scenario_yaml
 from server.schemas import (
     BrysonRequest,
@@ -63,6 +68,7 @@ class TunerService:
     """
 
     model_version = MODEL_VERSION
+    gains_formats = tuple(EXPORT_FORMATS)
 
     def __init__(self, store: RunStore | None, public_url: str,
                  admission: Admission | None = None) -> None:

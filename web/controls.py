@@ -14,7 +14,8 @@ from typing import Any
 
 import viser
 
-from kdmr_core import AXES, PRESETS, Scenario, ScenarioIn
+from kdmr_core import AXES, PRESETS, Scenario, ScenarioIn, resolve
+from web.weights_entry import BrysonPanel, ExactWeights, Matrix
 
 #: log10 slider ranges; the leftmost position of a Q slider means "0" (state not weighted).
 Q_LOG_RANGE = (-6.0, 6.0)
@@ -23,6 +24,10 @@ LOG_STEP = 0.01
 Q_LABELS = ("Q v", "Q φ", "Q φ̇")
 R_LABELS = ("R f", "R τ")
 CUSTOM_PRESET = "(custom)"
+CONTROLLERS = ("continuous", "discrete")
+#: Rates of an axis controller the dropdown offers [Hz]: whole multiples or fractions of the
+#: dashboard's 1 kHz simulation (so the discrete controller always fits the grid).
+CONTROL_RATES_HZ = (10, 20, 50, 100, 200, 250, 500, 1000, 2000, 5000, 10000)
 
 
 def log_slider_value(value: float, low: float, high: float) -> float:
@@ -65,9 +70,11 @@ class Controls:
     """The GUI inputs of one client, editing one :class:`Scenario`."""
 
     def __init__(self, gui: viser.GuiApi, scenario: Scenario,
-                 on_change: Callable[[], None]) -> None:
+                 on_change: Callable[[], None],
+                 on_error: Callable[[Exception], None] = lambda _: None) -> None:
         self._gui = gui
         self._on_change = on_change
+        self._on_error = on_error
         self._state: dict[str, Any] = scenario.model_dump(mode="json")
         self._loading = False
         self.preset = gui.add_dropdown("Preset", options=[CUSTOM_PRESET, *PRESETS],
@@ -79,6 +86,8 @@ class Controls:
         for axis in AXES:
             with gui.add_folder(f"{axis.capitalize()} LQR and command"):
                 self.axes[axis] = self._axis_controls(axis)
+        with gui.add_folder("Bryson's rule (a starting point)", expand_by_default=False):
+            self.bryson = BrysonPanel(gui, self.scenario, self.set_weights, on_error)
         #: (section, field) -> slider, for every plain number the scenario holds
         self.scalars: dict[tuple[str, str], viser.GuiSliderHandle] = {}
         self.log_scalars: set[tuple[str, str]] = set()
@@ -136,6 +145,16 @@ class Controls:
             h.on_update(self._edit(lambda v, i=i: self._set((axis, "R", i, i),
                                                             weight_from_slider(v, low_r, False))))
             out["r"].append(h)
+        out["controller"] = gui.add_dropdown("controller", CONTROLLERS,
+                                             initial_value=CONTROLLERS[0])
+        out["rate"] = gui.add_dropdown("control rate [Hz]", tuple(map(str, CONTROL_RATES_HZ)),
+                                       initial_value="1000")
+        out["controller"].on_update(self._edit(
+            lambda v, a=axis: self._set((a, "controller"), v)))  # type: ignore[arg-type]
+        out["rate"].on_update(self._edit(
+            lambda v, a=axis: self._set((a, "control_rate_hz"), float(v))))
+        with gui.add_folder("exact Q, R", expand_by_default=False):
+            out["exact"] = ExactWeights(gui, axis, self.set_weights, self._on_error)
         out["target"] = gui.add_slider("v target [m/s]", -5.0, 5.0, 0.05, 0.0)
         out["start"] = gui.add_slider("step at [s]", 0.0, 20.0, 0.05, 1.0)
         out["stop"] = gui.add_slider("stop at [s]", 0.0, 20.0, 0.05, 6.0)
@@ -153,9 +172,37 @@ class Controls:
                 return
             apply(event.target.value)
             self._mark_custom()
+            self._show_exact()
             self._on_change()
 
         return callback
+
+    def _show_exact(self) -> None:
+        for axis in AXES:
+            self.axes[axis]["exact"].show(self._state[axis]["Q"], self._state[axis]["R"])
+
+    def set_weights(self, axis: str, Q: Matrix, R: Matrix) -> None:  # noqa: N803
+        """Make ``Q``, ``R`` (exact) the weights of ``axis``, show them and run."""
+        self._state[axis]["Q"], self._state[axis]["R"] = Q, R
+        self._loading = True
+        try:
+            self._show_weights(axis, Q, R)
+        finally:
+            self._loading = False
+        self._mark_custom()
+        self._show_exact()
+        self._on_change()
+
+    def _show_weights(self, axis: str, Q: Any, R: Any) -> None:  # noqa: N803
+        c = self.axes[axis]
+        for i, h in enumerate(c["q"]):
+            h.value = log_slider_value(Q[i][i], *Q_LOG_RANGE)
+        for i, h in enumerate(c["r"]):
+            h.value = log_slider_value(R[i][i], *R_LOG_RANGE)
+
+    def scenario(self) -> Scenario:
+        """The scenario being edited, resolved (e.g. for its plant)."""
+        return resolve(self.request())
 
     def _set(self, path: tuple[Any, ...], value: float) -> None:
         node = self._state
@@ -192,10 +239,12 @@ class Controls:
             self.duration.value = min(max(scenario.duration_s, 1.0), 20.0)
             for axis in AXES:
                 spec, c = getattr(scenario, axis), self.axes[axis]
-                for i, h in enumerate(c["q"]):
-                    h.value = log_slider_value(spec.Q[i][i], *Q_LOG_RANGE)
-                for i, h in enumerate(c["r"]):
-                    h.value = log_slider_value(spec.R[i][i], *R_LOG_RANGE)
+                self._show_weights(axis, spec.Q, spec.R)
+                c["controller"].value = spec.controller
+                rate = f"{spec.control_rate_hz:g}"
+                if rate not in c["rate"].options:
+                    c["rate"].options = (*c["rate"].options, rate)
+                c["rate"].value = rate
                 shape = sliders_from_command([list(p) for p in spec.v_des], scenario.duration_s)
                 if shape is None:
                     c["shape"].content = f"*custom command: {len(spec.v_des)} breakpoints*"
@@ -211,3 +260,4 @@ class Controls:
                 h.value = min(max(value, h.min), h.max)
         finally:
             self._loading = False
+        self._show_exact()

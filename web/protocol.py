@@ -16,6 +16,8 @@ class RunService(Protocol):
 
     #: Version of the model that computes every run (part of a run's id).
     model_version: str
+    #: Names of the formats :meth:`gains_file` renders (yaml, json, c, matlab, ros2).
+    gains_formats: tuple[str, ...]
 
     def run(self, request: ScenarioIn) -> tuple[str, RunResult]:
         """Resolve and run ``request``; return its id and result."""
@@ -27,4 +29,8 @@ class RunService(Protocol):
 
     def stored_scenario(self, rid: str) -> tuple[Scenario, str] | None:
         """Full scenario and model version of stored run ``rid``; None if unknown."""
+        ...
+
+    def gains_file(self, request: ScenarioIn, fmt: str) -> tuple[str, bytes]:
+        """File name and content of ``request``'s controller exported as ``fmt``."""
         ...

@@ -15,6 +15,7 @@ import viser
 
 from kdmr_core import PRESETS, RunResult, Scenario, ScenarioIn, resolve
 from web.controls import CUSTOM_PRESET, Controls
+from web.design_panel import DesignPanel
 from web.metrics_panel import metrics_html
 from web.playback import Playback
 from web.plots import Plots
@@ -66,13 +67,22 @@ class ClientSession:
             self.link = gui.add_text("link", "", disabled=True)
             self.yaml_link = gui.add_text("YAML", "", disabled=True,
                                           hint="the run's scenario for `kdmr run`")
+            self.gains_format = gui.add_dropdown(
+                "gains format", service.gains_formats,
+                initial_value="c" if "c" in service.gains_formats else service.gains_formats[0])
+            self.download = gui.add_button(
+                "Download gains", hint="the controller on screen: K continuous and discrete, "
+                                       "Q, R, plant, arm gains (C header: u = K_d (x_d - x))")
         with gui.add_folder("Tuning"):
-            self.controls = Controls(gui, scenario, self.request_run)
+            self.controls = Controls(gui, scenario, self.request_run, self.show_error)
         self.plots = Plots(gui)
+        with self.plots.panel.add_tab("Design"):
+            self.design = DesignPanel(gui)
         self.scene = RobotScene(client)
         self.pin.on_click(lambda _: self.pin_reference(self.shown.run if self.shown else None))
         self.unpin.on_click(lambda _: self.pin_reference(None))
         self.share.on_click(lambda _: self.show_share_links())
+        self.download.on_click(lambda _: self.download_gains())
         self.controls.reset.on_click(lambda _: self.load_preset(self.controls.preset.value))
         self.controls.preset.on_update(self._preset_chosen)
         self.playback.start()
@@ -136,6 +146,14 @@ class ClientSession:
             base = self.link.value.split("/r/")[0]
             self.yaml_link.value = f"{base}/api/v1/runs/{self.shown.rid}/scenario.yaml"
 
+    def download_gains(self) -> None:
+        """Send the controller on screen to this browser as a file in the chosen format."""
+        if self.shown is None:
+            return
+        request = ScenarioIn.model_validate(self.shown.run.scenario.model_dump())
+        name, content = self.service.gains_file(request, str(self.gains_format.value))
+        self.client.send_file_download(name, content, save_immediately=True)
+
     def share_link(self) -> str:
         """Store the run on screen; its link, with this client's camera and playback time."""
         assert self.shown is not None
@@ -176,6 +194,7 @@ class ClientSession:
             return
         with self.client.atomic():
             self.plots.show(shown.run, self.reference)
+            self.design.show(shown.run, self.reference)
             self.metrics.content = metrics_html(shown.run, self.reference)
             self.playback.set_length(float(shown.run.t_s[-1]))
 
