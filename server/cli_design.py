@@ -189,18 +189,19 @@ def add_commands(sub: Any) -> None:
                                      "the discrete gain")
     lqr.add_argument("--axis", choices=["pitch", "roll"], default="pitch")
     lqr.add_argument("--preset", default=None, help="take Q, R from this preset")
-    lqr.add_argument("--Q", default=None, metavar="Q",
-                     help="state weight: 3 numbers (diagonal), 9 (row-major) or a JSON matrix")
-    lqr.add_argument("--R", default=None, metavar="R",
-                     help="input weight: 2 numbers (diagonal), 4 (row-major) or a JSON matrix")
-    lqr.add_argument("--bryson", default=None, metavar="LIMITS",
-                     help="Bryson's rule from the largest acceptable excursions, e.g. "
-                          "'v=1,f=182.6,tau=0.1' (names v, phi, phi_dot, f, tau; a state "
-                          "left out is not weighted)")
-    lqr.add_argument("--control-rate-hz", type=float, default=None,
-                     help="rate of the discrete gain (default 1000)")
-    lqr.add_argument("--settling-band", type=float, default=None,
-                     help="settling band of the step, a fraction (default 0.02)")
+    weights = (("--Q", "Q", "state weight: 3 numbers (diagonal), 9 (row-major) or a JSON "
+                            "matrix"),
+               ("--R", "R", "input weight: 2 numbers (diagonal), 4 (row-major) or a JSON "
+                            "matrix"),
+               ("--bryson", "LIMITS", "Bryson's rule from the largest acceptable excursions, "
+                                      "e.g. 'v=1,f=182.6,tau=0.1' (names v, phi, phi_dot, f, "
+                                      "tau; a state left out is not weighted)"))
+    for flag, metavar, text in weights:
+        lqr.add_argument(flag, default=None, metavar=metavar, help=text)
+    for flag, text in (("--control-rate-hz", "rate of the discrete gain (default 1000)"),
+                       ("--settling-band", "settling band of the step, a fraction (default "
+                                           "0.02)")):
+        lqr.add_argument(flag, type=float, default=None, help=text)
     lqr.add_argument("--json", action="store_true", help="print the REST body")
     lqr.set_defaults(func=run_lqr)
 

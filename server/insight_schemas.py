@@ -24,14 +24,16 @@ class PoleOut(BaseModel):
     natural_frequency_radps: float = Field(description="|pole| [rad/s]")
 
 
-class DiscretePoleOut(BaseModel):
-    """A pole z of the discrete closed loop, with its equivalent s-plane pole's figures."""
+class DiscretePoleOut(PoleOut):
+    """A pole z of the discrete closed loop.
+
+    ``damping`` and ``natural_frequency_radps`` are those of its equivalent s-plane pole
+    log(z) / dt_s, as MATLAB's ``damp`` reports them.
+    """
 
     re: float = Field(description="real part of z [-]")
     im: float = Field(description="imaginary part of z [-]")
     magnitude: float = Field(description="|z| [-]; below 1 is stable")
-    damping: float = Field(description="zeta of log(z) / dt_s, as MATLAB's damp [-]")
-    natural_frequency_radps: float = Field(description="|log(z)| / dt_s [rad/s]")
 
 
 class ChannelZerosOut(BaseModel):

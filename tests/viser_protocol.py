@@ -30,6 +30,7 @@ class ViserTestClient:
         self.uplot_updates = 0
         self.value_arrivals: dict[str, list[float]] = {}  # uuid -> monotonic arrival times
         self.text_arrivals: list[tuple[float, str]] = []  # (arrival, new text of an element)
+        self.downloads: dict[str, dict[str, Any]] = {}  # transfer uuid -> filename, parts
         self._zstd = zstandard.ZstdDecompressor()
         camera = _messages.ViewerCameraMessage(
             wxyz=(1.0, 0.0, 0.0, 0.0), position=(-2.0, -2.0, 1.0), fov=1.0, near=0.01,
@@ -66,6 +67,11 @@ class ViserTestClient:
                     self.uplot_updates += 1
         elif kind == "SceneNodeUpdateMessage":
             self.scene_updates += 1
+        elif kind == "FileTransferStartDownload":
+            self.downloads[msg["transfer_uuid"]] = {"filename": msg["filename"],
+                                                    "count": msg["part_count"], "parts": {}}
+        elif kind == "FileTransferPart" and msg["transfer_uuid"] in self.downloads:
+            self.downloads[msg["transfer_uuid"]]["parts"][msg["part_index"]] = msg["content"]
 
     def pump(self, timeout_s: float = 0.2) -> None:
         """Receive and apply whatever arrives within ``timeout_s``."""
@@ -111,6 +117,11 @@ class ViserTestClient:
     def set_value(self, uuid: str, value: Any) -> None:
         """Move an input as a user would."""
         self.send(_messages.GuiUpdateMessage(uuid=uuid, updates={"value": value}))
+
+    def downloaded(self) -> dict[str, bytes]:
+        """Files sent to this client for download, complete ones only: filename -> content."""
+        return {d["filename"]: b"".join(d["parts"][i] for i in range(d["count"]))
+                for d in self.downloads.values() if len(d["parts"]) == d["count"]}
 
     def close(self) -> None:
         """Close the connection."""

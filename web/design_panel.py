@@ -101,7 +101,7 @@ class DesignPanel:
         self._shown, self._reference = shown, ref
         ref_insight = None if ref is None else ref[1]
         chart = pole_zero_data(shown[1], ref_insight)
-        self.pz_note.content = f"**s-plane** · {chart.title}"
+        self.pz_note.content = f"**s-plane** · {chart.title}"  # viser skips equal text
         _draw(self.pole_zero, chart, log_x=False)
         self.redraw_bode()
         self.table.content = design_table(run, shown[1])
