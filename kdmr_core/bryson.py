@@ -22,6 +22,7 @@ from scipy.linalg import matrix_balance
 
 from kdmr_core.arrays import frozen
 from kdmr_core.errors import ParameterError
+from kdmr_core.limits import BRYSON_LIMIT_MAX, BRYSON_LIMIT_MIN
 from kdmr_core.lqr import LqrDesign, design_lqr
 from kdmr_core.plant import Axis, Plant, linear_model
 
@@ -42,6 +43,10 @@ def _positive(name: str, value: object, required: bool) -> None:
         raise ParameterError(name, f"must be {kind}, got {value!r}")
     if not (np.isfinite(value) and value > 0):
         raise ParameterError(name, f"must be a finite number > 0, got {value!r}")
+    if not BRYSON_LIMIT_MIN <= value <= BRYSON_LIMIT_MAX:
+        raise ParameterError(name, f"must be in [{BRYSON_LIMIT_MIN:g}, "
+                                   f"{BRYSON_LIMIT_MAX:g}] (its weight 1 / x^2 within "
+                                   f"the weights' limits), got {value!r}")
 
 
 @dataclass(frozen=True)

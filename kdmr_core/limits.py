@@ -39,6 +39,10 @@ CONTROL_RATE_MAX_HZ = 10_000.0
 #: An axis' LQR controller rate (``pitch.control_rate_hz``): slower than 10 Hz the sampled
 #: pendulum (6.2 rad/s open-loop) grows by e^0.6 a period and the discrete design is fragile.
 AXIS_CONTROL_RATE_MIN_HZ = 10.0
+#: Bryson's limits x give weights 1/x^2: within [1/WEIGHT_ABS_MAX, WEIGHT_ABS_MAX] for x in
+#: [1e-6, 1e6] (in the states' and inputs' units).
+BRYSON_LIMIT_MIN = WEIGHT_ABS_MAX ** -0.5
+BRYSON_LIMIT_MAX = WEIGHT_ABS_MAX ** 0.5
 #: Widest settling band of the step metrics, as a fraction of the step.
 SETTLING_BAND_MAX = 0.5
 #: Most CCT steps (duration_s x control_rate_hz) of one run: ~1 us each, 60 s at 2 kHz.

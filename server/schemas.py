@@ -16,6 +16,7 @@ from pydantic import (
     field_serializer,
 )
 
+from kdmr_core import limits
 from kdmr_core.plant import Plant
 from kdmr_core.scenario import AxisIn, InputWeight, PlantIn, PresetName, Scenario, StateWeight
 from server.insight_schemas import (
@@ -50,7 +51,7 @@ def _axis_field(name: str) -> Any:
 def _limit(description: str, required: bool = False) -> Any:
     """A Bryson limit: a finite JSON number > 0 (optional unless ``required``)."""
     return Field(... if required else None, description=description, strict=True,
-                 allow_inf_nan=False, gt=0.0)
+                 allow_inf_nan=False, ge=limits.BRYSON_LIMIT_MIN, le=limits.BRYSON_LIMIT_MAX)
 
 
 def iso_utc(moment: datetime) -> str:

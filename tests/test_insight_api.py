@@ -121,6 +121,24 @@ def test_bryson_endpoint_on_a_hand_computed_case(api: httpx.Client) -> None:
     zero = api.post("/api/v1/lqr/bryson", json={"axis": "pitch", "v_error_max_mps": 1.0,
                                                 "f_max_n": 0.0, "tau_max_nm": 50.0})
     assert zero.status_code == 422 and zero.json()["detail"][0]["field"] == "f_max_n"
+    huge = api.post("/api/v1/lqr/bryson", json={"axis": "pitch", "v_error_max_mps": 1e300,
+                                                "f_max_n": 200.0, "tau_max_nm": 50.0})
+    assert huge.status_code == 422  # its weight 1e-600 underflows: limits in [1e-6, 1e6]
+    assert huge.json()["detail"][0]["field"] == "v_error_max_mps"
+
+
+def test_bryson_limits_beyond_the_weights_range_are_named_by_the_core() -> None:
+    """1 / x^2 must lie within the weights' +-1e12: x in [1e-6, 1e6] (a 1e300 limit would
+    overflow x^2 before any check)."""
+    from kdmr_core.bryson import BrysonLimits
+    from kdmr_core.errors import ParameterError
+
+    for field, value in (("f_max_n", 1e300), ("tau_max_nm", 1e-7), ("phi_max_rad", 2e6)):
+        kwargs = {"v_error_max_mps": 1.0, "phi_max_rad": None, "phi_dot_max_radps": None,
+                  "f_max_n": 100.0, "tau_max_nm": 10.0, field: value}
+        with pytest.raises(ParameterError) as err:
+            BrysonLimits(**kwargs)  # type: ignore[arg-type]
+        assert err.value.field == field and "1e-06, 1e+06" in str(err.value)
 
 
 def test_a_runs_lqr_block_is_the_lqr_endpoints_design(api: httpx.Client) -> None:
