@@ -7,7 +7,7 @@ constant input, so ``x' = A x + B u`` is solved exactly by the matrix exponentia
 simulation step h are whole multiples of one another, every event lies on the finer of the
 two grids, so one (Phi, Gamma) of the finer step serves the whole run: the series are the
 exact continuous-time solution at the sample instants, not an approximation (docs/model.md,
-section 17). The command is read at the control instants only (that is what a sampled
+section 18). The command is read at the control instants only (that is what a sampled
 controller sees: a breakpoint between two of them acts at the next one).
 
 At each sample the series hold the input in force right after it (like

@@ -9,13 +9,16 @@ from pathlib import Path
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from server.forwarded import TrustedProxies, clean_root_path
+
 
 class Settings(BaseSettings):
     """Where to listen, where to keep data, and how links to runs are spelled.
 
     Each field can be set by the environment: ``KDMR_HOST``, ``KDMR_PORT``,
     ``KDMR_DATA_DIR``, ``KDMR_PUBLIC_URL``, ``KDMR_CORS_ORIGINS`` (a JSON list),
-    ``KDMR_MAX_BODY_BYTES``, ``KDMR_MAX_RUNNING``, ``KDMR_MAX_QUEUED``.
+    ``KDMR_MAX_BODY_BYTES``, ``KDMR_MAX_RUNNING``, ``KDMR_MAX_QUEUED``, ``KDMR_SCHEDULER``,
+    ``KDMR_WORKERS``, ``KDMR_STUDY_MEMBERS_MAX``.
     """
 
     model_config = SettingsConfigDict(env_prefix="KDMR_")
@@ -24,8 +27,15 @@ class Settings(BaseSettings):
     port: int = Field(default=8000, ge=0, le=65535, description="TCP port of the API")
     data_dir: Path = Field(default=Path("data"), description="folder of the run store")
     public_url: str | None = Field(
-        default=None, description="base URL of share links; default http://HOST:PORT",
+        default=None, description="base URL of share links; default: the address each reader "
+                                  "used (the request's, through trusted proxies)",
         examples=["https://kdmr.example.org"])
+    forwarded_allow_ips: list[str] = Field(
+        default_factory=lambda: ["127.0.0.1"],
+        description="proxies (addresses, CIDR networks or *) whose X-Forwarded-Proto, -Host, "
+                    "-For and -Prefix headers are honoured; from anyone else they are ignored")
+    root_path: str = Field(default="", description="URL path the app is served under behind a "
+                                                   "proxy, e.g. /kdmr", examples=["/kdmr"])
     cors_origins: list[str] = Field(
         default_factory=list, description="origins whose pages may call the API from a "
                                           "browser (CORS); none by default",
@@ -35,9 +45,19 @@ class Settings(BaseSettings):
                                             "larger ones are refused with 413")
     max_running: int | None = Field(default=None, ge=1, le=256,
                                     description="simulations run at once; default one a core")
-    max_queued: int = Field(default=4, ge=0, le=1024,
+    max_queued: int = Field(default=16, ge=0, le=1024,
                             description="requests that may wait for a simulation slot; "
                                         "more are refused with 503 and Retry-After")
+
+    scheduler: str | None = Field(
+        default=None, description="Dask scheduler studies run on, e.g. tcp://host:8786; "
+                                  "default an embedded LocalCluster",
+        examples=["tcp://10.0.0.5:8786"])
+    workers: int | None = Field(default=None, ge=1, le=256,
+                                description="LocalCluster worker processes; default one a "
+                                            "core")
+    study_members_max: int = Field(default=100_000, ge=1, le=10_000_000,
+                                   description="most members one study may have")
 
     @field_validator("cors_origins")
     @classmethod
@@ -46,6 +66,17 @@ class Settings(BaseSettings):
             if origin != "*" and not origin.startswith(("http://", "https://")):
                 raise ValueError(f"{origin!r}: an origin is http(s)://host[:port] or *")
         return [origin.rstrip("/") for origin in value]
+
+    @field_validator("forwarded_allow_ips")
+    @classmethod
+    def _proxies(cls, value: list[str]) -> list[str]:
+        TrustedProxies(value)  # raises ValueError naming a bad entry
+        return value
+
+    @field_validator("root_path")
+    @classmethod
+    def _root(cls, value: str) -> str:
+        return clean_root_path(value)
 
     @field_validator("public_url")
     @classmethod
@@ -56,11 +87,11 @@ class Settings(BaseSettings):
 
     @property
     def base_url(self) -> str:
-        """Base of share links: ``public_url``, else ``http://HOST:PORT`` (no trailing /)."""
+        """Base of links made outside a request: ``public_url``, else the bound address."""
         if self.public_url is not None:
             return self.public_url
         host = f"[{self.host}]" if ":" in self.host else self.host
-        return f"http://{host}:{self.port}"
+        return f"http://{host}:{self.port}{self.root_path}"
 
 
 @cache

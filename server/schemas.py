@@ -145,7 +145,7 @@ class LqrResponse(BaseModel):
 RUN_ID_DESCRIPTION = (
     "run id: 16 characters of lowercase base32 (a-z, 2-7), content-addressed: the same "
     "scenario (defaults filled in, preset label ignored) and model version give the same id")
-RUN_ID_EXAMPLE = "3mvptbszis6oguob"  # paper-fig5-left, model version 2 (axis controller fields)
+RUN_ID_EXAMPLE = "fsd5wmiyq5w4zdje"  # paper-fig5-left, model version 2
 SERIES_DESCRIPTION = (
     "named float series of equal length, one value per sample: t_s [s] and, per axis, "
     "<axis>.v_mps, .v_des_mps [m/s], .accel_mps2 [m/s^2], .phi_rad [rad], .phi_dot_radps "
@@ -221,10 +221,22 @@ class ErrorDetail(BaseModel):
 
 
 class ErrorOut(BaseModel):
-    """Error answer (404, 422): a message a person can act on, and the details."""
+    """An error answer: RFC 9457 problem details (``application/problem+json``), extended.
 
-    message: str = Field(description="every problem, '<field>: <rule>', joined by '; '")
-    detail: list[ErrorDetail] = Field(description="one entry per problem")
+    ``type``, ``title``, ``status``, ``detail`` and ``instance`` are the RFC's members;
+    ``errors`` lists every problem with the field it concerns, and ``message`` repeats
+    ``detail`` for the clients of the first API version.
+    """
+
+    type: str = Field(description="URI naming the kind of problem, e.g. "
+                                  "urn:kdmr:problem:parameter_error",
+                      examples=["urn:kdmr:problem:parameter_error"])
+    title: str = Field(description="a short summary of the kind of problem")
+    status: int = Field(ge=400, le=599, description="the HTTP status code")
+    detail: str = Field(description="every problem, '<field>: <rule>', joined by '; '")
+    instance: str = Field(description="the path (and query) of the request that failed")
+    message: str = Field(description="the same as detail")
+    errors: list[ErrorDetail] = Field(description="one entry per problem, naming its field")
 
 
 class Preset(BaseModel):

@@ -117,14 +117,14 @@ def test_bryson_endpoint_on_a_hand_computed_case(api: httpx.Client) -> None:
     assert body["margins"] and body["K_discrete"]
     bad = api.post("/api/v1/lqr/bryson", json={"axis": "pitch", "f_max_n": 200.0,
                                                "tau_max_nm": 50.0})
-    assert bad.status_code == 422 and bad.json()["detail"][0]["field"] == "v_error_max_mps"
+    assert bad.status_code == 422 and bad.json()["errors"][0]["field"] == "v_error_max_mps"
     zero = api.post("/api/v1/lqr/bryson", json={"axis": "pitch", "v_error_max_mps": 1.0,
                                                 "f_max_n": 0.0, "tau_max_nm": 50.0})
-    assert zero.status_code == 422 and zero.json()["detail"][0]["field"] == "f_max_n"
+    assert zero.status_code == 422 and zero.json()["errors"][0]["field"] == "f_max_n"
     huge = api.post("/api/v1/lqr/bryson", json={"axis": "pitch", "v_error_max_mps": 1e300,
                                                 "f_max_n": 200.0, "tau_max_nm": 50.0})
     assert huge.status_code == 422  # its weight 1e-600 underflows: limits in [1e-6, 1e6]
-    assert huge.json()["detail"][0]["field"] == "v_error_max_mps"
+    assert huge.json()["errors"][0]["field"] == "v_error_max_mps"
 
 
 def test_bryson_limits_beyond_the_weights_range_are_named_by_the_core() -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import control as ct
 import numpy as np
 import pytest
@@ -169,3 +171,18 @@ def test_settling_band_sets_the_settling_metric(plant: Plant) -> None:
     assert run.pitch.metrics.settling_band == 0.05
     default = run_scenario(resolve(ScenarioIn(duration_s=6.0)))
     assert default.pitch.metrics.settling_time_s > expected
+
+
+def test_the_axis_fields_at_their_defaults_leave_run_ids_unchanged() -> None:
+    """controller, control_rate_hz and settling_band at their defaults are not in the id (the
+    runs and links stored before them hold); any other value is."""
+    from kdmr_core.run import MODEL_VERSION
+    from kdmr_core.scenario import canonical_json, run_id
+
+    base = resolve(ScenarioIn())
+    data = json.loads(canonical_json(base))
+    for axis in ("pitch", "roll"):
+        assert not {"controller", "control_rate_hz", "settling_band"} & set(data[axis])
+    ids = {run_id(resolve(ScenarioIn(pitch=change)), MODEL_VERSION) for change in (
+        {"controller": "discrete"}, {"control_rate_hz": 500.0}, {"settling_band": 0.05})}
+    assert len(ids) == 3 and run_id(base, MODEL_VERSION) not in ids

@@ -13,7 +13,7 @@ router = APIRouter(prefix="/api/v1", tags=["lqr"], responses={**BAD_INPUT, **TOO
 
 
 @router.post("/lqr", response_model=LqrResponse)
-def design(request: LqrRequest, service: ServiceDep) -> ModelResponse:
+def design_lqr(request: LqrRequest, service: ServiceDep) -> ModelResponse:
     """Solve the Riccati equation for ``axis`` and report the design's insight.
 
     K, S, poles, zeros, margins, Bode data, the discrete gain at ``control_rate_hz`` and the
