@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from types import TracebackType
 from typing import Any
 
@@ -13,6 +14,10 @@ import httpx
 import numpy as np
 
 from server.schemas import ErrorOut, LqrResponse, RunPage, RunResponse, RunSummary
+from server.studies.schemas import StudyResponse
+
+#: The statuses a study ends in.
+STUDY_ENDS = ("done", "cancelled", "failed", "interrupted")
 
 
 class ApiError(RuntimeError):
@@ -54,11 +59,19 @@ class Client:
         timeout_s: the longest a request may take [s].
         retries: how often a busy server's 503 is retried, waiting its ``Retry-After``.
         http: an httpx client to use instead of making one (its base URL is the server's).
+        token: the server's access token (sent as ``Authorization: Bearer``); default
+            ``$KDMR_TOKEN``, none if unset.
     """
 
     def __init__(self, url: str = "http://127.0.0.1:8000", timeout_s: float = 120.0,
-                 retries: int = 5, http: httpx.Client | None = None) -> None:
-        self._http = http or httpx.Client(base_url=url.rstrip("/"), timeout=timeout_s)
+                 retries: int = 5, http: httpx.Client | None = None,
+                 token: str | None = None) -> None:
+        token = token if token is not None else os.environ.get("KDMR_TOKEN")
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        self._http = http or httpx.Client(base_url=url.rstrip("/"), timeout=timeout_s,
+                                          headers=headers)
+        if http is not None:
+            http.headers.update(headers)
         self._owns = http is None
         self.retries = retries
 
@@ -81,7 +94,7 @@ class Client:
                 time.sleep(min(float(response.headers.get("retry-after", 1)), 5.0))
                 continue
             if response.status_code >= 400:
-                raise ApiError(response.status_code, ErrorOut.model_validate(response.json()))
+                raise ApiError(response.status_code, _problem(response))
             return response
         raise AssertionError("unreachable")
 
@@ -132,6 +145,79 @@ class Client:
     def series_csv(self, run_id: str) -> str:
         """A run's full-rate series as the CSV the server exports."""
         return self._send("GET", f"/api/v1/runs/{run_id}/series.csv").text
+
+    def study(self, spec: dict[str, Any], *,
+              progress: Callable[[StudyResponse], None] | None = None,
+              poll_s: float = 0.5, timeout_s: float | None = None) -> StudyResponse:
+        """Post a design study (``POST /api/v1/studies``) and wait for it to finish.
+
+        Args:
+            spec: the study spec (kind, base, parameters, uncertain, objective, ...).
+            progress: called with the study each time its progress changes, e.g.
+                ``lambda s: print(s.progress.done, "/", s.progress.total)``.
+            poll_s: how often to ask [s].
+            timeout_s: give up waiting after this long [s] (the study goes on); None: wait.
+
+        Returns:
+            The study as it ended: done (``best``, ``pareto`` or ``summary``), cancelled,
+            failed or interrupted.
+
+        Raises:
+            ApiError: the server refused the spec (422 naming the field) or the cluster is
+                unreachable (503).
+            TimeoutError: ``timeout_s`` passed first.
+        """
+        posted = StudyResponse.model_validate(
+            self._send("POST", "/api/v1/studies", json=spec).json())
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        seen: tuple[str, int] | None = None
+        while True:
+            study = self.get_study(posted.id)
+            if progress is not None and (study.status, study.progress.done) != seen:
+                seen = (study.status, study.progress.done)
+                progress(study)
+            if study.status in STUDY_ENDS:
+                return study
+            if deadline is not None and time.monotonic() > deadline:
+                raise TimeoutError(f"study {study.id} is still {study.status} after "
+                                   f"{timeout_s} s")
+            time.sleep(poll_s)
+
+    def get_study(self, study_id: str) -> StudyResponse:
+        """A study's state, progress and answer (``GET /api/v1/studies/{id}``)."""
+        return StudyResponse.model_validate(
+            self._send("GET", f"/api/v1/studies/{study_id}").json())
+
+    def page(self, limit: int = 20, before: str | None = None,
+             **filters: Any) -> RunPage:
+        """One page of the run listing (``GET /api/v1/runs``); ``filters`` as its query."""
+        params: dict[str, Any] = {"limit": limit, **{k: v for k, v in filters.items()
+                                                     if v is not None}}
+        if before is not None:
+            params["before"] = before
+        return RunPage.model_validate(self._send("GET", "/api/v1/runs", params=params).json())
+
+    def download(self, run_id: str, name: str = "", **params: Any) -> bytes:
+        """A stored run's resource as the server sends it.
+
+        ``name``: ``""`` (the JSON body), ``series.csv``, ``metrics.csv``, ``scenario.yaml``
+        or ``offline.html``; ``params`` go in the query (``format="npz"``).
+        """
+        path = (f"/r/{run_id}/offline.html" if name == "offline.html"
+                else f"/api/v1/runs/{run_id}" + (f"/{name}" if name else ""))
+        return self._send("GET", path, params=params).content
+
+
+def _problem(response: httpx.Response) -> ErrorOut:
+    """The problem details of a refusal (made up for a body that is not ours: a proxy's)."""
+    try:
+        return ErrorOut.model_validate(response.json())
+    except ValueError:
+        reason = response.reason_phrase or "error"
+        return ErrorOut.model_validate({
+            "type": "about:blank", "title": reason, "status": response.status_code,
+            "detail": f"{response.status_code} {reason} from {response.url}",
+            "instance": response.url.path, "message": reason, "errors": []})
 
 
 def _run_of_archive(content: bytes) -> Run:

@@ -7,7 +7,7 @@ constant input, so ``x' = A x + B u`` is solved exactly by the matrix exponentia
 simulation step h are whole multiples of one another, every event lies on the finer of the
 two grids, so one (Phi, Gamma) of the finer step serves the whole run: the series are the
 exact continuous-time solution at the sample instants, not an approximation (docs/model.md,
-section 18). The command is read at the control instants only (that is what a sampled
+section 19). The command is read at the control instants only (that is what a sampled
 controller sees: a breakpoint between two of them acts at the next one).
 
 At each sample the series hold the input in force right after it (like
@@ -22,12 +22,9 @@ from scipy.linalg import expm
 
 from kdmr_core import limits
 from kdmr_core.command import VelocityCommand
-from kdmr_core.discrete import design_discrete_axis
 from kdmr_core.errors import ParameterError
-from kdmr_core.lqr import LqrDesign
 from kdmr_core.plant import Axis, Plant, linear_model
-from kdmr_core.scenario import AxisScenario
-from kdmr_core.simulate import AxisResponse, axis_response, simulate_axis
+from kdmr_core.simulate import AxisResponse, axis_response
 
 
 def hold_steps(control_period_s: float, step_s: float, duration_s: float,
@@ -124,22 +121,3 @@ def simulate_sampled_axis(plant: Plant, axis: Axis, K: np.ndarray, control_perio
                np.ascontiguousarray(K, dtype=float), r, n_sub, hold, x, u)
     return axis_response(plant, axis, A, B, t_s, command.sample(t_s), x,
                          np.ascontiguousarray(u[:, 0]), np.ascontiguousarray(u[:, 1]))
-
-
-def simulate_controller(plant: Plant, axis: Axis, spec: AxisScenario, design: LqrDesign,
-                        command: VelocityCommand, t_s: np.ndarray) -> AxisResponse:
-    """The axis under the controller ``spec.controller`` names.
-
-    ``continuous``: eq. (18) with the continuous gain (:func:`simulate_axis`); ``discrete``:
-    the lqrd gain of ``spec``'s weights at ``spec.control_rate_hz``, sampled and held.
-
-    Raises:
-        ParameterError: a rate that does not fit the grid (named ``<axis>.control_rate_hz``).
-    """
-    if spec.controller == "continuous":
-        return simulate_axis(plant, axis, design, command, t_s)
-    field = f"{axis}.control_rate_hz"
-    discrete = design_discrete_axis(plant, axis, spec.Q, spec.R, spec.control_period_s,
-                                    field_dt=field, checked=design.is_stable)
-    return simulate_sampled_axis(plant, axis, discrete.K, spec.control_period_s, command,
-                                 t_s, field=field)

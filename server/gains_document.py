@@ -16,10 +16,12 @@ from typing import Any
 
 import numpy as np
 
+from kdmr_core.arm.params import ArmParams
 from kdmr_core.arrays import frozen
 from kdmr_core.discrete import check_period, design_discrete_axis
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import design_axis
+from kdmr_core.pendulum_equivalent import axis_plant
 from kdmr_core.plant import AXES, INPUT_NAMES, STATE_NAMES, Axis, Plant
 from kdmr_core.run import MODEL_VERSION
 from kdmr_core.scenario import Scenario
@@ -69,6 +71,28 @@ class AxisGains:
 
 
 @dataclass(frozen=True)
+class DesignPlant:
+    """The plant's numbers the designs depend on: eq. (1)'s masses, length, g, the spans.
+
+    The scenario's floor, friction and pendulum choice are not controller parameters (the
+    gains of the inertia-equivalent pendulum are designed on its own plant, docs/model.md 16).
+    """
+
+    m_c_kg: float
+    m_p_kg: float
+    l_m: float
+    g_mps2: float
+    half_span_pitch_m: float
+    half_span_roll_m: float
+
+    @classmethod
+    def of(cls, plant: Plant) -> DesignPlant:
+        """The numbers of ``plant``."""
+        return cls(plant.m_c_kg, plant.m_p_kg, plant.l_m, plant.g_mps2, plant.half_span_pitch_m,
+                   plant.half_span_roll_m)
+
+
+@dataclass(frozen=True)
 class GainsDocument:
     """A tuned controller, ready to render (see the module docstring).
 
@@ -76,7 +100,7 @@ class GainsDocument:
         model_version: :data:`kdmr_core.run.MODEL_VERSION` of the models used.
         control_period_s: period of the discrete gains of both axes [s]; None when the axes
             run at different rates (each axis has its own, ``AxisGains.control_period_s``).
-        plant: the plant parameters.
+        plant: the plant's numbers (:class:`DesignPlant`).
         pitch, roll: each axis' weights and gains.
         arm: the arm's settings (CCT and wrist gains, ...) as sorted (name, value) pairs.
         scenario: the complete scenario the gains come from (JSON data), when known: the
@@ -85,7 +109,7 @@ class GainsDocument:
 
     model_version: str
     control_period_s: float | None
-    plant: Plant
+    plant: DesignPlant
     pitch: AxisGains
     roll: AxisGains
     arm: tuple[tuple[str, float | bool], ...]
@@ -143,7 +167,8 @@ def build_gains_document(plant: Plant, weights: Mapping[str, tuple[object, objec
                          control_period_s: float | Mapping[str, float],
                          arm: Mapping[str, object], model_version: str = MODEL_VERSION,
                          controllers: Mapping[str, str] | None = None,
-                         scenario: Mapping[str, Any] | None = None) -> GainsDocument:
+                         scenario: Mapping[str, Any] | None = None,
+                         arm_params: ArmParams | None = None) -> GainsDocument:
     """Design both axes (continuous and discrete) and collect the document.
 
     Args:
@@ -154,6 +179,7 @@ def build_gains_document(plant: Plant, weights: Mapping[str, tuple[object, objec
         model_version: the models' version.
         controllers: the gain each axis' simulation ran (default ``continuous``).
         scenario: the complete scenario as JSON data, to carry along (YAML, JSON).
+        arm_params: the arm (its payload), for the inertia-equivalent pendulum's plant.
 
     Raises:
         ParameterError: a missing axis, bad weights or period, a bad arm setting or model
@@ -172,14 +198,15 @@ def build_gains_document(plant: Plant, weights: Mapping[str, tuple[object, objec
         else:
             field = "control_period_s"
             dt = check_period(control_period_s, field)
-        design = design_axis(plant, axis, Q, R)
-        discrete = design_discrete_axis(plant, axis, Q, R, dt, field_dt=field, checked=True)
+        model = axis_plant(plant, axis, arm_params or ArmParams())
+        design = design_axis(model, axis, Q, R)
+        discrete = design_discrete_axis(model, axis, Q, R, dt, field_dt=field, checked=True)
         axes.append(AxisGains(axis, frozen(np.asarray(Q, dtype=float)),
                               frozen(np.asarray(R, dtype=float)), design.K, discrete.K, dt,
                               (controllers or {}).get(axis, "continuous")))
     common = axes[0].control_period_s if (axes[0].control_period_s
                                           == axes[1].control_period_s) else None
-    return GainsDocument(model_version, common, plant, axes[0], axes[1],
+    return GainsDocument(model_version, common, DesignPlant.of(plant), axes[0], axes[1],
                          _arm_settings(arm), scenario)
 
 
@@ -194,4 +221,4 @@ def scenario_gains_document(scenario: Scenario,
         scenario.plant, {a: (s.Q, s.R) for a, s in axes.items()},
         {a: s.control_period_s for a, s in axes.items()}, scenario.arm.model_dump(),
         model_version, controllers={a: s.controller for a, s in axes.items()},
-        scenario=scenario.model_dump(mode="json"))
+        scenario=scenario.model_dump(mode="json"), arm_params=scenario.arm.arm_params)

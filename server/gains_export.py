@@ -30,6 +30,7 @@ from server.gains_document import (
     SIGN_CONVENTION,
     STATE_UNITS,
     AxisGains,
+    DesignPlant,
     GainsDocument,
     build_gains_document,
     scenario_gains_document,
@@ -38,9 +39,9 @@ from server.gains_document import (
 __all__ = [
     "DISCRETIZATION", "EXPORT_FORMATS", "FORMAT_NAME", "FORMAT_VERSION", "FRAMES",
     "GAINS_DESCRIPTIONS", "GAIN_UNITS", "INPUT_UNITS", "SIGN_CONVENTION", "STATE_UNITS",
-    "AxisGains", "ExportFormat", "GainsDocument", "GainsFile", "build_gains_document",
-    "gains_file", "render_c_header", "render_json", "render_matlab", "render_ros2_params",
-    "render_yaml", "scenario_gains_document",
+    "AxisGains", "DesignPlant", "ExportFormat", "GainsDocument", "GainsFile",
+    "build_gains_document", "gains_file", "render_c_header", "render_json", "render_matlab",
+    "render_ros2_params", "render_yaml", "scenario_gains_document",
 ]
 _ROS_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 

@@ -23,8 +23,11 @@ class RunService(Protocol):
         """Resolve and run ``request``; return its id and result."""
         ...
 
-    def share(self, request: ScenarioIn) -> str:
-        """Store the run of ``request`` and return the absolute link that reopens it."""
+    def share(self, request: ScenarioIn, base: str | None = None) -> str:
+        """Store the run of ``request`` and return the absolute link that reopens it.
+
+        ``base`` is the address the reader's page was opened at (used without a public URL).
+        """
         ...
 
     def stored_scenario(self, rid: str) -> tuple[Scenario, str] | None:
@@ -33,4 +36,8 @@ class RunService(Protocol):
 
     def gains_file(self, request: ScenarioIn, fmt: str) -> tuple[str, bytes]:
         """File name and content of ``request``'s controller exported as ``fmt``."""
+        ...
+
+    def offline_copy(self, rid: str) -> str:
+        """Stored run ``rid`` as one self-contained HTML file (3D playback, charts, metrics)."""
         ...

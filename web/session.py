@@ -43,12 +43,14 @@ class ClientSession:
     """Everything one client sees; every change re-runs the shared service (latest wins)."""
 
     def __init__(self, client: viser.ClientHandle, service: RunService,
-                 scenario: Scenario) -> None:
+                 scenario: Scenario, start: bool = True) -> None:
         self.client = client
         self.service = service
         self.shown: Shown | None = None
         self.reference: RunResult | None = None
         self.notice = ""
+        #: The address this client's page was opened at (the base of its links); None: unknown.
+        self.link_base: str | None = None
         gui = client.gui
         gui.configure_theme(control_width="medium", show_share_button=False,
                             brand_color=(47, 84, 150))
@@ -64,6 +66,9 @@ class ClientSession:
             self.pin = gui.add_button("Pin as reference (A/B)")
             self.unpin = gui.add_button("Clear reference")
             self.share = gui.add_button("Share link")
+            self.offline = gui.add_button("Download offline copy",
+                                          hint="one HTML file of this run: 3D playback, "
+                                               "charts, metrics; opens with no server")
             self.link = gui.add_text("link", "", disabled=True)
             self.yaml_link = gui.add_text("YAML", "", disabled=True,
                                           hint="the run's scenario for `kdmr run`")
@@ -83,10 +88,12 @@ class ClientSession:
         self.unpin.on_click(lambda _: self.pin_reference(None))
         self.share.on_click(lambda _: self.show_share_links())
         self.download.on_click(lambda _: self.download_gains())
+        self.offline.on_click(lambda _: self.download_offline_copy())
         self.controls.reset.on_click(lambda _: self.load_preset(self.controls.preset.value))
         self.controls.preset.on_update(self._preset_chosen)
         self.playback.start()
-        self.request_run()
+        if start:  # else the caller asks for the first run (a shared one)
+            self.request_run()
 
     # -- runs ------------------------------------------------------------------------------
     def request_run(self) -> None:
@@ -154,11 +161,25 @@ class ClientSession:
         name, content = self.service.gains_file(request, str(self.gains_format.value))
         self.client.send_file_download(name, content, save_immediately=True)
 
+    def download_offline_copy(self) -> None:
+        """Store the run on screen and send its offline copy to this browser as a file."""
+        if self.shown is None:
+            return
+        self.show_share_links()  # stored now, and its link on screen
+        rid = self.shown.rid
+        self.offline.disabled = True
+        try:
+            page = self.service.offline_copy(rid)
+            self.client.send_file_download(f"kdmr-run-{rid}.html", page.encode(),
+                                           save_immediately=True)
+        finally:
+            self.offline.disabled = False
+
     def share_link(self) -> str:
         """Store the run on screen; its link, with this client's camera and playback time."""
         assert self.shown is not None
         request = ScenarioIn.model_validate(self.shown.run.scenario.model_dump())
-        url = self.service.share(request)
+        url = self.service.share(request, self.link_base)
         cam = self.client.camera
         view = View(tuple(cam.position), tuple(cam.look_at), self.playback.t_s)  # type: ignore[arg-type]
         return f"{url}?view={view.text()}"

@@ -1,6 +1,7 @@
 """Scenario fields by path (``pitch.R[0][0]``, ``arm.payload_kg``), with their schema limits.
 
-A path is dotted field names, then optional indices into an array field. Its limits are read
+A path is dotted field names, then optional indices into an array field; a nullable number
+(``pitch.f_max_n``, null meaning unlimited) varies as its number. Its limits are read
 from the JSON schema of :class:`~kdmr_core.scenario.Scenario` (``minimum``, ``maximum``,
 ``exclusiveMinimum``, ``exclusiveMaximum``), the same schema the REST API publishes, so a
 study cannot ask for a value a run would refuse.
@@ -131,6 +132,9 @@ def field_path(path: str, field: str = "path") -> FieldPath:
             raise ParameterError(field, f"{path!r}: index {i} is too large")
         node = node["prefixItems"][i] if "prefixItems" in node else node["items"]
     node = _deref(node)
+    if "anyOf" in node:  # a nullable number (null: unlimited, e.g. pitch.f_max_n) varies its number
+        numbers = [_deref(n) for n in node["anyOf"] if n.get("type") != "null"]
+        node = numbers[0] if len(numbers) == 1 else node
     if node.get("type") not in ("number", "integer"):
         raise ParameterError(field, f"{path!r} is not a number field (it is "
                                     f"{node.get('type', 'an object')}); name one entry")

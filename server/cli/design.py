@@ -1,9 +1,9 @@
-"""``kdmr lqr`` and ``kdmr gains``: design one axis from the command line, export a controller.
+"""``kdmr lqr``: one axis' LQR design and its insight, as text or the REST body.
 
-``kdmr lqr`` takes the weights from a preset, from ``--Q`` / ``--R`` (a diagonal, a full
-row-major list or a JSON matrix) or from Bryson's rule (``--bryson v=1,f=182.6,tau=0.1``), and
-prints the design and its insight (or, with ``--json``, the body of ``POST /api/v1/lqr``).
-``kdmr gains`` exports the controller of a stored run (by id) or of a scenario file.
+The weights come from a preset, from ``--Q`` / ``--R`` (a diagonal, a full row-major list or a
+JSON matrix) or from Bryson's rule (``--bryson v=1,f=182.6,tau=0.1``); the text shows K, the
+discrete K_d, the poles with their damping and natural frequency, the zeros of v/f (the
+right-half-plane one), the margins of each broken loop and the 1 m/s step's timing.
 """
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import json
 import re
-import sys
-from pathlib import Path
 from typing import Any
+
+from server.cli.exits import OK, CliError
 
 #: Short spellings of Bryson's limits (``--bryson v=1,f=200,tau=10``).
 BRYSON_ALIASES = {"v": "v_error_max_mps", "phi": "phi_max_rad", "phi_dot": "phi_dot_max_radps",
@@ -26,7 +26,7 @@ def parse_matrix(text: str, n: int, option: str) -> list[list[float]]:
     ``n`` numbers are its diagonal, ``n * n`` numbers its rows, or a JSON matrix ``[[...]]``.
 
     Raises:
-        SystemExit: naming ``option`` and what it must be.
+        CliError: naming ``option`` and what it must be (exit status 2).
     """
     try:
         if text.strip().startswith("["):
@@ -34,20 +34,20 @@ def parse_matrix(text: str, n: int, option: str) -> list[list[float]]:
             return [[float(v) for v in row] for row in rows]
         values = [float(v) for v in re.split(r"[,;\s]+", text.strip()) if v]
     except (ValueError, TypeError) as exc:
-        sys.exit(f"kdmr lqr: {option}: not numbers ({exc})")
+        raise CliError(f"{option}: not numbers ({exc})") from None
     if len(values) == n:
         return [[values[i] if i == j else 0.0 for j in range(n)] for i in range(n)]
     if len(values) == n * n:
         return [values[i * n:(i + 1) * n] for i in range(n)]
-    sys.exit(f"kdmr lqr: {option}: give {n} numbers (the diagonal), {n * n} (row-major) or a "
-             f"JSON matrix, got {len(values)} numbers")
+    raise CliError(f"{option}: give {n} numbers (the diagonal), {n * n} (row-major) or a JSON "
+                   f"matrix, got {len(values)} numbers")
 
 
 def parse_bryson(text: str) -> dict[str, float]:
     """``name=value`` pairs (comma- or space-separated; short names v, phi, phi_dot, f, tau).
 
     Raises:
-        SystemExit: an unknown name or a value that is not a number.
+        CliError: an unknown name or a value that is not a number (exit status 2).
     """
     out: dict[str, float] = {}
     for item in re.split(r"[,\s]+", text.strip()):
@@ -56,12 +56,12 @@ def parse_bryson(text: str) -> dict[str, float]:
         name, sep, value = item.partition("=")
         key = BRYSON_ALIASES.get(name, name)
         if not sep or key not in BRYSON_ALIASES.values():
-            sys.exit(f"kdmr lqr: --bryson: {item!r} is not name=value with a name of "
-                     f"{', '.join(BRYSON_ALIASES)} (or {', '.join(BRYSON_ALIASES.values())})")
+            raise CliError(f"--bryson: {item!r} is not name=value with a name of "
+                           f"{', '.join(BRYSON_ALIASES)} (or {', '.join(BRYSON_ALIASES.values())})")
         try:
             out[key] = float(value)
         except ValueError:
-            sys.exit(f"kdmr lqr: --bryson: {name} = {value!r} is not a number")
+            raise CliError(f"--bryson: {name} = {value!r} is not a number") from None
     return out
 
 
@@ -114,77 +114,41 @@ def design_text(body: Any, label: str) -> str:
     return "\n".join(lines)
 
 
-def run_lqr(args: argparse.Namespace) -> None:
+def run_lqr(args: argparse.Namespace) -> int:
     """``kdmr lqr``: a preset, ``--Q``/``--R`` or ``--bryson``; text or ``--json``."""
-    from kdmr_core.errors import KdmrError
+    from pydantic import ValidationError
+
     from server.schemas import BrysonRequest, LqrRequest
     from server.service import TunerService
 
-    service = TunerService(None, "")
+    service = TunerService(None, None)
     common = {"axis": args.axis, "control_rate_hz": args.control_rate_hz,
               "settling_band": args.settling_band}
     try:
         if args.bryson is not None:
             if args.preset or args.Q or args.R:
-                sys.exit("kdmr lqr: --bryson gives Q and R itself: leave out --preset, --Q, "
-                         "--R")
+                raise CliError("--bryson gives Q and R itself: leave out --preset, --Q, --R")
             limits = parse_bryson(args.bryson)
             body = service.design_bryson(BrysonRequest.model_validate({**common, **limits}))
             label = "Bryson's rule of " + ", ".join(f"{k} {v:g}" for k, v in limits.items())
         else:
-            Q = parse_matrix(args.Q, 3, "--Q") if args.Q else None
-            R = parse_matrix(args.R, 2, "--R") if args.R else None
+            Q = parse_matrix(args.Q, 3, "--Q") if args.Q else None  # noqa: N806
+            R = parse_matrix(args.R, 2, "--R") if args.R else None  # noqa: N806
             body = service.design(LqrRequest(**common, preset=args.preset, Q=Q, R=R))
             label = f"preset {args.preset or '(defaults)'}" + (
                 " with --Q/--R" if Q is not None or R is not None else "")
-    except (KdmrError, ValueError) as exc:  # ParameterError and pydantic errors alike
-        sys.exit(f"kdmr lqr: {exc}")
+    except ValidationError as exc:  # a request field out of its limits (named)
+        err = exc.errors()[0]
+        raise CliError(f"{'.'.join(str(p) for p in err['loc'])}: {err['msg']}") from None
     if args.json:
         print(json.dumps(body.model_dump(mode="json"), indent=1))
-        return
+        return OK
     print(design_text(body, label))
+    return OK
 
 
-def run_gains(args: argparse.Namespace) -> None:
-    """``kdmr gains RUN_ID_OR_SCENARIO``: the controller as yaml, json, c, matlab or ros2."""
-    from kdmr_core.errors import KdmrError
-    from kdmr_core.scenario import RUN_ID_PATTERN, resolve
-    from server.cli import settings_from_args
-    from server.gains_export import gains_file, scenario_gains_document
-    from server.scenario_files import read_scenario
-    from server.service import TunerService
-    from server.store import FILENAME, RunStore, StoreError
-
-    source: str = args.source
-    try:
-        if Path(source).is_file():
-            exported = gains_file(scenario_gains_document(resolve(read_scenario(Path(source)))),
-                                  args.format, f"kdmr-gains-{Path(source).stem}")
-        elif re.fullmatch(RUN_ID_PATTERN, source):
-            data_dir = settings_from_args(args).data_dir
-            if not (data_dir / FILENAME).exists():
-                sys.exit(f"kdmr gains: no run store in {data_dir} (--data-dir)")
-            store = RunStore(data_dir / FILENAME)
-            try:
-                exported = TunerService(store, "").gains(source, args.format)
-            finally:
-                store.close()
-        else:
-            sys.exit(f"kdmr gains: {source!r} is neither a scenario file nor a run id")
-    except (KdmrError, StoreError) as exc:
-        sys.exit(f"kdmr gains: {exc}")
-    if args.output is None:
-        sys.stdout.write(exported.text)
-        return
-    out = args.output / exported.filename if args.output.is_dir() else args.output
-    out.write_text(exported.text, encoding="utf-8")
-    print(f"wrote {out}", file=sys.stderr)
-
-
-def add_commands(sub: Any) -> None:
-    """Register ``lqr`` and ``gains`` on the ``kdmr`` sub-parsers."""
-    from server.gains_export import EXPORT_FORMATS
-
+def add_design(sub: Any) -> None:
+    """The ``lqr`` command."""
     lqr = sub.add_parser("lqr", help="LQR gains of one axis with poles, zeros, margins and "
                                      "the discrete gain")
     lqr.add_argument("--axis", choices=["pitch", "roll"], default="pitch")
@@ -204,16 +168,3 @@ def add_commands(sub: Any) -> None:
         lqr.add_argument(flag, type=float, default=None, help=text)
     lqr.add_argument("--json", action="store_true", help="print the REST body")
     lqr.set_defaults(func=run_lqr)
-
-    gains = sub.add_parser("gains", help="export the controller of a stored run or a "
-                                         "scenario file (K continuous and discrete, ...)")
-    gains.add_argument("source", metavar="RUN_ID_OR_SCENARIO",
-                       help="a run id in the store, or a scenario file (.yaml, .json)")
-    gains.add_argument("--format", choices=list(EXPORT_FORMATS), default="yaml")
-    gains.add_argument("-o", "--output", type=Path, default=None,
-                       help="write to this file (or into this folder, named after the run); "
-                            "default stdout")
-    gains.add_argument("--data-dir", type=Path, default=None,
-                       help="run store to look the id up in (default $KDMR_DATA_DIR, else "
-                            "./data)")
-    gains.set_defaults(func=run_gains)
