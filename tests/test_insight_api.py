@@ -205,7 +205,11 @@ def test_yaml_and_json_exports_hold_both_gains_and_the_scenario(api: httpx.Clien
         assert g["K_discrete"] == run["lqr"][axis]["K_discrete"]
     assert doc["axes"]["pitch"]["controller"] == "discrete"
     assert doc["sign_convention"] == "u = K (x_d - x), x_d = [v_des, 0, 0]"
-    assert doc["arm"]["kp_x"] == 200.0 and doc["plant"] == run["scenario"]["plant"]
+    assert doc["arm"]["kp_x"] == 200.0
+    plant = run["scenario"]["plant"]  # the document keeps the numbers the designs depend on
+    assert set(doc["plant"]) == {"m_c_kg", "m_p_kg", "l_m", "g_mps2", "half_span_pitch_m",
+                                 "half_span_roll_m"}
+    assert doc["plant"] == {k: plant[k] for k in doc["plant"]}
 
 
 _MAIN_C = r"""

@@ -186,3 +186,31 @@ def test_the_axis_fields_at_their_defaults_leave_run_ids_unchanged() -> None:
     ids = {run_id(resolve(ScenarioIn(pitch=change)), MODEL_VERSION) for change in (
         {"controller": "discrete"}, {"control_rate_hz": 500.0}, {"settling_band": 0.05})}
     assert len(ids) == 3 and run_id(base, MODEL_VERSION) not in ids
+
+
+def test_the_discrete_controller_under_input_limits_and_beside_the_nonlinear_pendulum(
+        plant: Plant) -> None:
+    """With f clipped at 300 N the run goes through the axis loop, sampled and held at the
+    controller's 100 Hz with the lqrd gain (the same loop called directly gives the same
+    series); the input holds over each 10 ms; the nonlinear pendulum runs the same
+    controller; a rate that does not fit the grid is refused there too."""
+    from kdmr_core.floor import floor_of
+
+    spec = {"controller": "discrete", "control_rate_hz": 100.0, "f_max_n": 300.0,
+            "nonlinear": True}
+    run = run_scenario(resolve(ScenarioIn(duration_s=3.0, pitch=spec)))
+    s = run.scenario.pitch
+    K = design_discrete_axis(plant, "pitch", s.Q, s.R, 0.01).K
+    command = VelocityCommand.from_breakpoints(s.v_des)
+    ref = simulate_axis_loop(plant, "pitch", K, command, run.t_s, f_max_n=300.0,
+                             control_dt_s=0.01, floor=floor_of(plant))
+    assert np.array_equal(run.pitch.response.f_n, ref.f_n)
+    assert np.array_equal(run.pitch.response.v_mps, ref.v_mps)
+    f = run.pitch.response.f_n[:-1].reshape(-1, 10)
+    assert np.array_equal(f, np.repeat(f[:, :1], 10, axis=1)) and np.abs(f).max() == 300.0
+    assert run.pitch.nonlinear is not None
+    nl = run.pitch.nonlinear.loop.f_n[:-1].reshape(-1, 10)
+    assert np.array_equal(nl, np.repeat(nl[:, :1], 10, axis=1))
+    with pytest.raises(ParameterError) as err:
+        run_scenario(resolve(ScenarioIn(duration_s=1.0, pitch={**spec, "control_rate_hz": 300.0})))
+    assert err.value.field == "pitch.control_rate_hz"
