@@ -48,6 +48,11 @@ def _axis_field(name: str) -> Any:
     return AxisIn.model_fields[name]
 
 
+def _insight(description: str) -> Any:
+    """An insight field of an LQR body: always given, null only in runs stored before it."""
+    return Field(default=None, description=description)
+
+
 def _limit(description: str, required: bool = False) -> Any:
     """A Bryson limit: a finite JSON number > 0 (optional unless ``required``)."""
     return Field(... if required else None, description=description, strict=True,
@@ -120,28 +125,25 @@ class LqrResponse(BaseModel):
     plant: Plant = Field(description="the plant the design was computed with: the axis "
                                      "model's (with plant.pendulum inertia_equivalent, the "
                                      "equivalent point mass: docs/model.md, 16)")
-    poles: list[PoleOut] | None = Field(
-        default=None, description="closed-loop poles with damping and natural frequency, "
-                                  "slowest first")
-    channel_zeros: list[ChannelZerosOut] | None = Field(
-        default=None, description="open-loop zeros of v and phi from f and tau; v from f "
-                                  "has +-sqrt(g/l), the right-half-plane one is the reverse "
-                                  "action")
-    margins: list[MarginsOut] | None = Field(
-        default=None, description="the loop broken at f, then at tau (the other closed): "
-                                  "gain, phase and disk margins (an infinite margin is null)")
-    loop_response: list[LoopResponseOut] | None = Field(
-        default=None, description="frequency response of each broken loop, for a Bode plot")
-    step: DesignStepOut | None = Field(
-        default=None, description="the continuous loop's 1 m/s step: rise, peak and settling "
-                                  "time (settling_band), undershoot, overshoot")
-    K_discrete: list[list[float]] | None = Field(
-        default=None, description="2x3 lqrd gain at dt_s: u_k = K_discrete (x_d - x_k), "
-                                  "held for dt_s (docs/model.md, section 12)")
-    dt_s: float | None = Field(default=None, description="control period of K_discrete, "
-                                                         "1 / control_rate_hz [s]")
-    discrete_poles: list[DiscretePoleOut] | None = Field(
-        default=None, description="poles z of the discrete closed loop Phi - Gamma K_discrete")
+    poles: list[PoleOut] | None = _insight(
+        "closed-loop poles with damping and natural frequency, slowest first")
+    channel_zeros: list[ChannelZerosOut] | None = _insight(
+        "open-loop zeros of v and phi from f and tau; v from f has +-sqrt(g/l), the "
+        "right-half-plane one is the reverse action")
+    margins: list[MarginsOut] | None = _insight(
+        "the loop broken at f, then at tau (the other closed): gain, phase and disk margins "
+        "(an infinite margin is null)")
+    loop_response: list[LoopResponseOut] | None = _insight(
+        "frequency response of each broken loop, for a Bode plot")
+    step: DesignStepOut | None = _insight(
+        "the continuous loop's 1 m/s step: rise, peak and settling time (settling_band), "
+        "undershoot, overshoot")
+    K_discrete: list[list[float]] | None = _insight(
+        "2x3 lqrd gain at dt_s: u_k = K_discrete (x_d - x_k), held for dt_s (docs/model.md, "
+        "section 12)")
+    dt_s: float | None = _insight("control period of K_discrete, 1 / control_rate_hz [s]")
+    discrete_poles: list[DiscretePoleOut] | None = _insight(
+        "poles z of the discrete closed loop Phi - Gamma K_discrete")
 
 
 RUN_ID_DESCRIPTION = (
