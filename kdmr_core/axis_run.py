@@ -4,10 +4,13 @@ Steps (docs/model.md, 13-16):
 
 1. the axis model's plant (:func:`kdmr_core.pendulum_equivalent.axis_plant`: the paper's point
    mass, or the inertia-equivalent pendulum) and its LQR design;
-2. the linear closed loop: exact (:func:`kdmr_core.simulate.simulate_axis`, bit for bit
-   today's) when the inputs are unlimited, else the compiled time-stepped loop with the inputs
-   clipped (:func:`kdmr_core.axis_loop.simulate_axis_loop`); on the arm loop's grid, and every
-   ``stride``-th sample on the output grid;
+2. the linear closed loop under the axis' controller (``continuous``: eq. (18) with K;
+   ``discrete``: the lqrd gain sampled and held at ``control_rate_hz``): exact
+   (:func:`kdmr_core.simulate.simulate_axis`, bit for bit today's, or
+   :func:`kdmr_core.sampled.simulate_sampled_axis`) when the inputs are unlimited, else the
+   compiled time-stepped loop with the inputs clipped
+   (:func:`kdmr_core.axis_loop.simulate_axis_loop`, sampled and held too when discrete); on
+   the arm loop's grid, and every ``stride``-th sample on the output grid;
 3. its ZMP on the floor and the wheels' traction from it;
 4. if asked, the nonlinear pendulum beside it (same gains, limits, command, output grid) and
    the peak deviation of its floor ZMP from the linear model's.
@@ -27,6 +30,7 @@ from kdmr_core.arrays import frozen
 from kdmr_core.axis_limits import AxisLimits
 from kdmr_core.axis_loop import AxisLoopResponse, simulate_axis_loop
 from kdmr_core.command import VelocityCommand
+from kdmr_core.discrete import design_discrete_axis
 from kdmr_core.errors import NumericalError
 from kdmr_core.floor import FloorGeometry, cart_pendulum_zmp_m, floor_of
 from kdmr_core.lqr import LqrDesign, design_axis
@@ -34,6 +38,7 @@ from kdmr_core.metrics import axis_metrics
 from kdmr_core.pendulum_equivalent import axis_plant
 from kdmr_core.plant import Axis, Plant
 from kdmr_core.registry import MetricValues
+from kdmr_core.sampled import hold_steps, simulate_sampled_axis
 from kdmr_core.scenario import AxisScenario
 from kdmr_core.simulate import AxisResponse, simulate_axis
 from kdmr_core.traction import TractionResponse, lateral_traction, longitudinal_traction
@@ -202,12 +207,17 @@ def run_axis(plant: Plant, axis: Axis, spec: AxisScenario, t_s: np.ndarray,
     command = VelocityCommand.from_breakpoints(spec.v_des, field=f"{axis}.v_des")
     floor = floor_of(plant)
     limits = (_limit(spec.f_max_n), _limit(spec.tau_max_nm))
+    gain, hold = controller_gain(model, axis, spec, design, t_loop_s)
     loop = None
     with np.errstate(over="ignore", invalid="ignore"):  # reported below, by name
         if spec.limited:
-            loop = simulate_axis_loop(model, axis, design.K, command, t_loop_s, floor=floor,
-                                      f_max_n=limits[0], tau_max_nm=limits[1])
+            loop = simulate_axis_loop(model, axis, gain, command, t_loop_s, floor=floor,
+                                      f_max_n=limits[0], tau_max_nm=limits[1],
+                                      control_dt_s=hold)
             fine = loop.as_axis_response()
+        elif hold is not None:
+            fine = simulate_sampled_axis(model, axis, gain, hold, command, t_loop_s,
+                                         field=f"{axis}.control_rate_hz")
         else:
             fine = simulate_axis(model, axis, design, command, t_loop_s)
     check_finite(fine)
@@ -220,7 +230,7 @@ def run_axis(plant: Plant, axis: Axis, spec: AxisScenario, t_s: np.ndarray,
     nonlinear = None
     if spec.nonlinear:
         valid = len(t_s) if loop is None else (loop.valid - 1) // stride + 1
-        nonlinear = _nonlinear(plant, model, axis, design, command, t_s, floor, limits,
+        nonlinear = _nonlinear(plant, model, axis, (gain, hold), command, t_s, floor, limits,
                                zmp_floor_norm, valid)
     status = "ok" if loop is None else loop.status
     saturated = (0.0, 0.0, 0.0) if loop is None else (
@@ -229,17 +239,40 @@ def run_axis(plant: Plant, axis: Axis, spec: AxisScenario, t_s: np.ndarray,
         zmp_floor_norm, traction, saturated, status,
         None if nonlinear is None else nonlinear.zmp_deviation,
         None if nonlinear is None else nonlinear.loop.status))
-    metrics = axis_metrics(response, command, plant.g_mps2, half)
+    metrics = axis_metrics(response, command, plant.g_mps2, half, spec.settling_band)
     return AxisRun(design, response, metrics, model, loop, nonlinear), fine
 
 
-def _nonlinear(plant: Plant, model: Plant, axis: Axis, design: LqrDesign,
-               command: VelocityCommand, t_s: np.ndarray, floor: FloorGeometry,
-               limits: tuple[float, float], linear_floor_norm: np.ndarray,
-               linear_valid: int) -> NonlinearRun:
-    """The nonlinear pendulum with the linear run's gains, limits and command."""
-    loop = simulate_axis_loop(model, axis, design.K, command, t_s, nonlinear=True,
-                              floor=floor, f_max_n=limits[0], tau_max_nm=limits[1])
+def controller_gain(model: Plant, axis: Axis, spec: AxisScenario, design: LqrDesign,
+                    t_loop_s: np.ndarray) -> tuple[np.ndarray, float | None]:
+    """The gain the axis runs and its hold period.
+
+    (K, None) for the continuous controller, (K_d, T) for the discrete one: the lqrd gain at
+    T = 1 / control_rate_hz.
+
+    Raises:
+        ParameterError: a rate that does not fit the loop's grid (named
+            ``<axis>.control_rate_hz``; docs/model.md, 19).
+    """
+    if spec.controller == "continuous":
+        return design.K, None
+    field = f"{axis}.control_rate_hz"
+    hold_steps(spec.control_period_s, float(t_loop_s[1] - t_loop_s[0]), float(t_loop_s[-1]),
+               field)
+    discrete = design_discrete_axis(model, axis, spec.Q, spec.R, spec.control_period_s,
+                                    field_dt=field, checked=design.is_stable)
+    return discrete.K, spec.control_period_s
+
+
+def _nonlinear(plant: Plant, model: Plant, axis: Axis,
+               controller: tuple[np.ndarray, float | None], command: VelocityCommand,
+               t_s: np.ndarray, floor: FloorGeometry, limits: tuple[float, float],
+               linear_floor_norm: np.ndarray, linear_valid: int) -> NonlinearRun:
+    """The nonlinear pendulum with the linear run's controller, limits and command."""
+    gain, hold = controller
+    loop = simulate_axis_loop(model, axis, gain, command, t_s, nonlinear=True,
+                              floor=floor, f_max_n=limits[0], tau_max_nm=limits[1],
+                              control_dt_s=hold)
     zmp = _read_only(floor_zmp_m(plant, axis, floor, loop.tau_nm, loop.f_n, loop.accel_mps2,
                                  loop.vertical_force_n) / plant.half_span_m(axis))
     for name, values in (("zmp_floor_norm", zmp), *((n, getattr(loop, n))

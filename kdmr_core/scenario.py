@@ -15,7 +15,7 @@ import base64
 import hashlib
 import json
 from functools import lru_cache
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import AfterValidator, Field
 
@@ -87,11 +87,29 @@ class AxisScenario(CoreModel):
     nonlinear: bool = Field(default=False, strict=True,
                             description="also run the nonlinear cart + pendulum with the same "
                                         "gains, limits and command (series <axis>.nonlinear.*)")
+    controller: Literal["continuous", "discrete"] = Field(
+        default="continuous",
+        description="the gain the simulation runs: continuous (eq. (21), the paper's) or the "
+                    "discrete lqrd gain, sampled and held at control_rate_hz "
+                    "(docs/model.md, section 19)")
+    control_rate_hz: float = quantity(
+        "the axis controller's rate: the period of the discrete gain (reported either way); "
+        "for the discrete controller a whole multiple or a whole fraction of the simulation's "
+        "rate (1 / dt_s, or the arm's control rate when faster)", "Hz", default=1000.0,
+        ge=limits.AXIS_CONTROL_RATE_MIN_HZ, le=limits.CONTROL_RATE_MAX_HZ)
+    settling_band: float = quantity(
+        "settling band of the step metrics and the design's step: |v - v_des| within this "
+        "fraction of the step size", "-", default=0.02, gt=0.0, le=limits.SETTLING_BAND_MAX)
 
     @property
     def limited(self) -> bool:
         """Whether either input is clipped (the run then goes through the time-stepped loop)."""
         return self.f_max_n is not None or self.tau_max_nm is not None
+
+    @property
+    def control_period_s(self) -> float:
+        """Period of the discrete gain, 1 / control_rate_hz [s]."""
+        return 1.0 / self.control_rate_hz
 
 
 class Scenario(CoreModel):
@@ -221,7 +239,11 @@ def check_cost(scenario: Scenario) -> None:
 
 #: Fields added after model version 2 whose defaults leave every result unchanged: at their
 #: defaults they are left out of the id, so the ids (and links) of earlier runs still hold.
-ID_NEUTRAL_DEFAULTS = {"arm": {"payload_kg": 6.0, "payload_offset_m": 0.0}}
+_AXIS_NEUTRAL: dict[str, object] = {
+    "controller": "continuous", "control_rate_hz": 1000.0, "settling_band": 0.02}
+ID_NEUTRAL_DEFAULTS: dict[str, dict[str, object]] = {
+    "arm": {"payload_kg": 6.0, "payload_offset_m": 0.0},
+    "pitch": _AXIS_NEUTRAL, "roll": _AXIS_NEUTRAL}
 
 
 def canonical_json(scenario: Scenario) -> str:

@@ -1,6 +1,7 @@
 """Scenario files (YAML or JSON) in the REST schema, and the YAML a tuned run exports.
 
-A file holds the same object as a ``POST /api/v1/runs`` body; every field is optional. YAML
+A file holds the same object as a ``POST /api/v1/runs`` body; every field is optional; a
+gains export (``kdmr-gains`` YAML or JSON) is read as the scenario it carries. YAML
 numbers such as ``3e-5`` (no dot) are read as numbers, as a person writing weights expects
 (PyYAML's YAML 1.1 rules would read them as text).
 """
@@ -18,6 +19,8 @@ from pydantic import BaseModel, ValidationError
 from kdmr_core.errors import ParameterError
 from kdmr_core.scenario import Scenario, ScenarioIn
 
+#: The ``format`` of a gains export (server/gains_export.py), which carries its scenario.
+GAINS_FORMAT = "kdmr-gains"
 M = TypeVar("M", bound=BaseModel)
 SUFFIXES = (".yaml", ".yml", ".json")
 
@@ -58,6 +61,8 @@ def parse_document(text: str, suffix: str, model: type[M]) -> M:
 def load_mapping(text: str, suffix: str) -> dict[str, Any]:
     """The object a YAML or JSON document holds (an empty document: ``{}``).
 
+    A gains export (``format: kdmr-gains``) stands for the scenario it carries.
+
     Raises:
         ParameterError: unreadable text, or not one object (field ``file``).
     """
@@ -70,6 +75,13 @@ def load_mapping(text: str, suffix: str) -> dict[str, Any]:
         data = {}
     if not isinstance(data, dict):
         raise ParameterError("file", "must hold one object (a mapping of fields)")
+    if data.get("format") == GAINS_FORMAT:
+        # an exported controller carries the scenario it came from
+        if not isinstance(data.get("scenario"), dict):
+            raise ParameterError("scenario", f"a {GAINS_FORMAT} file must hold the scenario "
+                                             "it was exported from (the YAML and JSON "
+                                             "exports do)")
+        data = data["scenario"]
     return data
 
 

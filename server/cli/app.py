@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 from server.cli.design import add_design
 from server.cli.exits import BAD_INPUT, UNAVAILABLE, CliError
+from server.cli.gains import add_gains
 from server.cli.run import add_run
 from server.cli.runs import add_runs
 from server.cli.serve import add_serve
@@ -28,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
                "3 the store or the server failed")
     parser.add_argument("--version", action="version", version=f"kdmr {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (add_serve, add_run, add_runs, add_study, add_design):
+    for add in (add_serve, add_run, add_runs, add_study, add_design, add_gains):
         add(sub)
     return parser
 

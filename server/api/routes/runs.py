@@ -7,9 +7,12 @@ and sorts by them.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from fastapi import APIRouter, Request
 from fastapi.responses import Response, StreamingResponse
 
+from kdmr_core.run import MODEL_VERSION
 from kdmr_core.scenario import ScenarioIn
 from server.api.caching import IMMUTABLE, REVALIDATE, conditional, etag, representation
 from server.api.deps import LinkBaseDep, ServiceDep
@@ -35,7 +38,9 @@ from server.api.responses import (
     UNAVAILABLE,
     run_bodies,
 )
+from server.gains_export import EXPORT_FORMATS, FORMAT_VERSION, GAINS_DESCRIPTIONS
 from server.schemas import RunPage, RunPatch, RunResponse, RunSummary
+from server.service import TunerService
 from server.store import SORT_DEFAULT
 
 #: A stored run's routes: unknown id 404, deleted run 410.
@@ -157,3 +162,32 @@ def get_scenario_yaml(run_id: RunIdPath, service: ServiceDep, request: Request) 
                                         media_type="application/yaml", headers={
                                             "content-disposition":
                                             f'attachment; filename="kdmr-{run_id}.yaml"'}))
+
+
+def _gains_route(fmt: str) -> Callable[[str, TunerService, Request], Response]:
+    def get_gains(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
+        service.check_run(run_id)
+        # the export is made by this server's code from the run's scenario: revalidated, its
+        # ETag over the run, the format and the model version
+        tag = etag(run_id, representation(request), f"{FORMAT_VERSION}", MODEL_VERSION)
+
+        def make() -> Response:
+            exported = service.gains(run_id, fmt)
+            return Response(exported.text, media_type=exported.media_type, headers={
+                "content-disposition": f'attachment; filename="{exported.filename}"'})
+
+        return conditional(request, tag, REVALIDATE, make)
+
+    get_gains.__doc__ = (f"The run's controller as {GAINS_DESCRIPTIONS[fmt]}: K continuous "
+                         "and discrete, u = K (x_d - x), state and input order with units, "
+                         "control periods, Q, R, the plant, the arm's gains, the model version.")
+    return get_gains
+
+
+for _name, _fmt in EXPORT_FORMATS.items():  # one documented route a format: its own media type
+    router.add_api_route(
+        f"/runs/{{run_id}}/gains{_fmt.suffix}", _gains_route(_name), methods=["GET"],
+        response_class=Response, name=f"get_gains_{_name}", summary=f"Get gains{_fmt.suffix}",
+        responses={200: {"content": {_fmt.media_type: {}},
+                         "description": f"the tuned controller ({GAINS_DESCRIPTIONS[_name]})"},
+                   **NOT_FOUND})
