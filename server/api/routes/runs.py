@@ -190,4 +190,4 @@ for _name, _fmt in EXPORT_FORMATS.items():  # one documented route a format: its
         response_class=Response, name=f"get_gains_{_name}", summary=f"Get gains{_fmt.suffix}",
         responses={200: {"content": {_fmt.media_type: {}},
                          "description": f"the tuned controller ({GAINS_DESCRIPTIONS[_name]})"},
-                   **NOT_FOUND})
+                   **STORED})
