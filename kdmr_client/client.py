@@ -16,6 +16,9 @@ import numpy as np
 from server.schemas import ErrorOut, LqrResponse, RunPage, RunResponse, RunSummary
 from server.studies.schemas import StudyResponse
 
+#: The gains export formats and their files' suffixes (``GET /api/v1/runs/{id}/gains.*``).
+GAINS_SUFFIXES = {"yaml": ".yaml", "json": ".json", "c": ".h", "matlab": ".m",
+                  "ros2": ".ros2.yaml"}
 #: The statuses a study ends in.
 STUDY_ENDS = ("done", "cancelled", "failed", "interrupted")
 
@@ -145,6 +148,25 @@ class Client:
     def series_csv(self, run_id: str) -> str:
         """A run's full-rate series as the CSV the server exports."""
         return self._send("GET", f"/api/v1/runs/{run_id}/series.csv").text
+
+    def bryson(self, axis: str = "pitch", **limits: Any) -> LqrResponse:
+        """Bryson's rule (``POST /api/v1/lqr/bryson``): Q, R and the design.
+
+        From the largest acceptable excursions, e.g. ``bryson("pitch", v_error_max_mps=1,
+        f_max_n=180, tau_max_nm=0.1)``.
+        """
+        return LqrResponse.model_validate(self._send("POST", "/api/v1/lqr/bryson",
+                                                     json={"axis": axis, **limits}).json())
+
+    def gains(self, run_id: str, fmt: str = "yaml") -> str:
+        """A stored run's tuned controller as a file's text (``GET /api/v1/runs/{id}/gains.*``).
+
+        ``fmt``: ``yaml``, ``json``, ``c`` (a C99 header), ``matlab`` or ``ros2``.
+        """
+        suffix = GAINS_SUFFIXES.get(fmt)
+        if suffix is None:
+            raise ValueError(f"fmt: one of {', '.join(GAINS_SUFFIXES)}, got {fmt!r}")
+        return self._send("GET", f"/api/v1/runs/{run_id}/gains{suffix}").text
 
     def study(self, spec: dict[str, Any], *,
               progress: Callable[[StudyResponse], None] | None = None,

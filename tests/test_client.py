@@ -56,3 +56,18 @@ def test_a_refusal_raises_with_the_fields_named(kdmr: Client) -> None:
         kdmr.run(pitch={"R": [[1, 0], [0, -1]]})
     assert info.value.status == 422 and info.value.fields == ["pitch.R"]
     assert "pitch.R" in str(info.value)
+
+
+def test_bryson_and_gains_equal_the_rest_answers(kdmr: Client, api: httpx.Client) -> None:
+    from kdmr_client.client import GAINS_SUFFIXES
+    from server.gains_export import EXPORT_FORMATS
+
+    limits = {"v_error_max_mps": 0.5, "phi_max_rad": 0.2, "f_max_n": 150.0, "tau_max_nm": 2.0}
+    assert kdmr.bryson("roll", **limits).model_dump(mode="json") == api.post(
+        "/api/v1/lqr/bryson", json={"axis": "roll", **limits}).json()
+    assert GAINS_SUFFIXES == {name: f.suffix for name, f in EXPORT_FORMATS.items()}
+    run = kdmr.run(SHORT)
+    for fmt, suffix in GAINS_SUFFIXES.items():
+        assert kdmr.gains(run.id, fmt) == api.get(f"/api/v1/runs/{run.id}/gains{suffix}").text
+    with pytest.raises(ValueError, match="fmt"):
+        kdmr.gains(run.id, "pdf")
