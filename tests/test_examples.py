@@ -46,3 +46,20 @@ def test_compare_presets(live_server: LiveServer) -> None:
         assert page.status_code == 200 and f'"viser-user:run", "{rid}"' in page.text
         summary = httpx.get(url + "/summary")
         assert summary.status_code == 200 and preset in summary.text
+
+
+def test_payload_robustness(live_server: LiveServer) -> None:
+    done = subprocess.run([sys.executable, str(EXAMPLES / "payload_robustness.py"),
+                           "--url", live_server.url, "--samples", "64"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    sid = re.search(r"study ([a-z2-7]{16}): done, 64 members", done.stdout).group(1)
+    summary = httpx.get(f"{live_server.url}/api/v1/studies/{sid}").json()["summary"]
+    for line in re.findall(r"^(pitch\.\S+|arm\.\S+) +(.+)$", done.stdout, re.M):
+        name, cells = line
+        if name.startswith(("pitch.", "arm.")) and "SRC" not in cells:
+            printed = [float(c) for c in cells.split()]
+            stats = summary[name]
+            assert printed == pytest.approx([stats[c] for c in ("mean", "p5", "p50", "p95",
+                                                                "worst")], rel=1e-3)
+            assert printed[1] <= printed[2] <= printed[3]  # p5 <= p50 <= p95
