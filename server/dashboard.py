@@ -82,7 +82,15 @@ def page_for_run(rid: str, view: str | None = None) -> str:
 
     ``rid`` and ``view`` must already be validated (run id pattern, ``VIEW_PATTERN``).
     """
-    items = {"run": rid, **({"view": view} if view else {})}
+    return _page_with({"run": rid, **({"view": view} if view else {})})
+
+
+def page_for_study(study_id: str) -> str:
+    """The client page, with a first script that names the study to open (a valid id)."""
+    return _page_with({"study": study_id})
+
+
+def _page_with(items: dict[str, str]) -> str:
     sets = "".join(f"localStorage.setItem({json.dumps('viser-user:' + k)}, {json.dumps(v)});"
                    for k, v in items.items())
     return client_html().replace("<head>", f"<head><script>{sets}</script>", 1)
@@ -92,8 +100,9 @@ def dashboard_router() -> APIRouter:
     """Routes serving the dashboard page at ``/`` and relaying its websocket to viser.
 
     viser's port is read from ``app.state.viser_port``, set when the app starts. The share
-    route (``/r/{id}``, in ``api/routes/share.py``) serves :func:`page_for_run`; its websocket
-    is relayed here.
+    routes (``/r/{id}``, in ``api/routes/share.py``; ``/s/{id}``, in
+    ``api/routes/studies.py``) serve :func:`page_for_run` and :func:`page_for_study`; their
+    websockets are relayed here.
     """
     router = APIRouter(include_in_schema=False)
 
@@ -107,6 +116,10 @@ def dashboard_router() -> APIRouter:
 
     @router.websocket("/r/{rid}")
     async def relay_shared(ws: WebSocket, rid: str) -> None:
+        await relay(ws, ws.app.state.viser_port)
+
+    @router.websocket("/s/{study_id}")
+    async def relay_study(ws: WebSocket, study_id: str) -> None:
         await relay(ws, ws.app.state.viser_port)
 
     return router

@@ -25,6 +25,7 @@ from server.service import TunerService
 from server.store import FILENAME, RunStore, StoreError
 from server.store.studies import StudyStore
 from server.studies.cluster import Cluster
+from server.studies.dashboard_port import DashboardStudies
 from server.studies.runner import StudyRunner
 from server.studies.service import StudyService
 
@@ -68,7 +69,7 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
 
             viser_server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
             app.state.viser_port = viser_server.get_port()
-            app.state.dashboard = Dashboard(viser_server, service)
+            app.state.dashboard = Dashboard(viser_server, service, DashboardStudies(studies))
         try:
             yield
         finally:

@@ -22,6 +22,7 @@ STUDY_CALLS: list[tuple[str, str, int]] = [
     ("/api/v1/studies/{study_id}/cancel", "post", 200),
     ("/api/v1/studies/{study_id}/resume", "post", 200),
     ("/s/{study_id}", "get", 200),
+    ("/s/{study_id}/summary", "get", 200),
 ]
 
 

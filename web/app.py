@@ -7,21 +7,25 @@ import threading
 import viser
 
 from kdmr_core import ScenarioIn, resolve
-from web.protocol import RunService
+from web.protocol import RunService, StudyService
 from web.scene import CAMERA_LOOK_AT_M, CAMERA_POSITION_M
 from web.session import ClientSession
 
 #: localStorage key (under viser's prefix) through which a share page names its run.
 RUN_KEY = "run"
 VIEW_KEY = "view"
+#: localStorage key through which a study's page (/s/{id}) names its study.
+STUDY_KEY = "study"
 
 
 class Dashboard:
-    """Per-client sessions on ``server``, all calling ``service``."""
+    """Per-client sessions on ``server``, all calling ``service`` (and ``studies``)."""
 
-    def __init__(self, server: viser.ViserServer, service: RunService) -> None:
+    def __init__(self, server: viser.ViserServer, service: RunService,
+                 studies: StudyService | None = None) -> None:
         self.server = server
         self.service = service
+        self.studies = studies
         self.sessions: dict[int, ClientSession] = {}
         self._lock = threading.Lock()
         server.on_client_connect(self._connect)
@@ -30,18 +34,24 @@ class Dashboard:
     def _connect(self, client: viser.ClientHandle) -> None:
         client.camera.position = CAMERA_POSITION_M
         client.camera.look_at = CAMERA_LOOK_AT_M
-        session = ClientSession(client, self.service, resolve(ScenarioIn(preset="paper-fig5")))
+        session = ClientSession(client, self.service, resolve(ScenarioIn(preset="paper-fig5")),
+                                self.studies)
         with self._lock:
             self.sessions[client.client_id] = session
         try:  # a share page (/r/{id}) leaves the run's id in this browser's localStorage
             rid = client.local_storage.get_item(RUN_KEY, timeout=15)
             view = client.local_storage.get_item(VIEW_KEY, timeout=15) if rid else None
+            sid = client.local_storage.get_item(STUDY_KEY, timeout=15) \
+                if not rid and self.studies is not None else None
         except (RuntimeError, TimeoutError):
-            rid = view = None
+            rid = view = sid = None
         if rid:
             client.local_storage.remove_item(RUN_KEY)
             client.local_storage.remove_item(VIEW_KEY)
             session.show_stored(rid, view)
+        if sid and session.study is not None:  # a study's page (/s/{id})
+            client.local_storage.remove_item(STUDY_KEY)
+            session.study.open(sid, load_best=True, select=True)
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:

@@ -129,8 +129,10 @@ class Plots:
         self._charts: list[tuple[Chart, viser.GuiUplotHandle]] = []
         self._with_reference = False
         self.panel = gui.add_panel()  # its own window, docked left: curves beside the sliders
+        self.tabs: dict[str, viser.GuiTabHandle] = {}  # by name: others add charts to them
         for name, charts in charts_by_tab().items():
-            with self.panel.add_tab(name):
+            self.tabs[name] = self.panel.add_tab(name)
+            with self.tabs[name]:
                 for chart in charts:
                     self._charts.append((chart, self._add(gui, chart)))
         self.panel.dock_left()

@@ -18,9 +18,10 @@ from web.controls import CUSTOM_PRESET, Controls
 from web.metrics_panel import metrics_html
 from web.playback import Playback
 from web.plots import Plots
-from web.protocol import RunService
+from web.protocol import RunService, StudyService
 from web.runner import RunWorker
 from web.scene import Frames, RobotScene
+from web.study_tab import StudyTab
 from web.views import View
 
 #: Lead of the panels' window over the scene's [s]: viser's client applies a batch of
@@ -42,7 +43,7 @@ class ClientSession:
     """Everything one client sees; every change re-runs the shared service (latest wins)."""
 
     def __init__(self, client: viser.ClientHandle, service: RunService,
-                 scenario: Scenario) -> None:
+                 scenario: Scenario, studies: StudyService | None = None) -> None:
         self.client = client
         self.service = service
         self.shown: Shown | None = None
@@ -70,6 +71,8 @@ class ClientSession:
             self.controls = Controls(gui, scenario, self.request_run)
         self.plots = Plots(gui)
         self.scene = RobotScene(client)
+        # the Study tab (web/study_tab.py): only when the application runs studies
+        self.study = StudyTab(self, studies) if studies is not None else None
         self.pin.on_click(lambda _: self.pin_reference(self.shown.run if self.shown else None))
         self.unpin.on_click(lambda _: self.pin_reference(None))
         self.share.on_click(lambda _: self.show_share_links())
@@ -104,6 +107,8 @@ class ClientSession:
             with self.client.atomic():
                 self.scene.set_run(frames)
                 self.draw_frame(self.playback.t_s)
+            if self.study is not None:
+                self.study.run_shown()
         finally:
             self.playback.hold()
 
@@ -128,6 +133,8 @@ class ClientSession:
         self.reference = run
         self._redraw_panels()
         self.draw_frame(self.playback.t_s)
+        if self.study is not None:
+            self.study.run_shown()
 
     def show_share_links(self) -> None:
         """Store the run on screen and show its share and YAML links."""
@@ -192,3 +199,5 @@ class ClientSession:
         """Stop the playback and the worker threads."""
         self.playback.close()
         self.worker.stop()
+        if self.study is not None:
+            self.study.close()

@@ -1,4 +1,4 @@
-"""A study as a plain HTML page (``/s/{id}``), until the dashboard's Study tab exists.
+"""A study as a plain HTML page (``/s/{id}/summary``; ``/s/{id}`` without the dashboard).
 
 Status, progress, the best design (or the Pareto front) with links to their runs, the
 violation probabilities and the per-metric statistics; everything from the study is escaped.

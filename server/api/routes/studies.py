@@ -13,6 +13,7 @@ from server.api.deps import LinkBaseDep
 from server.api.encoding import ModelResponse
 from server.api.params import LimitQuery
 from server.api.responses import BAD_INPUT, NOT_FOUND, UNAVAILABLE
+from server.dashboard import page_for_study
 from server.studies.page import render_study_page
 from server.studies.schemas import STUDY_ID_DESCRIPTION, StudyPage, StudyResponse
 from server.studies.service import StudyService
@@ -91,6 +92,21 @@ def resume_study(study_id: StudyIdPath, studies: StudiesDep,
 
 
 @router.get("/s/{study_id}", responses={200: {"content": {"text/html": {}}}, **NOT_FOUND})
-def study_page(study_id: StudyIdPath, studies: StudiesDep, base: LinkBaseDep) -> HTMLResponse:
-    """The study's share link: a plain page until the dashboard's Study tab exists."""
+def study_page(study_id: StudyIdPath, studies: StudiesDep, base: LinkBaseDep,
+               request: Request) -> HTMLResponse:
+    """The study's share link: the dashboard on its Study tab, plots and best member.
+
+    Without the dashboard (``dashboard=False``) it is the summary page.
+    """
+    body = studies.get(study_id, base)  # 404 before any page is served
+    if getattr(request.app.state, "dashboard_enabled", False):
+        return HTMLResponse(page_for_study(body.id))
+    return HTMLResponse(render_study_page(body))
+
+
+@router.get("/s/{study_id}/summary",
+            responses={200: {"content": {"text/html": {}}}, **NOT_FOUND})
+def study_summary(study_id: StudyIdPath, studies: StudiesDep,
+                  base: LinkBaseDep) -> HTMLResponse:
+    """The study as a plain page: status, best design, violations, statistics (no WebGL)."""
     return HTMLResponse(render_study_page(studies.get(study_id, base)))

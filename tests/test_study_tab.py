@@ -1,0 +1,165 @@
+"""The dashboard's Study tab over its websocket: start a study from the GUI, watch, pick.
+
+The members the tab plots are checked against the study's own member table from the REST
+API (``members.csv``): every member that ran is a point, split into "meets every
+constraint" and "violates a constraint" by the constraints evaluated here on the CSV.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import io
+import json
+import re
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+from conftest import LiveServer
+from test_dashboard_protocol import ready_id
+from viser_protocol import ViserTestClient
+
+pytestmark = pytest.mark.server
+
+HEADER = re.compile(r"study `([a-z2-7]{16})` · (\w+)")
+SAMPLES = 48
+
+
+@pytest.fixture()
+def dash(live_server: LiveServer) -> Iterator[ViserTestClient]:
+    client = ViserTestClient(live_server.url.replace("http://", "ws://") + "/")
+    client.wait_for(lambda: ready_id(client) is not None)
+    yield client
+    client.close()
+
+
+def header(client: ViserTestClient) -> tuple[str, str] | None:
+    m = HEADER.search(client.markdown_with("study `") or "")
+    return (m.group(1), m.group(2)) if m else None
+
+
+def figure(client: ViserTestClient, trace_name: str) -> dict[str, Any] | None:
+    """The Plotly figure (as sent) that has a trace named ``trace_name``."""
+    for e in client.gui.values():
+        text = e["props"].get("_plotly_json_str") or ""
+        if text and e["props"].get("visible", True):
+            fig = json.loads(text)
+            if any(t.get("name") == trace_name for t in fig["data"]):
+                return fig
+    return None
+
+
+def typed(value: Any) -> list[Any]:
+    """A figure's array as a list (Plotly sends numpy arrays as base64 typed arrays)."""
+    if isinstance(value, dict) and "bdata" in value:
+        return np.frombuffer(base64.b64decode(value["bdata"]), dtype=value["dtype"]).tolist()
+    return list(value)
+
+
+def trace(fig: dict[str, Any], name: str) -> dict[str, Any]:
+    """The trace ``name`` of a figure, its arrays as lists."""
+    found = next(t for t in fig["data"] if t.get("name") == name)
+    return {k: typed(v) if k in ("x", "y", "customdata") else v for k, v in found.items()}
+
+
+def start_study(dash: ViserTestClient, samples: int) -> str:
+    """Set the sample count, press Start study; the new study's id."""
+    dash.set_value(dash.find("samples"), samples)
+    dash.pump(0.3)  # the browser's throttle: one GUI message per 50 ms
+    dash.set_value(dash.find("Start study"), True)
+    dash.wait_for(lambda: header(dash) is not None, timeout_s=60)
+    found = header(dash)
+    assert found is not None
+    return found[0]
+
+
+def test_a_robustness_study_from_the_gui_fills_in_and_ends_with_its_scatter(
+        dash: ViserTestClient, live_api: httpx.Client) -> None:
+    """Default form: payload 0-10 kg, m_c ±20 %, M^/M ±20 %; ZMP margin >= 0.3, within the
+    supply voltage, no divergence."""
+    bar = next(u for u, e in dash.gui.items() if e["type"] == "GuiProgressBarMessage")
+    sid = start_study(dash, SAMPLES)
+    dash.wait_for(lambda: header(dash) == (sid, "done"), timeout_s=120)
+    dash.wait_for(lambda: figure(dash, "meets every constraint") is not None, timeout_s=30)
+    dash.pump(1.0)
+    counts = [t for _, t in dash.text_arrivals if f"/ {SAMPLES} members" in t]
+    assert any(f"{SAMPLES} / {SAMPLES} members" in t for t in counts)
+    assert any(f"{SAMPLES} / {SAMPLES}" not in t for t in counts), "progress before the end"
+    assert dash.gui[bar]["value"] == pytest.approx(100.0)
+    study = live_api.get(f"/api/v1/studies/{sid}").json()
+    assert study["kind"] == "robustness" and study["progress"]["done"] == SAMPLES
+    assert [u["path"] for u in study["spec"]["uncertain"]] == [
+        "arm.payload_kg", "plant.m_c_kg", "arm.mismatch_m"]
+    rows = list(csv.DictReader(io.StringIO(live_api.get(
+        f"/api/v1/studies/{sid}/members.csv").text)))
+
+    def meets(r: dict[str, str]) -> bool:
+        return (r["status"] == "ok" and float(r["arm.zmp_margin_min_norm"]) >= 0.3
+                and r["arm.voltage_limit_exceeded"] == "false" and r["arm.status"] == "ok")
+
+    fig = figure(dash, "meets every constraint")
+    assert fig is not None
+    good, bad = trace(fig, "meets every constraint"), trace(fig, "violates a constraint")
+    assert sorted(good["customdata"]) == [int(r["index"]) for r in rows if meets(r)]
+    assert sorted(good["customdata"] + bad["customdata"]) == [
+        int(r["index"]) for r in rows if r["status"] != "failed"]
+    by_index = {int(r["index"]): r for r in rows}
+    first = good["customdata"][0] if good["customdata"] else bad["customdata"][0]
+    x_path = fig["layout"]["xaxis"]["title"]["text"]
+    assert x_path == "arm.payload_kg"
+    points = good if first in good["customdata"] else bad
+    k = points["customdata"].index(first)
+    assert float(by_index[first][x_path]) == pytest.approx(points["x"][k], rel=1e-12)
+    # the robustness view: histogram and sensitivity ranking of the y metric
+    assert figure(dash, "arm.zmp_margin_min_norm") is not None  # the histogram's trace
+    ranking = study["sensitivity"]["arm.zmp_margin_min_norm"]["ranking"]
+    assert f"most influential on `arm.zmp_margin_min_norm`: **{ranking[0]}**" in (
+        dash.markdown_with("most influential") or "")
+
+
+def test_picking_a_member_loads_its_scenario_and_runs_it(
+        dash: ViserTestClient, live_api: httpx.Client) -> None:
+    """Member 3's run in the sliders is the run REST computes for its member request."""
+    sid = start_study(dash, 16)
+    dash.wait_for(lambda: header(dash) == (sid, "done"), timeout_s=120)
+    rows = list(csv.DictReader(io.StringIO(live_api.get(
+        f"/api/v1/studies/{sid}/members.csv").text)))
+    member = next(r for r in rows if r["index"] == "3")
+    before = ready_id(dash)
+    dash.set_value(dash.find("pick member"), "3")
+    dash.wait_for(lambda: ready_id(dash) not in (None, before), timeout_s=60)
+    body = live_api.post("/api/v1/runs", json={
+        "preset": "paper-fig5", "arm": {"payload_kg": float(member["arm.payload_kg"]),
+                                        "mismatch_m": float(member["arm.mismatch_m"])},
+        "plant": {"m_c_kg": float(member["plant.m_c_kg"])}}).json()
+    assert body["metrics"]["arm"]["zmp_margin_min_norm"] == pytest.approx(
+        float(member["arm.zmp_margin_min_norm"]), rel=1e-12)
+    assert ready_id(dash) == body["id"]
+    assert f"{body['metrics']['pitch']['peak_accel_g']:.3f}" in dash.html()
+
+
+def test_a_study_that_cannot_start_says_why(dash: ViserTestClient) -> None:
+    dash.set_value(dash.find("kind"), "tune")  # a tune needs an objective and parameters
+    dash.pump(0.3)
+    dash.set_value(dash.find("Start study"), True)
+    dash.wait_for(lambda: dash.markdown_with("did not start") is not None, timeout_s=30)
+    assert "parameters" in (dash.markdown_with("did not start") or "")
+
+
+def test_study_link_serves_the_dashboard_told_which_study(live_api: httpx.Client) -> None:
+    spec = {"kind": "sweep", "base": {"duration_s": 0.5}, "grid": [2],
+            "parameters": [{"path": "arm.kp_x", "low": 100, "high": 300}]}
+    sid = live_api.post("/api/v1/studies", json=spec).json()["id"]
+    page = live_api.get(f"/s/{sid}")
+    assert f'localStorage.setItem("viser-user:study", "{sid}")' in page.text
+    deadline = time.monotonic() + 60
+    while live_api.get(f"/api/v1/studies/{sid}").json()["status"] != "done":
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+    summary = live_api.get(f"/s/{sid}/summary")
+    assert summary.status_code == 200 and f"study <code>{sid}</code>" in summary.text
+    assert live_api.get("/s/aaaaaaaaaaaaaaaa").status_code == 404
