@@ -7,7 +7,8 @@ these scripts use the same message:
 - :func:`pick_relay`: every Plotly figure's ``plotly_click`` writes the clicked point's
   ``customdata`` (a member's index, or ``best``) into the text input labelled ``label``, as
   typing would, so the pick reaches Python as an ordinary GUI update;
-- :func:`select_tab`: clicks the tab named ``name`` (a study link opens on the Study tab).
+- :func:`select_tab`: clicks the tab named ``name`` (a study link opens on the Study tab),
+  again while the page re-renders its tabs on load.
 """
 
 from __future__ import annotations
@@ -47,13 +48,19 @@ PICK_RELAY_JS = """(() => {
 
 SELECT_TAB_JS = """(() => {
   const name = %NAME%;
-  let tries = 0;
+  let tries = 0, held = 0;  // the page may re-render its tabs while it loads: hold on
   const timer = setInterval(() => {
     const tab = [...document.querySelectorAll("[role='tab']")].find(
       (t) => t.textContent.trim() === name);
-    if (tab) tab.click();
-    if (tab || ++tries > 100) clearInterval(timer);
-  }, 100);
+    if (tab && tab.getAttribute("aria-selected") !== "true") {
+      held = 0;  // a panel's tabs answer the pointer, not only click: send what a click does
+      for (const kind of ["pointerdown", "mousedown", "pointerup", "mouseup", "click"]) {
+        tab.dispatchEvent(new MouseEvent(kind, {bubbles: true}));
+      }
+    }
+    else if (tab) held++;
+    if (held > 5 || ++tries > 150) clearInterval(timer);
+  }, 200);
 })();"""
 
 

@@ -54,8 +54,15 @@ def scatter(table: MemberTable, x: str, y: str, best: int | None = None,
     xs, ys, idx = table.column(x), table.column(y), table.indices
     ok, ran = table.feasible, table.ran
     fig = go.Figure()
-    for name, keep, colour in (("violates a constraint", ran & ~ok, GREY),
-                               ("meets every constraint", ok, BLUE)):
+    starred = idx == best
+    if starred.any():  # first, so that a click on it wins over members drawn at its place
+        i = int(np.flatnonzero(starred)[0])
+        fig.add_trace(go.Scatter(x=[xs[i]], y=[ys[i]], mode="markers", name="best",
+                                 customdata=["best"],
+                                 marker={"symbol": "star", "size": 16, "color": "#f59f00",
+                                         "line": {"color": "#000", "width": 1}}))
+    for name, keep, colour in (("violates a constraint", ran & ~ok & ~starred, GREY),
+                               ("meets every constraint", ok & ~starred, BLUE)):
         fig.add_trace(go.Scatter(
             x=xs[keep], y=ys[keep], mode="markers", name=name, customdata=idx[keep],
             marker={"color": colour, "size": 7, "line": {"width": 0}},
@@ -66,12 +73,6 @@ def scatter(table: MemberTable, x: str, y: str, best: int | None = None,
                                  name="Pareto front", customdata=idx[front],
                                  line={"color": ORANGE, "width": 1.5},
                                  marker={"color": ORANGE, "size": 8}))
-    if best is not None and best in set(idx.tolist()):
-        i = int(np.flatnonzero(idx == best)[0])
-        fig.add_trace(go.Scatter(x=[xs[i]], y=[ys[i]], mode="markers", name="best",
-                                 customdata=["best"],
-                                 marker={"symbol": "star", "size": 16, "color": "#f59f00",
-                                         "line": {"color": "#000", "width": 1}}))
     for name, mark, symbol, colour in (("this run", current, "x", RED),
                                        ("reference", reference, "diamond-open", REF)):
         if mark is not None and all(np.isfinite(mark)):

@@ -145,12 +145,11 @@ def uncertain_range(how: tuple[Any, ...], fp: FieldPath, value: float) -> tuple[
 class Row:
     """One parameter row: which field, and its range."""
 
-    def __init__(self, gui: viser.GuiApi, n: int, options: tuple[str, ...],
+    def __init__(self, gui: viser.GuiApi, name: str, options: tuple[str, ...],
                  initial: str = NONE) -> None:
-        self.choice = gui.add_dropdown(f"#{n}", options=(NONE, *options),
-                                       initial_value=initial)
-        self.low = gui.add_number(f"#{n} low", 0.0, step=1e-6)
-        self.high = gui.add_number(f"#{n} high", 1.0, step=1e-6)
+        self.choice = gui.add_dropdown(name, options=(NONE, *options), initial_value=initial)
+        self.low = gui.add_number(f"{name} low", 0.0, step=1e-6)
+        self.high = gui.add_number(f"{name} high", 1.0, step=1e-6)
 
 
 class StudyForm:
@@ -173,11 +172,12 @@ class StudyForm:
         self.grid = gui.add_checkbox("grid (sweep)", False,
                                      hint="a full grid of `samples` points per parameter")
         with gui.add_folder("Design parameters (sweep, tune)", expand_by_default=False):
-            self.params = [Row(gui, i + 1, tuple(self._sliders)) for i in range(ROWS)]
+            self.params = [Row(gui, f"param {i + 1}", tuple(self._sliders))
+                           for i in range(ROWS)]
             self.log = gui.add_checkbox("log scale", True, hint="sample in log10 (low > 0)")
-        with gui.add_folder("Uncertain parameters", expand_by_default=False):
+        with gui.add_folder("Uncertain parameters (robustness, tune)"):
             labels = tuple(label for label, _, _ in UNCERTAIN)
-            self.uncertain = [Row(gui, i + 1, labels, DEFAULT_UNCERTAIN[i])
+            self.uncertain = [Row(gui, f"uncertain {i + 1}", labels, DEFAULT_UNCERTAIN[i])
                               for i in range(ROWS)]
             self.draws = gui.add_number("robust draws (tune)", 8, min=1, step=1)
         with gui.add_folder("Objective and constraints", expand_by_default=False):

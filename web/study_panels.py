@@ -51,7 +51,7 @@ class StudyPanels:
         self._gui = gui
         self.text = gui.add_markdown("")
         self.picked = gui.add_markdown("")
-        self.folder = gui.add_folder("Plots")
+        self.folder = gui.add_folder("Plots (click a member to load it)")
         self.figures: dict[str, viser.GuiPlotlyHandle] = {}
         self._keys: dict[str, Any] = {}
 

@@ -66,10 +66,8 @@ class StudyTab:
             self.resume = gui.add_button("Resume", visible=False)
             self.share = gui.add_button("Share study", visible=False)
             self.link = gui.add_text("study link", "", disabled=True, visible=False)
-            with gui.add_folder("Set up (the sliders are the base)"):
-                self.form = StudyForm(gui, session.controls,
-                                      lambda: resolve(session.controls.request()))
-            with gui.add_folder("Answer"):
+            self.answer = gui.add_folder("Answer", visible=False)  # shown with a study
+            with self.answer:
                 self.x = gui.add_dropdown("x", axis_options(()))
                 self.y = gui.add_dropdown("y", axis_options(()))
                 self.pick = gui.add_text(PICK_LABEL, "", hint="click a member in a plot, or "
@@ -79,6 +77,9 @@ class StudyTab:
                 self.worst = gui.add_button("Load worst", hint="the member with the worst "
                                             "value of y")
                 self.panels = StudyPanels(gui)
+            with gui.add_folder("Set up (the sliders are the base)"):
+                self.form = StudyForm(gui, session.controls,
+                                      lambda: resolve(session.controls.request()))
         self.envelopes = Envelopes(gui, session.plots.tabs)
         self.worker: LatestWins[str] = LatestWins(self._job,
                                                   name=f"study-{session.client.client_id}")
@@ -155,6 +156,7 @@ class StudyTab:
             self._axes(self.plan)
             self.panels.ensure(self.session.client)
             pick_relay(self.session.client, PICK_LABEL)
+            self.answer.visible = True
         self.state = state
         p = state["progress"]
         seen = (p["done"], state["status"])
