@@ -75,6 +75,14 @@ def plot(page: Page, trace_name: str) -> Locator:
         has=page.locator(f"text='{trace_name}'")).first
 
 
+def titled(page: Page, title: str) -> Locator:
+    """The Plotly figure titled ``title``."""
+    found = page.locator(".js-plotly-plot").filter(
+        has=page.locator(".gtitle", has_text=title)).first
+    found.wait_for(timeout=60_000)
+    return found
+
+
 def click_point(page: Page, trace_name: str) -> None:
     """Click the first point of trace ``trace_name`` with the mouse."""
     box = page.evaluate(
@@ -116,6 +124,8 @@ def test_sweep_pick_the_best_share_it_then_a_robustness_study(
         assert study["kind"] == "sweep" and study["progress"]["done"] == 16
         best = study["best"]
         assert best is not None
+        choose(page, "x", "pitch.peak_accel_g")  # two metrics, both lower-better: a front
+        plot(page, "Pareto front")
         plot(page, "best").screenshot(path=str(SHOTS / "study-scatter.png"))
         page.locator(".js-plotly-plot").filter(has=page.locator(".heatmaplayer")).first \
             .screenshot(path=str(SHOTS / "study-heatmap.png"))
@@ -151,10 +161,10 @@ def test_sweep_pick_the_best_share_it_then_a_robustness_study(
         top = body["sensitivity"]["arm.zmp_margin_min_norm"]["ranking"][0]
         page.wait_for_function("t => document.body.innerText.includes(t)",
                                arg=f"most influential on arm.zmp_margin_min_norm: {top}")
-        plot(page, "arm.zmp_margin_min_norm").screenshot(
+        titled(page, "arm.zmp_margin_min_norm: 64 members").screenshot(
             path=str(SHOTS / "study-histogram.png"))
-        bars = page.locator(".js-plotly-plot").filter(has=page.locator(".barlayer")).last
-        bars.screenshot(path=str(SHOTS / "study-sensitivity.png"))
+        titled(page, "what matters for arm.zmp_margin_min_norm").screenshot(
+            path=str(SHOTS / "study-sensitivity.png"))
         page.get_by_text("violation probabilities", exact=False).scroll_into_view_if_needed()
         page.screenshot(path=str(SHOTS / "study-robustness.png"))
         page.get_by_role("tab", name="ZMP").click()

@@ -109,7 +109,8 @@ def heatmap(table: MemberTable, counts: Sequence[int], metric: str) -> go.Figure
         colorbar={"title": {"text": metric, "side": "right", "font": {"size": 10}},
                   "thickness": 10},
         hovertemplate="member %{customdata}<br>%{y:.4g}, %{x:.4g}<br>%{z:.4g}<extra></extra>"))
-    _layout(fig, table.paths[1], table.paths[0], f"{metric} over the grid")
+    blank = " (blank: no value)" if np.isnan(z).any() else ""
+    _layout(fig, table.paths[1], table.paths[0], f"{metric} over the grid{blank}")
     fig.update_xaxes(type="log" if _log_axis(p2) else "linear")
     fig.update_yaxes(type="log" if _log_axis(p1) else "linear")
     return fig

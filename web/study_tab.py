@@ -37,6 +37,8 @@ if TYPE_CHECKING:
 
 #: Refresh period while a study runs [s] (the issue asks for at least two a second).
 REFRESH_S = 0.4
+#: Delay of the figures' redraw after a new run went out [s].
+MARKS_AFTER_S = 0.3
 FINAL = ("done", "cancelled", "failed", "interrupted")
 PICK_LABEL = "pick member"
 
@@ -113,6 +115,7 @@ class StudyTab:
         self.sid, self.state, self.plan, self.table = sid, None, None, None
         self._done_seen, self._load_best = None, load_best
         self.envelopes.clear()
+        self.panels.note("")
         if select:
             select_tab(self.session.client, "Study")
         self.worker.submit("refresh")
@@ -194,6 +197,9 @@ class StudyTab:
             why = f"\n\n**⚠ every member failed:** {table.failures()}"
         elif state.get("error"):
             why = f"\n\n**⚠ {state['error']}**"
+        if status == "running" and p["done"] == 0:
+            why += "\n\n*waiting for the cluster's first members (a first study starts its "\
+                   "workers: a few seconds)*"
         if status in ("cancelled", "interrupted", "failed"):
             why += f"\n\n*{status}: showing the {p['done']} members it has; Resume runs the rest*"
         with self.session.client.atomic():
@@ -283,9 +289,15 @@ class StudyTab:
         self.panels.note(f"loaded member {index} ({row['status']})")
 
     def run_shown(self) -> None:
-        """A new run (or reference) is on screen: move its marks."""
+        """A new run (or reference) is on screen: move its marks, once it is drawn.
+
+        The marks wait :data:`MARKS_AFTER_S`, so that the browser draws the new run's charts
+        and scene before it re-renders the figures.
+        """
         if self.table is not None:
-            self.worker.submit("draw")
+            timer = threading.Timer(MARKS_AFTER_S, self.worker.submit, args=("draw",))
+            timer.daemon = True
+            timer.start()
 
     def close(self) -> None:
         """Stop the ticker and the worker."""

@@ -18,8 +18,10 @@ from kdmr_core.study.members import MemberTask, evaluate_batch
 from kdmr_core.study.spec import StudyPlan
 from server.studies.cluster import Cluster
 
-#: Most members one task carries.
-BATCH_MAX = 200
+#: Most members one task carries: 24 members of the default 6 s scenario are ~0.25 s of work
+#: (~1 % of it the task's dispatch), so members reach the store, and a Study tab watching
+#: them, several times a second on two workers (200 held them back ~2 s a batch).
+BATCH_MAX = 24
 #: Tasks in flight per worker.
 IN_FLIGHT_PER_WORKER = 4
 
