@@ -163,3 +163,41 @@ def test_study_link_serves_the_dashboard_told_which_study(live_api: httpx.Client
     summary = live_api.get(f"/s/{sid}/summary")
     assert summary.status_code == 200 and f"study <code>{sid}</code>" in summary.text
     assert live_api.get("/s/aaaaaaaaaaaaaaaa").status_code == 404
+
+
+def choose_rows(dash: ViserTestClient, **values: Any) -> None:
+    """Set inputs by label (``param 1`` etc.: underscores for spaces), one GUI message each."""
+    for label, value in values.items():
+        dash.set_value(dash.find(label.replace("_", " ")), value)
+        dash.pump(0.1)
+
+
+def test_a_study_whose_members_all_fail_says_why(dash: ViserTestClient) -> None:
+    """R f < 0 on every member: each run is refused (R must be positive definite)."""
+    choose_rows(dash, kind="sweep", samples=3, param_1="pitch R f")
+    dash.set_value(dash.find("log scale"), False)
+    dash.pump(0.2)
+    choose_rows(dash, param_1_low=-2.0, param_1_high=-1.0)
+    dash.set_value(dash.find("Start study"), True)
+    dash.wait_for(lambda: dash.markdown_with("every member failed") is not None, timeout_s=120)
+    text = dash.markdown_with("every member failed") or ""
+    assert "3 of 3 failed" in text and "pitch.R" in text
+
+
+def test_a_cancelled_study_shows_what_it_has_and_resumes(
+        dash: ViserTestClient, live_api: httpx.Client) -> None:
+    sid = start_study(dash, 600)
+    dash.wait_for(lambda: re.search(r"· ([1-9]\d*) / 600 members", dash.markdown_with(
+        "/ 600 members") or "") is not None, timeout_s=120)
+    dash.set_value(dash.find("Cancel"), True)
+    dash.wait_for(lambda: header(dash) == (sid, "cancelled"), timeout_s=60)
+    dash.wait_for(lambda: "Resume runs the rest" in (dash.markdown_with("cancelled:") or ""))
+    done = live_api.get(f"/api/v1/studies/{sid}").json()["progress"]["done"]
+    assert 0 < done < 600
+    dash.wait_for(lambda: (figure(dash, "meets every constraint") or {}).get("layout", {})
+                  .get("title", {}).get("text") == f"{done} members")
+    resume = dash.find("Resume")
+    assert dash.gui[resume]["props"]["visible"] is True
+    dash.set_value(resume, True)
+    dash.wait_for(lambda: header(dash) == (sid, "done"), timeout_s=180)
+    assert live_api.get(f"/api/v1/studies/{sid}").json()["progress"]["done"] == 600

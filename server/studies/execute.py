@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -19,9 +20,13 @@ from kdmr_core.study.spec import StudyPlan
 from server.studies.cluster import Cluster
 
 #: Most members one task carries: 24 members of the default 6 s scenario are ~0.25 s of work
-#: (~1 % of it the task's dispatch), so members reach the store, and a Study tab watching
-#: them, several times a second on two workers (200 held them back ~2 s a batch).
+#: (~1 % of it the task's dispatch); 200 held a watching Study tab back ~2 s a batch.
 BATCH_MAX = 24
+#: Members of each first task, before the pace is known.
+BATCH_FIRST = 4
+#: Aimed time between two finished batches [s]: a Study tab sees the study grow at least
+#: twice a second however long a member takes (a loaded machine, long runs).
+BATCH_PERIOD_S = 0.25
 #: Tasks in flight per worker.
 IN_FLIGHT_PER_WORKER = 4
 
@@ -53,9 +58,38 @@ def batch_size(members: int, workers: int) -> int:
     return max(1, min(BATCH_MAX, math.ceil(members / (max(1, workers) * IN_FLIGHT_PER_WORKER))))
 
 
+class Pace:
+    """Batch sizes from the pace members finish at: ~``BATCH_PERIOD_S`` between batches.
+
+    The pace is measured from the first finished batch on (a first study's workers start
+    up before it), members per second over the whole cluster.
+    """
+
+    def __init__(self, cap: int) -> None:
+        self.cap = cap
+        self._t0: float | None = None
+        self._done = 0
+
+    def finished(self, members: int) -> None:
+        """A batch of ``members`` finished."""
+        if self._t0 is None:
+            self._t0 = time.monotonic()
+        else:
+            self._done += members
+
+    def size(self) -> int:
+        """Members for the next task."""
+        elapsed = time.monotonic() - self._t0 if self._t0 is not None else 0.0
+        if self._done == 0 or elapsed <= 0:
+            return min(self.cap, BATCH_FIRST)
+        return max(1, min(self.cap, int(self._done / elapsed * BATCH_PERIOD_S)))
+
+
 def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
              control: Control) -> Iterator[list[dict[str, Any]]]:
     """Run ``tasks`` on the cluster; yield each finished batch's member rows.
+
+    Each task's size follows the pace (:class:`Pace`), at most :func:`batch_size`.
 
     Raises:
         StudyStoppedError: the control was set (remaining tasks are cancelled).
@@ -65,27 +99,31 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
 
     client = cluster.client()
     workers = max(1, cluster.worker_count())
-    size = batch_size(len(tasks), workers)
-    chunks = iter([list(tasks[i:i + size]) for i in range(0, len(tasks), size)])
+    pace = Pace(batch_size(len(tasks), workers))
     args = (plan.base_request, plan.base, plan.paths)
+    cursor = [0]  # the next task to submit
 
-    def submit(chunk: list[MemberTask]) -> Any:
+    def left() -> bool:
+        return cursor[0] < len(tasks)
+
+    def submit() -> Any:
+        chunk = list(tasks[cursor[0]:cursor[0] + pace.size()])
+        cursor[0] += len(chunk)
         return client.submit(evaluate_batch, *args, chunk, pure=False)
 
-    first = [submit(c) for c, _ in zip(chunks, range(workers * IN_FLIGHT_PER_WORKER),
-                                       strict=False)]
+    first = [submit() for _ in range(workers * IN_FLIGHT_PER_WORKER) if left()]
     pending = as_completed(first, loop=client.loop)
     try:
         for future in pending:
             if control.stopped:
                 raise StudyStoppedError
             rows = future.result()
-            nxt = next(chunks, None)
-            if nxt is not None:
-                pending.add(submit(nxt))
+            pace.finished(len(rows))
+            if left():
+                pending.add(submit())
             yield rows
     finally:
-        for future in pending.futures:
+        for future in list(pending.futures):  # a copy: finishing futures leave the set
             future.cancel()
     if control.stopped:
         raise StudyStoppedError
