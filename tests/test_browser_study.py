@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import re
+import time
 from pathlib import Path
 
 import httpx
@@ -170,3 +171,31 @@ def test_sweep_pick_the_best_share_it_then_a_robustness_study(
         page.get_by_role("tab", name="ZMP").click()
         page.get_by_text("ZMP x, study p5–p95").first.scroll_into_view_if_needed()
         page.screenshot(path=str(SHOTS / "study-envelope.png"))
+
+
+def test_a_study_link_opens_after_a_restart(tmp_path: Path) -> None:
+    """A study stored by one server opens in the dashboard of the next, best member loaded."""
+    spec = {"kind": "sweep", "base": {"duration_s": 1.0}, "grid": [3],
+            "parameters": [{"path": "arm.kp_x", "low": 50, "high": 400, "scale": "log"}],
+            "objective": {"metric": "arm.ee_error_peak_x_m", "goal": "minimize"}}
+    first = LiveServer(tmp_path)
+    try:
+        sid = httpx.post(f"{first.url}/api/v1/studies", json=spec, timeout=60).json()["id"]
+        while httpx.get(f"{first.url}/api/v1/studies/{sid}").json()["status"] != "done":
+            time.sleep(0.2)
+        best = httpx.get(f"{first.url}/api/v1/studies/{sid}").json()["best"]
+    finally:
+        first.stop()
+    second = LiveServer(tmp_path)
+    try:
+        with browser_pages(1) as (page,):
+            page.goto(f"{second.url}/s/{sid}")
+            page.wait_for_function("t => document.body.innerText.includes(t)",
+                                   arg=f"ready · run {best['run_id']}", timeout=90_000)
+            page.wait_for_function("t => document.body.innerText.includes(t)",
+                                   arg=f"study {sid} · done", timeout=30_000)
+            plot(page, "best")
+            kp = float(slider_input(page, "log10 Kp X [1/s²]").input_value())
+            assert kp == pytest.approx(math.log10(best["parameters"]["arm.kp_x"]), abs=0.006)
+    finally:
+        second.stop()
