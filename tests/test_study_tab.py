@@ -14,6 +14,7 @@ import json
 import re
 import time
 from collections.abc import Iterator
+from contextlib import closing
 from typing import Any
 
 import httpx
@@ -25,16 +26,16 @@ from viser_protocol import ViserTestClient
 
 pytestmark = pytest.mark.server
 
-HEADER = re.compile(r"study `([a-z2-7]{16})` · (\w+)")
-SAMPLES = 48
-
 
 @pytest.fixture()
 def dash(live_server: LiveServer) -> Iterator[ViserTestClient]:
-    client = ViserTestClient(live_server.url.replace("http://", "ws://") + "/")
-    client.wait_for(lambda: ready_id(client) is not None)
-    yield client
-    client.close()
+    """A dashboard client whose first run is shown."""
+    with closing(ViserTestClient(f"ws{live_server.url.removeprefix('http')}/")) as client:
+        client.wait_for(lambda: ready_id(client) is not None)
+        yield client
+
+HEADER = re.compile(r"study `([a-z2-7]{16})` · (\w+)")
+SAMPLES = 48
 
 
 def header(client: ViserTestClient) -> tuple[str, str] | None:
