@@ -17,9 +17,14 @@ import numpy as np
 import plotly.graph_objects as go
 import viser
 
+try:  # plotly's validators look pandas up in sys.modules: never let them meet a pandas that
+    import pandas  # noqa: F401  another thread is still importing (Dask's, as a study starts)
+except ImportError:  # pragma: no cover - plotly works without it
+    pass
+
 from kdmr_core.study.spec import StudyPlan
 from web.study_data import MemberTable
-from web.study_figures import heatmap, histogram, scatter, sensitivity_bars
+from web.study_figures import figure_json, heatmap, histogram, scatter, sensitivity_bars
 
 Mark = tuple[float, float] | None
 FIGURES = ("scatter", "heatmap", "histogram", "sensitivity")
@@ -72,7 +77,8 @@ class StudyPanels:
         handle = self.figures[name]
         if self._keys.get(name) != key:
             self._keys[name] = key
-            handle.figure = make()
+            # the JSON viser's ``figure`` setter would make from a plotly.py figure
+            handle._plotly_json_str = figure_json(make())  # noqa: SLF001
         handle.visible = True
 
     def _hide(self, name: str) -> None:

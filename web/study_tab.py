@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from web.session import ClientSession
 
 #: Refresh period while a study runs [s] (the issue asks for at least two a second).
-REFRESH_S = 0.4
+REFRESH_S = 0.25
 #: Delay of the figures' redraw after a new run went out [s].
 MARKS_AFTER_S = 0.3
 FINAL = ("done", "cancelled", "failed", "interrupted")
