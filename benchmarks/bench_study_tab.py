@@ -1,13 +1,15 @@
 """The Study tab in a real browser: refresh rate, the 3D view's frames, pick latency.
 
 Starts ``kdmr serve``, opens the dashboard in headless Debian Chromium, and starts the
-default robustness study (payload, m_c, M^/M) with ``--samples`` members from the Study tab.
-The page records
+default robustness study (payload, m_c, M^/M) with ``--samples`` members, first over REST
+(not shown in the page: what the cluster's workers alone cost the 3D view; it also starts the
+cluster), then from the Study tab. The page records
 
 - ``updates``: each change of the scatter's title (``N members``) while the study runs: the
   interval between redraws the browser shows (the issue asks for >= 2 a second);
 - ``frames``: ``requestAnimationFrame`` intervals, the playback running, for ``--idle`` s
-  before the study and over the study itself (how much the plots cost the 3D view);
+  before the studies, over the REST study and over the tab's (the plots' cost to the 3D
+  view is the difference of the last two);
 
 then, with the study done, clicks members in the scatter and slider tracks in turn and times
 each from the pointer-down to the status naming the new run, drawn (as
@@ -29,10 +31,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
+import httpx  # noqa: E402
 from bench_dashboard import _ARM, _WATCH_BATCHES  # noqa: E402
 from browser import READY, browser_pages, ready_run, slider_thumb  # noqa: E402
 from conftest import LiveServer  # noqa: E402
 from test_browser_study import type_number, wait_done  # noqa: E402
+
+from kdmr_core import ScenarioIn, resolve  # noqa: E402
 
 _FRAMES = """() => {
     const f = window.__frames = {t: [], on: true};
@@ -65,6 +70,19 @@ _DRAWN = """() => {
 }"""
 
 
+def rest_study(url: str, samples: int) -> None:
+    """Run the tab's default robustness study over REST (the page does not show it)."""
+    m_c = resolve(ScenarioIn(preset="paper-fig5")).plant.m_c_kg
+    spec = {"kind": "robustness", "base": {"preset": "paper-fig5"}, "samples": samples,
+            "seed": 1, "uncertain": [
+                {"path": "arm.payload_kg", "dist": "uniform", "low": 0, "high": 10},
+                {"path": "plant.m_c_kg", "dist": "uniform", "low": 0.8 * m_c, "high": 1.2 * m_c},
+                {"path": "arm.mismatch_m", "dist": "uniform", "low": 0.8, "high": 1.2}]}
+    sid = httpx.post(f"{url}/api/v1/studies", json=spec, timeout=60).json()["id"]
+    while httpx.get(f"{url}/api/v1/studies/{sid}").json()["status"] in ("queued", "running"):
+        time.sleep(0.2)
+
+
 def intervals(times: list[float]) -> list[float]:
     """Differences of consecutive times [ms]."""
     return [b - a for a, b in zip(times, times[1:], strict=False)]
@@ -95,6 +113,10 @@ def main() -> None:
                 page.evaluate(_FRAMES)
                 time.sleep(args.idle)
                 idle = page.evaluate("() => window.__frames.t.slice()")
+                page.evaluate("() => { window.__frames.t = []; }")
+                # the same study over REST, not shown: the workers' own cost to the page
+                rest_study(server.url, args.samples)
+                rest = page.evaluate("() => window.__frames.t.slice()")
                 page.evaluate("() => { window.__frames.t = []; }")
                 t0 = page.evaluate("() => performance.now()")
                 page.get_by_role("button", name="Start study").click()
@@ -129,13 +151,15 @@ def main() -> None:
           + ", ".join(text for _, text in running[:12]) + (" ..." if len(running) > 12 else ""))
     print(f"scatter_update_interval_median_ms: {statistics.median(gaps):.0f} "
           f"(p90 {pct(gaps, 0.9):.0f}, max {max(gaps):.0f})")
-    fi, fr = intervals(idle), intervals(run)
+    fi, fr, fq = intervals(idle), intervals(run), intervals(rest)
     first = next((t for t, text in running if not text.startswith("0 ")), t0)
     print(f"start_to_first_members_s: {(first - t0) / 1000:.1f} (a first study starts the "
           "cluster's workers)")
     steady = intervals([t for t in run if t > first + 500])
     print(f"frame_interval_idle_median_ms: {statistics.median(fi):.1f} (p90 {pct(fi, 0.9):.1f},"
           f" max {max(fi):.0f}; {1000 / statistics.mean(fi):.1f} fps)")
+    print(f"frame_interval_rest_study_not_shown_median_ms: {statistics.median(fq):.1f} "
+          f"(p90 {pct(fq, 0.9):.1f}, max {max(fq):.0f}; {1000 / statistics.mean(fq):.1f} fps)")
     print(f"frame_interval_study_median_ms: {statistics.median(fr):.1f} "
           f"(p90 {pct(fr, 0.9):.1f}, max {max(fr):.0f}; {1000 / statistics.mean(fr):.1f} fps)")
     if len(steady) > 1:

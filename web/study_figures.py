@@ -41,7 +41,7 @@ def _axis(title: str, values: np.ndarray | None = None) -> dict[str, Any]:
         finite = values[np.isfinite(values)]
         log = bool(finite.size and finite.min() > 0 and finite.max() / finite.min() >= 20)
     return {"title": {"text": title, "font": {"size": 11}}, "gridcolor": GRID,
-            "zeroline": False, "type": "log" if log else "linear", "automargin": True}
+            "zeroline": False, "type": "log" if log else "linear"}
 
 
 def _figure(data: list[dict[str, Any]], title: str, x: dict[str, Any],

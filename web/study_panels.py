@@ -11,6 +11,7 @@ A figure is re-sent only when what it shows changed.
 from __future__ import annotations
 
 import html
+import time
 from typing import Any
 
 import numpy as np
@@ -28,6 +29,7 @@ from web.study_figures import figure_json, heatmap, histogram, scatter, sensitiv
 
 Mark = tuple[float, float] | None
 FIGURES = ("scatter", "heatmap", "histogram", "sensitivity")
+FINAL = ("done", "cancelled", "failed", "interrupted")
 
 
 def _bounds(checked: StudyPlan, metric: str) -> list[tuple[str, float]]:
@@ -79,10 +81,12 @@ class StudyPanels:
             self._keys[name] = key
             # the JSON viser's ``figure`` setter would make from a plotly.py figure
             handle._plotly_json_str = figure_json(make())  # noqa: SLF001
-        handle.visible = True
+        if not handle.visible:
+            handle.visible = True
 
     def _hide(self, name: str) -> None:
-        self.figures[name].visible = False
+        if self.figures[name].visible:
+            self.figures[name].visible = False
         self._keys.pop(name, None)
 
     def draw(self, table: MemberTable, checked: StudyPlan, state: dict[str, Any], x: str,
@@ -91,6 +95,8 @@ class StudyPanels:
         if not self.figures:
             return
         n, status = len(table), state["status"]
+        # while it runs, the statistics' figures follow once a second, the scatter each time
+        slow = (n, status) if status in FINAL else int(time.monotonic())
         best = self._best_index(state, checked)
         self._show("scatter", (state["id"], n, status, x, y, current, reference, best),
                    lambda: scatter(table, x, y, best, current, reference))
@@ -105,12 +111,12 @@ class StudyPanels:
             finite = values[np.isfinite(values)]
             p = (float(np.percentile(finite, 5)), float(np.percentile(finite, 95))) \
                 if finite.size >= 2 else None
-            self._show("histogram", (state["id"], n, y),
+            self._show("histogram", (state["id"], slow, y),
                        lambda: histogram(values, y, _bounds(checked, y), p))
             ranked = _ranking(state, table, checked, y)
             if ranked is not None:
                 found, what = ranked
-                self._show("sensitivity", (state["id"], n, status, y),
+                self._show("sensitivity", (state["id"], slow, y),
                            lambda: sensitivity_bars(found, y, what))
                 top = max(found, key=lambda k: abs(found[k]))
                 lines.append(f"most influential on `{y}`: **{html.escape(top)}** ({what})")
@@ -120,7 +126,9 @@ class StudyPanels:
         else:
             self._hide("histogram")
             self._hide("sensitivity")
-        self.text.content = "\n\n".join(lines)
+        text = "\n\n".join(lines)
+        if text != self.text.content:  # every refresh redraws; only a change is sent
+            self.text.content = text
 
     @staticmethod
     def _violations(table: MemberTable, state: dict[str, Any]) -> str:

@@ -155,7 +155,12 @@ class StudyTab:
             self.header.content = f"**⚠ no study `{sid}`**"
             return
         if self.plan is None:
-            self.plan = plan(StudySpec.model_validate(state["spec"]))
+            try:
+                self.plan = plan(StudySpec.model_validate(state["spec"]))
+            except (KdmrError, ValueError) as exc:  # a spec this version cannot read
+                self.header.content = f"study `{sid}` · {state['status']} · **⚠ {exc}**"
+                self.sid = None
+                return
             self._axes(self.plan)
             self.panels.ensure(self.session.client)
             pick_relay(self.session.client, PICK_LABEL)
@@ -168,9 +173,13 @@ class StudyTab:
             self.table = MemberTable.of(self.plan.paths, self.studies.members(sid),
                                         self.plan.spec.constraints)
         self._show_status(state)
-        if state["status"] in FINAL and self._load_best:
+        if self._load_best:  # a study's link: its best member, or its base while it runs
             self._load_best = False
-            self.load("best")
+            if state["status"] in FINAL:
+                self.load("best")
+            else:
+                self.session.controls.load(resolve(self.plan.spec.base))
+                self.session.request_run()
         if state["status"] in FINAL and self._traced != sid and self.plan.uncertain:
             self._traced = sid
             self._trace()
