@@ -30,6 +30,8 @@ from web.study_figures import figure_json, heatmap, histogram, scatter, sensitiv
 Mark = tuple[float, float] | None
 FIGURES = ("scatter", "heatmap", "histogram", "sensitivity")
 FINAL = ("done", "cancelled", "failed", "interrupted")
+#: Period of the scatter's redraws while a study runs [s] (at least two a second).
+SCATTER_S = 0.45
 
 
 def _bounds(checked: StudyPlan, metric: str) -> list[tuple[str, float]]:
@@ -95,10 +97,13 @@ class StudyPanels:
         if not self.figures:
             return
         n, status = len(table), state["status"]
-        # while it runs, the statistics' figures follow once a second, the scatter each time
-        slow = (n, status) if status in FINAL else int(time.monotonic())
+        # while it runs, the scatter follows SCATTER_S, the statistics' figures once a second:
+        # each redraw costs the browser's main thread (and the 3D view) a Plotly render
+        final = status in FINAL
+        slow = (n, status) if final else int(time.monotonic())
+        fast = (n, status) if final else int(time.monotonic() / SCATTER_S)
         best = self._best_index(state, checked)
-        self._show("scatter", (state["id"], n, status, x, y, current, reference, best),
+        self._show("scatter", (state["id"], fast, x, y, current, reference, best),
                    lambda: scatter(table, x, y, best, current, reference))
         grid = checked.spec.grid
         if checked.spec.kind == "sweep" and grid is not None and len(grid) == 2:
