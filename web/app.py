@@ -14,6 +14,8 @@ from web.session import ClientSession
 #: localStorage key (under viser's prefix) through which a share page names its run.
 RUN_KEY = "run"
 VIEW_KEY = "view"
+#: localStorage key where the page leaves the address it was opened at (links are built on it).
+BASE_KEY = "base"
 #: localStorage key through which a study's page (/s/{id}) names its study.
 STUDY_KEY = "study"
 
@@ -34,24 +36,37 @@ class Dashboard:
     def _connect(self, client: viser.ClientHandle) -> None:
         client.camera.position = CAMERA_POSITION_M
         client.camera.look_at = CAMERA_LOOK_AT_M
+        base, rid, view, sid = self._page_keys(client)  # before the first run: shared wins
         session = ClientSession(client, self.service, resolve(ScenarioIn(preset="paper-fig5")),
-                                self.studies)
+                                start=not rid, studies=self.studies)
+        session.link_base = base
         with self._lock:
             self.sessions[client.client_id] = session
-        try:  # a share page (/r/{id}) leaves the run's id in this browser's localStorage
-            rid = client.local_storage.get_item(RUN_KEY, timeout=15)
+        if rid and not session.show_stored(rid, view):
+            session.request_run()
+        if sid and session.study is not None:  # a study's page (/s/{id})
+            session.study.open(sid, load_best=True, select=True)
+
+    @staticmethod
+    def _page_keys(self, client: viser.ClientHandle) -> tuple[str | None, ...]:
+        """What the page left in localStorage: its address, a shared run and view, a study.
+
+        The run, view and study are removed once read (a reload opens the default).
+        """
+        try:
+            base = client.local_storage.get_item(BASE_KEY, timeout=15) or None
+            rid = client.local_storage.get_item(RUN_KEY, timeout=15) or None
             view = client.local_storage.get_item(VIEW_KEY, timeout=15) if rid else None
-            sid = client.local_storage.get_item(STUDY_KEY, timeout=15) \
+            sid = client.local_storage.get_item(STUDY_KEY, timeout=15) or None \
                 if not rid and self.studies is not None else None
         except (RuntimeError, TimeoutError):
-            rid = view = sid = None
+            return None, None, None, None
         if rid:
             client.local_storage.remove_item(RUN_KEY)
             client.local_storage.remove_item(VIEW_KEY)
-            session.show_stored(rid, view)
-        if sid and session.study is not None:  # a study's page (/s/{id})
+        if sid:
             client.local_storage.remove_item(STUDY_KEY)
-            session.study.open(sid, load_best=True, select=True)
+        return base, rid, view, sid
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:

@@ -22,12 +22,19 @@ class RunService(Protocol):
         """Resolve and run ``request``; return its id and result."""
         ...
 
-    def share(self, request: ScenarioIn) -> str:
-        """Store the run of ``request`` and return the absolute link that reopens it."""
+    def share(self, request: ScenarioIn, base: str | None = None) -> str:
+        """Store the run of ``request`` and return the absolute link that reopens it.
+
+        ``base`` is the address the reader's page was opened at (used without a public URL).
+        """
         ...
 
     def stored_scenario(self, rid: str) -> tuple[Scenario, str] | None:
         """Full scenario and model version of stored run ``rid``; None if unknown."""
+        ...
+
+    def offline_copy(self, rid: str) -> str:
+        """Stored run ``rid`` as one self-contained HTML file (3D playback, charts, metrics)."""
         ...
 
 
@@ -64,6 +71,9 @@ class StudyService(Protocol):
         """Continue a cancelled, interrupted or failed study."""
         ...
 
-    def share_url(self, study_id: str) -> str:
-        """The absolute link that opens the dashboard on the study (``/s/{id}``)."""
+    def share_url(self, study_id: str, base: str | None = None) -> str:
+        """The absolute link that opens the dashboard on the study (``/s/{id}``).
+
+        ``base`` is the address the reader's page was opened at (used without a public URL).
+        """
         ...

@@ -123,7 +123,7 @@ class StudyTab:
     def show_link(self) -> None:
         """Show the study's link (``/s/{id}``)."""
         if self.sid is not None:
-            self.link.value = self.studies.share_url(self.sid)
+            self.link.value = self.studies.share_url(self.sid, self.session.link_base)
             self.link.visible = True
 
     def _call(self, action: Any) -> None:

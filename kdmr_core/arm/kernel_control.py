@@ -16,6 +16,7 @@ from numba import njit
 from kdmr_core.arm.cct import SINGULAR_DET
 from kdmr_core.arm.kernel_math import FAST, cross, rot, row
 from kdmr_core.arm.settings import ArmScenario
+from kdmr_core.floor import floor_shift
 
 #: The kernel's controller array, field by field (``saturate`` as 1.0 or 0.0).
 CONTROLLER_FIELDS = (
@@ -42,10 +43,12 @@ def controller_array(arm: ArmScenario) -> np.ndarray:
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
-    """Whole-system ZMP (p_x, p_y) into out[:, k] from the bodies' motion (a0 = a_base)."""
+def _zmp_sums(mass, R, Iw, w, wd, c, cdd, g, m_c):  # noqa: ANN001, ANN202
+    """(num_x, num_y, sum_arm m x'', sum_arm m y'', den) of the whole-system ZMP."""
     num_x = 0.0
     num_y = 0.0
+    sx = 0.0
+    sy = 0.0
     den = m_c * g
     for i in range(5):
         wi = row(w, i)
@@ -63,9 +66,35 @@ def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
         gz = g + cdd[i, 2]
         num_x += m * (c[i, 0] * gz - c[i, 2] * cdd[i, 0])
         num_y += m * (c[i, 1] * gz - c[i, 2] * cdd[i, 1])
+        sx += m * cdd[i, 0]
+        sy += m * cdd[i, 1]
         den += m * gz
+    return num_x, num_y, sx, sy, den
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
+def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
+    """Whole-system ZMP (p_x, p_y) into out[:, k] from the bodies' motion (a0 = a_base)."""
+    num_x, num_y, _, _, den = _zmp_sums(mass, R, Iw, w, wd, c, cdd, g, m_c)
     out[0, k] = num_x / den
     out[1, k] = num_y / den
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
+def zmp_floor(mass, R, Iw, w, wd, c, cdd, g, m_c, a_x, a_y, h_p, h_c, out,  # noqa: ANN001, ANN201
+              out_floor, k):
+    """:func:`zmp` into out[:, k], and the same on the floor into out_floor[:, k].
+
+    The floor lies h_p below the pivot and the cart's CoM h_c above it; (a_x, a_y) is the
+    base's acceleration (:func:`kdmr_core.floor.whole_system_zmp_m` is the numpy twin): the
+    floor's numerator is the pivot plane's less :func:`~kdmr_core.floor.floor_shift`, the
+    denominator the same.
+    """
+    num_x, num_y, sx, sy, den = _zmp_sums(mass, R, Iw, w, wd, c, cdd, g, m_c)
+    out[0, k] = num_x / den
+    out[1, k] = num_y / den
+    out_floor[0, k] = (num_x - floor_shift(sx, m_c, a_x, h_p, h_c)) / den
+    out_floor[1, k] = (num_y - floor_shift(sy, m_c, a_y, h_p, h_c)) / den
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")

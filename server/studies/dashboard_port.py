@@ -2,7 +2,7 @@
 
 The tab gets the same bodies as ``GET /api/v1/studies/{id}`` (JSON form) and the stored
 member rows; links are built with the run service's link base (the public URL, else the
-server's own address), like the dashboard's run links.
+page's own address), like the dashboard's run links.
 """
 
 from __future__ import annotations
@@ -43,6 +43,6 @@ class DashboardStudies:
         """Continue a stopped study."""
         self.studies.resume(study_id)
 
-    def share_url(self, study_id: str) -> str:
-        """The study's link (``/s/{id}``)."""
-        return self.studies.share_url(study_id)
+    def share_url(self, study_id: str, base: str | None = None) -> str:
+        """The study's link (``/s/{id}``) on ``base``, the page's address (no public URL)."""
+        return self.studies.share_url(study_id, base)
