@@ -47,7 +47,6 @@ class Dashboard:
         if sid and session.study is not None:  # a study's page (/s/{id})
             session.study.open(sid, load_best=True, select=True)
 
-    @staticmethod
     def _page_keys(self, client: viser.ClientHandle) -> tuple[str | None, ...]:
         """What the page left in localStorage: its address, a shared run and view, a study.
 
