@@ -91,12 +91,15 @@ def click_point(page: Page, trace_name: str) -> None:
             for (const el of document.querySelectorAll('.js-plotly-plot .scatterlayer .trace')) {
                 const calc = el.__data__;  // plotly's calcdata of the trace (d3's datum)
                 if (!calc || !calc[0] || calc[0].trace.name !== name) continue;
-                const r = el.querySelector('.point').getBoundingClientRect();
+                const point = el.querySelector('.point');
+                point.scrollIntoView({block: "center"});  // a screenshot may have scrolled
+                const r = point.getBoundingClientRect();
                 return {x: r.x + r.width / 2, y: r.y + r.height / 2};
             }
             return null;
         }""", trace_name)
     assert box is not None, f"no trace {trace_name!r}"
+    page.wait_for_timeout(300)  # the scroll settles
     page.mouse.move(box["x"], box["y"])
     page.wait_for_timeout(300)  # plotly finds the point under the pointer on hover
     page.mouse.click(box["x"], box["y"])
@@ -125,11 +128,7 @@ def test_sweep_pick_the_best_share_it_then_a_robustness_study(
         assert study["kind"] == "sweep" and study["progress"]["done"] == 16
         best = study["best"]
         assert best is not None
-        choose(page, "x", "pitch.peak_accel_g")  # two metrics, both lower-better: a front
-        plot(page, "Pareto front")
-        plot(page, "best").screenshot(path=str(SHOTS / "study-scatter.png"))
-        page.locator(".js-plotly-plot").filter(has=page.locator(".heatmaplayer")).first \
-            .screenshot(path=str(SHOTS / "study-heatmap.png"))
+        plot(page, "best")  # x: the first parameter, y: the objective; the star stands apart
         click_point(page, "best")
         assert ready_run(page, not_id=first) == best["run_id"]
         for path, label in (("pitch.R[0][0]", "log10 R f"), ("pitch.Q[0][0]", "log10 Q v")):
@@ -140,6 +139,11 @@ def test_sweep_pick_the_best_share_it_then_a_robustness_study(
         assert metric(page, "peak |a| [g]") == f"{peak:.3f}"
         assert metric(page, "settling 2 % [s]") == \
             f"{best['metrics']['pitch.settling_time_s']:.2f}"
+        choose(page, "x", "pitch.peak_accel_g")  # two metrics, both lower-better: a front
+        plot(page, "Pareto front")
+        plot(page, "best").screenshot(path=str(SHOTS / "study-scatter.png"))
+        page.locator(".js-plotly-plot").filter(has=page.locator(".heatmaplayer")).first \
+            .screenshot(path=str(SHOTS / "study-heatmap.png"))
         page.get_by_role("button", name="Share study").click()
         link_box = labelled_input(page, "study link")
         page.wait_for_function("el => el.value.includes('/s/')", arg=link_box.element_handle())
@@ -159,12 +163,12 @@ def test_sweep_pick_the_best_share_it_then_a_robustness_study(
         page.get_by_role("button", name="Start study").click()
         robust = wait_done(page, not_id=sid)
         body = rest.get(f"/api/v1/studies/{robust}").json()
-        top = body["sensitivity"]["arm.zmp_margin_min_norm"]["ranking"][0]
+        top = body["sensitivity"]["arm.zmp_floor_margin_min_norm"]["ranking"][0]
         page.wait_for_function("t => document.body.innerText.includes(t)",
-                               arg=f"most influential on arm.zmp_margin_min_norm: {top}")
-        titled(page, "arm.zmp_margin_min_norm: 64 members").screenshot(
+                               arg=f"most influential on arm.zmp_floor_margin_min_norm: {top}")
+        titled(page, "arm.zmp_floor_margin_min_norm: 64 members").screenshot(
             path=str(SHOTS / "study-histogram.png"))
-        titled(page, "what matters for arm.zmp_margin_min_norm").screenshot(
+        titled(page, "what matters for arm.zmp_floor_margin_min_norm").screenshot(
             path=str(SHOTS / "study-sensitivity.png"))
         page.get_by_text("violation probabilities", exact=False).scroll_into_view_if_needed()
         page.screenshot(path=str(SHOTS / "study-robustness.png"))

@@ -80,8 +80,8 @@ def start_study(dash: ViserTestClient, samples: int) -> str:
 
 def test_a_robustness_study_from_the_gui_fills_in_and_ends_with_its_scatter(
         dash: ViserTestClient, live_api: httpx.Client) -> None:
-    """Default form: payload 0-10 kg, m_c ±20 %, M^/M ±20 %; ZMP margin >= 0.3, within the
-    supply voltage, no divergence."""
+    """Default form: payload 0-10 kg, m_c ±20 %, M^/M ±20 %; floor ZMP margin >= 0.3,
+    within the supply voltage, no divergence."""
     bar = next(u for u, e in dash.gui.items() if e["type"] == "GuiProgressBarMessage")
     sid = start_study(dash, SAMPLES)
     dash.wait_for(lambda: header(dash) == (sid, "done"), timeout_s=120)
@@ -99,7 +99,7 @@ def test_a_robustness_study_from_the_gui_fills_in_and_ends_with_its_scatter(
         f"/api/v1/studies/{sid}/members.csv").text)))
 
     def meets(r: dict[str, str]) -> bool:
-        return (r["status"] == "ok" and float(r["arm.zmp_margin_min_norm"]) >= 0.3
+        return (r["status"] == "ok" and float(r["arm.zmp_floor_margin_min_norm"]) >= 0.3
                 and r["arm.voltage_limit_exceeded"] == "false" and r["arm.status"] == "ok")
 
     fig = figure(dash, "meets every constraint")
@@ -116,9 +116,9 @@ def test_a_robustness_study_from_the_gui_fills_in_and_ends_with_its_scatter(
     k = points["customdata"].index(first)
     assert float(by_index[first][x_path]) == pytest.approx(points["x"][k], rel=1e-12)
     # the robustness view: histogram and sensitivity ranking of the y metric
-    assert figure(dash, "arm.zmp_margin_min_norm") is not None  # the histogram's trace
-    ranking = study["sensitivity"]["arm.zmp_margin_min_norm"]["ranking"]
-    assert f"most influential on `arm.zmp_margin_min_norm`: **{ranking[0]}**" in (
+    assert figure(dash, "arm.zmp_floor_margin_min_norm") is not None  # the histogram's trace
+    ranking = study["sensitivity"]["arm.zmp_floor_margin_min_norm"]["ranking"]
+    assert f"most influential on `arm.zmp_floor_margin_min_norm`: **{ranking[0]}**" in (
         dash.markdown_with("most influential") or "")
 
 

@@ -61,8 +61,8 @@ def _ee_error(limit_mm: float) -> list[Constraint]:
 
 
 CONSTRAINTS = (
-    ConstraintChoice("ZMP margin ≥ [-]", lambda v: [Constraint(
-        metric="arm.zmp_margin_min_norm", op=">=", value=v)], 0.3, True),
+    ConstraintChoice("floor ZMP margin ≥ [-]", lambda v: [Constraint(
+        metric="arm.zmp_floor_margin_min_norm", op=">=", value=v)], 0.3, True),
     ConstraintChoice("peak |a| ≤ [g]", lambda v: [Constraint(
         metric="pitch.peak_accel_g", op="<=", value=v)], 0.5, False),
     ConstraintChoice("within the supply voltage", lambda _: [Constraint(

@@ -192,7 +192,7 @@ class StudyTab:
         elif checked.spec.constraints:
             y = checked.spec.constraints[0].metric
         else:
-            y = "arm.zmp_margin_min_norm"
+            y = "arm.zmp_floor_margin_min_norm"
         self.x.options, self.y.options = options, options
         self.x.value, self.y.value = x, y
 
