@@ -7,7 +7,7 @@ import threading
 import viser
 
 from kdmr_core import ScenarioIn, resolve
-from web.protocol import RunService
+from web.protocol import RunService, StudyService
 from web.scene import CAMERA_LOOK_AT_M, CAMERA_POSITION_M
 from web.session import ClientSession
 
@@ -16,14 +16,18 @@ RUN_KEY = "run"
 VIEW_KEY = "view"
 #: localStorage key where the page leaves the address it was opened at (links are built on it).
 BASE_KEY = "base"
+#: localStorage key through which a study's page (/s/{id}) names its study.
+STUDY_KEY = "study"
 
 
 class Dashboard:
-    """Per-client sessions on ``server``, all calling ``service``."""
+    """Per-client sessions on ``server``, all calling ``service`` (and ``studies``)."""
 
-    def __init__(self, server: viser.ViserServer, service: RunService) -> None:
+    def __init__(self, server: viser.ViserServer, service: RunService,
+                 studies: StudyService | None = None) -> None:
         self.server = server
         self.service = service
+        self.studies = studies
         self.sessions: dict[int, ClientSession] = {}
         self._lock = threading.Lock()
         server.on_client_connect(self._connect)
@@ -32,30 +36,35 @@ class Dashboard:
     def _connect(self, client: viser.ClientHandle) -> None:
         client.camera.position = CAMERA_POSITION_M
         client.camera.look_at = CAMERA_LOOK_AT_M
-        base, rid, view = self._page_keys(client)  # before the first run: a shared one wins
+        base, rid, view, sid = self._page_keys(client)  # before the first run: shared wins
         session = ClientSession(client, self.service, resolve(ScenarioIn(preset="paper-fig5")),
-                                start=not rid, link_base=base)
+                                start=not rid, link_base=base, studies=self.studies)
         with self._lock:
             self.sessions[client.client_id] = session
         if rid and not session.show_stored(rid, view):
             session.request_run()
+        if sid and session.study is not None:  # a study's page (/s/{id})
+            session.study.open(sid, load_best=True, select=True)
 
-    @staticmethod
-    def _page_keys(client: viser.ClientHandle) -> tuple[str | None, str | None, str | None]:
-        """What the page left in localStorage: its address, and a shared run and view.
+    def _page_keys(self, client: viser.ClientHandle) -> tuple[str | None, ...]:
+        """What the page left in localStorage: its address, a shared run and view, a study.
 
-        The run and view are removed once read (a reload opens the dashboard's default).
+        The run, view and study are removed once read (a reload opens the default).
         """
         try:
             base = client.local_storage.get_item(BASE_KEY, timeout=15) or None
             rid = client.local_storage.get_item(RUN_KEY, timeout=15) or None
             view = client.local_storage.get_item(VIEW_KEY, timeout=15) if rid else None
+            sid = client.local_storage.get_item(STUDY_KEY, timeout=15) or None \
+                if not rid and self.studies is not None else None
         except (RuntimeError, TimeoutError):
-            return None, None, None
+            return None, None, None, None
         if rid:
             client.local_storage.remove_item(RUN_KEY)
             client.local_storage.remove_item(VIEW_KEY)
-        return base, rid, view
+        if sid:
+            client.local_storage.remove_item(STUDY_KEY)
+        return base, rid, view, sid
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:

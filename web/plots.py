@@ -194,8 +194,10 @@ class Plots:
         #: per chart, the labels of the curves it shows and of the reference's (its series)
         self._shown: dict[int, tuple[tuple[str, ...], tuple[str, ...]]] = {}
         self.panel = gui.add_panel()  # its own window, docked left: curves beside the sliders
+        self.tabs: dict[str, viser.GuiTabHandle] = {}  # by name: others add charts to them
         for name, charts in charts_by_tab().items():
-            with self.panel.add_tab(name):
+            self.tabs[name] = self.panel.add_tab(name)
+            with self.tabs[name]:
                 for chart in charts:
                     self._charts.append((chart, self._add(gui, chart)))
         self.panel.dock_left()

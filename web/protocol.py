@@ -11,6 +11,7 @@ from datetime import datetime
 from typing import Any, Protocol
 
 from kdmr_core import RunResult, Scenario, ScenarioIn
+from kdmr_core.study.spec import StudySpec
 
 
 class RunRecord(Protocol):
@@ -79,4 +80,45 @@ class RunService(Protocol):
     def recent_runs(self, limit: int, before: str | None = None,
                     base: str | None = None) -> RunListing:
         """The newest stored runs, their links built on ``base``."""
+        ...
+
+
+class StudyService(Protocol):
+    """Starts, watches, stops and shares design studies (the Study tab's side of them).
+
+    A study's state is its REST body (``GET /api/v1/studies/{id}``) in JSON form; its
+    members are the store's rows (``index``, ``trial``, ``status``, ``reason``, ``values``
+    in path order, ``metrics`` by registry name), in index order.
+    """
+
+    def start(self, spec: StudySpec) -> str:
+        """Check, store and start ``spec``; return the new study's id.
+
+        Raises:
+            ParameterError: a bad spec (naming the field).
+            RuntimeError: the cluster or the store cannot take it now (the reason).
+        """
+        ...
+
+    def state(self, study_id: str) -> dict[str, Any] | None:
+        """The study's body (status, progress, eta_s, best, summary, ...); None if unknown."""
+        ...
+
+    def members(self, study_id: str) -> list[dict[str, Any]]:
+        """Every member stored so far, in index order."""
+        ...
+
+    def cancel(self, study_id: str) -> None:
+        """Stop the study (its members are kept)."""
+        ...
+
+    def resume(self, study_id: str) -> None:
+        """Continue a cancelled, interrupted or failed study."""
+        ...
+
+    def share_url(self, study_id: str, base: str | None = None) -> str:
+        """The absolute link that opens the dashboard on the study (``/s/{id}``).
+
+        ``base`` is the address the reader's page was opened at (used without a public URL).
+        """
         ...

@@ -19,10 +19,11 @@ from web.design_panel import DesignPanel
 from web.metrics_panel import metrics_html
 from web.playback import Playback
 from web.plots import Plots
-from web.protocol import RunService
+from web.protocol import RunService, StudyService
 from web.records import RecordPanel, markdown_text
 from web.runner import RunWorker
 from web.scene import Frames, RobotScene
+from web.study_tab import StudyTab
 from web.views import View
 
 #: Lead of the panels' window over the scene's [s]: viser's client applies a batch of
@@ -44,7 +45,8 @@ class ClientSession:
     """Everything one client sees; every change re-runs the shared service (latest wins)."""
 
     def __init__(self, client: viser.ClientHandle, service: RunService,
-                 scenario: Scenario, start: bool = True, link_base: str | None = None) -> None:
+                 scenario: Scenario, start: bool = True, link_base: str | None = None,
+                 studies: StudyService | None = None) -> None:
         self.client = client
         self.service = service
         self.shown: Shown | None = None
@@ -87,6 +89,8 @@ class ClientSession:
         with self.plots.panel.add_tab("Design"):
             self.design = DesignPanel(gui)
         self.scene = RobotScene(client)
+        # the Study tab (web/study_tab.py): only when the application runs studies
+        self.study = StudyTab(self, studies) if studies is not None else None
         self.pin.on_click(lambda _: self.pin_reference(self.shown.run if self.shown else None))
         self.unpin.on_click(lambda _: self.pin_reference(None))
         self.share.on_click(lambda _: self.show_share_links())
@@ -126,6 +130,8 @@ class ClientSession:
             with self.client.atomic():
                 self.scene.set_run(frames)
                 self.draw_frame(self.playback.t_s)
+            if self.study is not None:
+                self.study.run_shown()
         finally:
             self.playback.hold()
 
@@ -150,6 +156,8 @@ class ClientSession:
         self.reference = run
         self._redraw_panels()
         self.draw_frame(self.playback.t_s)
+        if self.study is not None:
+            self.study.run_shown()
 
     def show_share_links(self) -> None:
         """Store the run on screen and show its share and YAML links."""
@@ -245,3 +253,5 @@ class ClientSession:
         """Stop the playback and the worker threads."""
         self.playback.close()
         self.worker.stop()
+        if self.study is not None:
+            self.study.close()
