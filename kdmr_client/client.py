@@ -6,7 +6,7 @@ import io
 import json
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from types import TracebackType
 from typing import Any
 
@@ -14,6 +14,13 @@ import httpx
 import numpy as np
 
 from server.schemas import ErrorOut, LqrResponse, RunPage, RunResponse, RunSummary
+from server.studies.schemas import StudyResponse
+
+#: The gains export formats and their files' suffixes (``GET /api/v1/runs/{id}/gains.*``).
+GAINS_SUFFIXES = {"yaml": ".yaml", "json": ".json", "c": ".h", "matlab": ".m",
+                  "ros2": ".ros2.yaml"}
+#: The statuses a study ends in.
+STUDY_ENDS = ("done", "cancelled", "failed", "interrupted")
 
 
 class ApiError(RuntimeError):
@@ -90,7 +97,7 @@ class Client:
                 time.sleep(min(float(response.headers.get("retry-after", 1)), 5.0))
                 continue
             if response.status_code >= 400:
-                raise ApiError(response.status_code, ErrorOut.model_validate(response.json()))
+                raise ApiError(response.status_code, _problem(response))
             return response
         raise AssertionError("unreachable")
 
@@ -141,6 +148,110 @@ class Client:
     def series_csv(self, run_id: str) -> str:
         """A run's full-rate series as the CSV the server exports."""
         return self._send("GET", f"/api/v1/runs/{run_id}/series.csv").text
+
+    def bryson(self, axis: str = "pitch", **limits: Any) -> LqrResponse:
+        """Bryson's rule (``POST /api/v1/lqr/bryson``): Q, R and the design.
+
+        From the largest acceptable excursions, e.g. ``bryson("pitch", v_error_max_mps=1,
+        f_max_n=180, tau_max_nm=0.1)``.
+        """
+        return LqrResponse.model_validate(self._send("POST", "/api/v1/lqr/bryson",
+                                                     json={"axis": axis, **limits}).json())
+
+    def gains(self, run_id: str, fmt: str = "yaml") -> str:
+        """A stored run's tuned controller as a file's text (``GET /api/v1/runs/{id}/gains.*``).
+
+        ``fmt``: ``yaml``, ``json``, ``c`` (a C99 header), ``matlab`` or ``ros2``.
+        """
+        suffix = GAINS_SUFFIXES.get(fmt)
+        if suffix is None:
+            raise ValueError(f"fmt: one of {', '.join(GAINS_SUFFIXES)}, got {fmt!r}")
+        return self._send("GET", f"/api/v1/runs/{run_id}/gains{suffix}").text
+
+    def study(self, spec: dict[str, Any], *,
+              progress: Callable[[StudyResponse], None] | None = None,
+              poll_s: float = 0.5, timeout_s: float | None = None) -> StudyResponse:
+        """Post a design study (``POST /api/v1/studies``) and wait for it to finish.
+
+        Args:
+            spec: the study spec (kind, base, parameters, uncertain, objective, ...).
+            progress: called with the study each time its progress changes, e.g.
+                ``lambda s: print(s.progress.done, "/", s.progress.total)``.
+            poll_s: how often to ask [s].
+            timeout_s: give up waiting after this long [s] (the study goes on); None: wait.
+
+        Returns:
+            The study as it ended: done (``best``, ``pareto`` or ``summary``), cancelled,
+            failed or interrupted.
+
+        Raises:
+            ApiError: the server refused the spec (422 naming the field) or the cluster is
+                unreachable (503).
+            TimeoutError: ``timeout_s`` passed first.
+        """
+        posted = StudyResponse.model_validate(
+            self._send("POST", "/api/v1/studies", json=spec).json())
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        seen: tuple[str, int] | None = None
+        while True:
+            study = self.get_study(posted.id)
+            if progress is not None and (study.status, study.progress.done) != seen:
+                seen = (study.status, study.progress.done)
+                progress(study)
+            if study.status in STUDY_ENDS:
+                return study
+            if deadline is not None and time.monotonic() > deadline:
+                raise TimeoutError(f"study {study.id} is still {study.status} after "
+                                   f"{timeout_s} s")
+            time.sleep(poll_s)
+
+    def get_study(self, study_id: str) -> StudyResponse:
+        """A study's state, progress and answer (``GET /api/v1/studies/{id}``)."""
+        return StudyResponse.model_validate(
+            self._send("GET", f"/api/v1/studies/{study_id}").json())
+
+    def edit(self, run_id: str, **changes: Any) -> RunSummary:
+        """Change a run's ``name``, ``notes`` or ``tags`` (``PATCH /api/v1/runs/{id}``).
+
+        A None clears one; the content and the id never change.
+        """
+        return RunSummary.model_validate(
+            self._send("PATCH", f"/api/v1/runs/{run_id}", json=changes).json())
+
+    def delete(self, run_id: str) -> None:
+        """Delete a run (``DELETE /api/v1/runs/{id}``): its links answer 410 Gone after."""
+        self._send("DELETE", f"/api/v1/runs/{run_id}")
+
+    def page(self, limit: int = 20, before: str | None = None,
+             **filters: Any) -> RunPage:
+        """One page of the run listing (``GET /api/v1/runs``); ``filters`` as its query."""
+        params: dict[str, Any] = {"limit": limit, **{k: v for k, v in filters.items()
+                                                     if v is not None}}
+        if before is not None:
+            params["before"] = before
+        return RunPage.model_validate(self._send("GET", "/api/v1/runs", params=params).json())
+
+    def download(self, run_id: str, name: str = "", **params: Any) -> bytes:
+        """A stored run's resource as the server sends it.
+
+        ``name``: ``""`` (the JSON body), ``series.csv``, ``metrics.csv``, ``scenario.yaml``
+        or ``offline.html``; ``params`` go in the query (``format="npz"``).
+        """
+        path = (f"/r/{run_id}/offline.html" if name == "offline.html"
+                else f"/api/v1/runs/{run_id}" + (f"/{name}" if name else ""))
+        return self._send("GET", path, params=params).content
+
+
+def _problem(response: httpx.Response) -> ErrorOut:
+    """The problem details of a refusal (made up for a body that is not ours: a proxy's)."""
+    try:
+        return ErrorOut.model_validate(response.json())
+    except ValueError:
+        reason = response.reason_phrase or "error"
+        return ErrorOut.model_validate({
+            "type": "about:blank", "title": reason, "status": response.status_code,
+            "detail": f"{response.status_code} {reason} from {response.url}",
+            "instance": response.url.path, "message": reason, "errors": []})
 
 
 def _run_of_archive(content: bytes) -> Run:

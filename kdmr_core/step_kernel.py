@@ -156,7 +156,8 @@ def _optional(x: float) -> float | None:
 
 
 def step_figures(t_s: np.ndarray, v: np.ndarray, t_step_s: float, t_end_s: float,
-                 v_from: float, v_to: float) -> StepFigures | None:
+                 v_from: float, v_to: float,
+                 band: float = SETTLING_BAND) -> StepFigures | None:
     """:func:`kdmr_core.metrics.step_metrics`' figures of one step; None: an empty window.
 
     Args:
@@ -166,9 +167,10 @@ def step_figures(t_s: np.ndarray, v: np.ndarray, t_step_s: float, t_end_s: float
         t_end_s: the next step's instant, or ``inf`` [s].
         v_from: command before the step [m/s].
         v_to: the new command [m/s], != v_from.
+        band: the settling band, a fraction of |v_to - v_from| [-].
     """
     n, under, reverse, over, settle = _metrics(t_s, v, float(t_step_s), float(t_end_s),
-                                               float(v_from), float(v_to), SETTLING_BAND)
+                                               float(v_from), float(v_to), float(band))
     if n == 0:
         return None
     return (float(under), float(reverse), float(over), 100.0 * float(over) / abs(v_to - v_from),
@@ -176,17 +178,16 @@ def step_figures(t_s: np.ndarray, v: np.ndarray, t_step_s: float, t_end_s: float
 
 
 def step_timing(t_s: np.ndarray, v: np.ndarray, t_step_s: float, t_end_s: float,
-                v_from: float, v_to: float) -> StepInfo | None:
+                v_from: float, v_to: float, band: float = SETTLING_BAND) -> StepInfo | None:
     """:func:`kdmr_core.step_info.velocity_step_info` of one step; None: an empty window.
 
     The same arguments as :func:`step_figures`.
     """
     code, rise, peak_t, peak, settle = _info(t_s, v, float(t_step_s), float(t_end_s),
-                                             float(v_from), float(v_to), SETTLING_BAND,
+                                             float(v_from), float(v_to), float(band),
                                              *RISE_LIMITS)
     if code == _INFO_NONE:
         return None
     if code == _INFO_REFERENCE:  # rounding left the rise levels unreached: as the reference
-        return velocity_step_info(t_s, v, t_step_s, v_from, v_to, t_end_s=t_end_s)
-    return StepInfo(_optional(rise), float(peak_t), float(peak), _optional(settle),
-                    SETTLING_BAND)
+        return velocity_step_info(t_s, v, t_step_s, v_from, v_to, band=band, t_end_s=t_end_s)
+    return StepInfo(_optional(rise), float(peak_t), float(peak), _optional(settle), band)

@@ -1,11 +1,9 @@
 """Export of a tuned controller: one document, rendered as YAML, JSON, C, MATLAB and ROS 2.
 
-:class:`GainsDocument` holds everything a controller needs to run the design elsewhere: K
-continuous and discrete per axis, the sign convention ``u = K (x_d - x)``, the state and input
-order with units, the control period, Q, R, the plant, the arm's CCT and wrist gains and the
-model version. The renderers only format it; numbers are written as Python's shortest
-round-trip decimal (``repr``, at most 17 significant digits), so every format reads back to
-the same doubles.
+The document is :class:`server.gains_document.GainsDocument` (its names are re-exported
+here). The renderers only format it; numbers are written as Python's shortest round-trip
+decimal (``repr``, at most 17 significant digits), so every format reads back to the same
+doubles.
 """
 
 from __future__ import annotations
@@ -13,177 +11,39 @@ from __future__ import annotations
 import json
 import re
 import textwrap
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import yaml
 
-from kdmr_core.arrays import frozen
-from kdmr_core.discrete import check_period, design_discrete_axis
 from kdmr_core.errors import ParameterError
-from kdmr_core.lqr import design_axis
-from kdmr_core.pendulum_equivalent import axis_plant
-from kdmr_core.plant import AXES, INPUT_NAMES, STATE_NAMES, Axis, Plant
-from kdmr_core.run import MODEL_VERSION
+from kdmr_core.plant import AXES, Axis
+from server.gains_document import (
+    DISCRETIZATION,
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    FRAMES,
+    GAIN_UNITS,
+    INPUT_UNITS,
+    SIGN_CONVENTION,
+    STATE_UNITS,
+    AxisGains,
+    DesignPlant,
+    GainsDocument,
+    build_gains_document,
+    scenario_gains_document,
+)
 
-FORMAT_NAME = "kdmr-gains"
-FORMAT_VERSION = 1
-SIGN_CONVENTION = "u = K (x_d - x), x_d = [v_des, 0, 0]"
-STATE_UNITS = ("m/s", "rad", "rad/s")
-INPUT_UNITS = ("N", "N m")
-GAIN_UNITS = tuple(tuple(f"{u}/({x})" if "/" in x else f"{u}/{x}" for x in STATE_UNITS)
-                   for u in INPUT_UNITS)
-DISCRETIZATION = ("zero-order hold at control_period_s; K_discrete minimizes the continuous "
-                  "cost int x'Qx + u'Ru dt over the sampled-data loop (MATLAB's lqrd)")
-#: What phi, f and tau are on each axis (kdmr_core.plant).
-FRAMES: dict[Axis, str] = {
-    "pitch": "phi = rotation about +y (positive tilts the pendulum toward +x); f = f_x, "
-             "tau = tau_y",
-    "roll": "phi = rotation about +x (positive tilts the pendulum toward -y); f = f_y, "
-            "tau = tau_x",
-}
-_ARM_KEY = re.compile(r"^[a-z][a-z0-9_]*$")
+__all__ = [
+    "DISCRETIZATION", "EXPORT_FORMATS", "FORMAT_NAME", "FORMAT_VERSION", "FRAMES",
+    "GAINS_DESCRIPTIONS", "GAIN_UNITS", "INPUT_UNITS", "SIGN_CONVENTION", "STATE_UNITS",
+    "AxisGains", "DesignPlant", "ExportFormat", "GainsDocument", "GainsFile",
+    "build_gains_document", "gains_file", "render_c_header", "render_json", "render_matlab",
+    "render_ros2_params", "render_yaml", "scenario_gains_document",
+]
 _ROS_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-#: A model version goes into C and MATLAB strings and comments: keep it to these characters.
-_VERSION = re.compile(r"^[A-Za-z0-9._+-]{1,64}$")
-
-
-@dataclass(frozen=True)
-class AxisGains:
-    """One axis' weights and gains.
-
-    Attributes:
-        axis: ``"pitch"`` or ``"roll"``.
-        Q: state weight (3 x 3); R: input weight (2 x 2).
-        K_continuous: continuous LQR gain (2 x 3), eq. (21).
-        K_discrete: the lqrd gain at the document's control period (2 x 3).
-    """
-
-    axis: Axis
-    Q: np.ndarray
-    R: np.ndarray
-    K_continuous: np.ndarray
-    K_discrete: np.ndarray
-
-
-@dataclass(frozen=True)
-class DesignPlant:
-    """The plant's numbers the designs depend on: eq. (1)'s masses, length, g, the spans.
-
-    The scenario's floor, friction and pendulum choice are not controller parameters (the
-    gains of the inertia-equivalent pendulum are designed on its own plant, docs/model.md 16).
-    """
-
-    m_c_kg: float
-    m_p_kg: float
-    l_m: float
-    g_mps2: float
-    half_span_pitch_m: float
-    half_span_roll_m: float
-
-    @classmethod
-    def of(cls, plant: Plant) -> DesignPlant:
-        """The numbers of ``plant``."""
-        return cls(plant.m_c_kg, plant.m_p_kg, plant.l_m, plant.g_mps2, plant.half_span_pitch_m,
-                   plant.half_span_roll_m)
-
-
-@dataclass(frozen=True)
-class GainsDocument:
-    """A tuned controller, ready to render (see the module docstring).
-
-    Attributes:
-        model_version: :data:`kdmr_core.run.MODEL_VERSION` of the models used.
-        control_period_s: period of the discrete gains [s].
-        plant: the plant's numbers (:class:`DesignPlant`).
-        pitch, roll: each axis' weights and gains.
-        arm: the arm's settings (CCT and wrist gains, ...) as sorted (name, value) pairs.
-    """
-
-    model_version: str
-    control_period_s: float
-    plant: DesignPlant
-    pitch: AxisGains
-    roll: AxisGains
-    arm: tuple[tuple[str, float | bool], ...]
-
-    @property
-    def axes(self) -> tuple[AxisGains, AxisGains]:
-        """(pitch, roll)."""
-        return self.pitch, self.roll
-
-    def to_dict(self) -> dict[str, Any]:
-        """The document as plain Python values (the JSON and YAML structure)."""
-        return {
-            "format": FORMAT_NAME,
-            "format_version": FORMAT_VERSION,
-            "model_version": self.model_version,
-            "sign_convention": SIGN_CONVENTION,
-            "state_order": list(STATE_NAMES),
-            "state_units": list(STATE_UNITS),
-            "input_order": list(INPUT_NAMES),
-            "input_units": list(INPUT_UNITS),
-            "gain_units": [list(row) for row in GAIN_UNITS],
-            "control_period_s": self.control_period_s,
-            "discretization": DISCRETIZATION,
-            "plant": {k: float(v) for k, v in self.plant.__dict__.items()},
-            "axes": {g.axis: {"frame": FRAMES[g.axis], "Q": g.Q.tolist(), "R": g.R.tolist(),
-                              "K_continuous": g.K_continuous.tolist(),
-                              "K_discrete": g.K_discrete.tolist()} for g in self.axes},
-            "arm": dict(self.arm),
-        }
-
-
-def _arm_settings(arm: Mapping[str, object]) -> tuple[tuple[str, float | bool], ...]:
-    out: list[tuple[str, float | bool]] = []
-    for key, value in arm.items():
-        if not isinstance(key, str) or not _ARM_KEY.match(key):
-            raise ParameterError(f"arm.{key}", "must be a lower-case identifier "
-                                               "([a-z][a-z0-9_]*)")
-        if isinstance(value, bool):
-            out.append((key, value))
-        elif isinstance(value, (int, float, np.integer, np.floating)) and np.isfinite(value):
-            out.append((key, float(value)))
-        else:
-            raise ParameterError(f"arm.{key}", f"must be a finite number or a boolean, "
-                                               f"got {value!r}")
-    return tuple(sorted(out))
-
-
-def build_gains_document(plant: Plant, weights: Mapping[str, tuple[object, object]],
-                         control_period_s: float, arm: Mapping[str, object],
-                         model_version: str = MODEL_VERSION) -> GainsDocument:
-    """Design both axes (continuous and discrete) and collect the document.
-
-    Args:
-        plant: the plant parameters.
-        weights: ``{"pitch": (Q, R), "roll": (Q, R)}``.
-        control_period_s: the controller's period [s] (e.g. 1 / the arm's control rate).
-        arm: the arm's settings as a plain dict, e.g. ``ArmScenario(...).model_dump()``.
-        model_version: the models' version.
-
-    Raises:
-        ParameterError: a missing axis, bad weights or period, a bad arm setting or model
-            version.
-    """
-    dt = check_period(control_period_s, "control_period_s")
-    if not isinstance(model_version, str) or not _VERSION.match(model_version):
-        raise ParameterError("model_version", "must be 1-64 characters of [A-Za-z0-9._+-]")
-    axes = []
-    for axis in AXES:
-        if axis not in weights:
-            raise ParameterError(axis, "the weights (Q, R) of both axes are needed")
-        Q, R = weights[axis]
-        model = axis_plant(plant, axis)
-        design = design_axis(model, axis, Q, R)
-        discrete = design_discrete_axis(model, axis, Q, R, dt, field_dt="control_period_s")
-        axes.append(AxisGains(axis, frozen(np.asarray(Q, dtype=float)),
-                              frozen(np.asarray(R, dtype=float)), design.K, discrete.K))
-    return GainsDocument(model_version, dt, DesignPlant.of(plant), axes[0], axes[1],
-                         _arm_settings(arm))
-
 
 def _num(x: float) -> str:
     """Shortest decimal that reads back to the same double (valid C, MATLAB and YAML)."""
@@ -249,9 +109,13 @@ def render_ros2_params(doc: GainsDocument, node_name: str = "kdmr_controller") -
         "matrix_layout": "row-major", "K_shape": [2, 3], "Q_shape": [3, 3], "R_shape": [2, 2],
         "control_period_s": doc.control_period_s,
     }
+    if doc.control_period_s is None:  # the axes' own periods below
+        del params["control_period_s"]
     for g in doc.axes:
         params[g.axis] = {name: [float(v) for v in getattr(g, name).ravel()]
                           for name in ("K_discrete", "K_continuous", "Q", "R")}
+        params[g.axis]["control_period_s"] = g.control_period_s
+        params[g.axis]["controller"] = g.controller
     params["plant"] = d["plant"]
     params["arm"] = d["arm"]
     comments = "".join(f"# {line}\n" for line in _header_lines(doc))
@@ -267,7 +131,8 @@ def _c_control(axis: Axis) -> str:
     k = f"KDMR_{axis.upper()}_K_DISCRETE"
     return (
         f"/* u = K_d (x_d - x), x_d = [v_des, 0, 0]: the {axis} controller, called every\n"
-        f" * KDMR_CONTROL_PERIOD_S with the sampled state; hold u until the next call. */\n"
+        f" * KDMR_{axis.upper()}_CONTROL_PERIOD_S with the sampled state; hold u until the next "
+        "call. */\n"
         f"static inline void kdmr_{axis}_control(const double x[3], double v_des, "
         f"double u[2])\n"
         "{\n"
@@ -289,11 +154,16 @@ def render_c_header(doc: GainsDocument) -> str:
     intro = "/*\n" + "".join(f" * {line}\n" for line in _header_lines(doc)) + " */\n"
     parts = [intro, "#ifndef KDMR_GAINS_H\n#define KDMR_GAINS_H\n\n",
              "#define KDMR_N_STATES 3\n#define KDMR_N_INPUTS 2\n\n",
-             f'static const char KDMR_MODEL_VERSION[] = "{_c_string(doc.model_version)}";\n',
-             f"static const double KDMR_CONTROL_PERIOD_S = {_num(doc.control_period_s)};\n\n"]
+             f'static const char KDMR_MODEL_VERSION[] = "{_c_string(doc.model_version)}";\n']
+    if doc.control_period_s is not None:  # both axes at one rate
+        parts.append(f"static const double KDMR_CONTROL_PERIOD_S = "
+                     f"{_num(doc.control_period_s)};\n")
+    parts.append("\n")
     for g in doc.axes:
         a = g.axis.upper()
         parts.append(f"/* {g.axis}: {FRAMES[g.axis]} */\n")
+        parts.append(f"static const double KDMR_{a}_CONTROL_PERIOD_S = "
+                     f"{_num(g.control_period_s)};\n")
         for name in ("K_discrete", "K_continuous", "Q", "R"):
             parts.append(_c_matrix(f"KDMR_{a}_{name.upper()}", getattr(g, name)))
         parts.append("\n")
@@ -338,9 +208,12 @@ def render_matlab(doc: GainsDocument, name: str = "kdmr") -> str:
               f"{name}.sign_convention = {_m_string(SIGN_CONVENTION)};"]
     for key in ("state_order", "state_units", "input_order", "input_units"):
         lines.append(f"{name}.{key} = {{" + ", ".join(_m_string(s) for s in d[key]) + "};")
-    lines.append(f"{name}.control_period_s = {_num(doc.control_period_s)};")
+    if doc.control_period_s is not None:
+        lines.append(f"{name}.control_period_s = {_num(doc.control_period_s)};")
     for g in doc.axes:
         lines.append(f"{name}.{g.axis}.frame = {_m_string(FRAMES[g.axis])};")
+        lines.append(f"{name}.{g.axis}.control_period_s = {_num(g.control_period_s)};")
+        lines.append(f"{name}.{g.axis}.controller = {_m_string(g.controller)};")
         for key in ("K_discrete", "K_continuous", "Q", "R"):
             lines.append(f"{name}.{g.axis}.{key} = {_m_matrix(getattr(g, key))};")
     lines += [f"{name}.plant.{k} = {_num(v)};" for k, v in doc.plant.__dict__.items()]
@@ -367,3 +240,29 @@ EXPORT_FORMATS: dict[str, ExportFormat] = {
     "matlab": ExportFormat("text/x-matlab", ".m", render_matlab),
     "ros2": ExportFormat("application/yaml", ".ros2.yaml", render_ros2_params),
 }
+#: What each format is, in words (the routes' and the CLI's help).
+GAINS_DESCRIPTIONS = {"yaml": "YAML (kdmr run reads it back)", "json": "JSON",
+                      "c": "a C99 header", "matlab": "a MATLAB script",
+                      "ros2": "a ROS 2 parameters file"}
+
+
+@dataclass(frozen=True)
+class GainsFile:
+    """One rendered export: its file name, media type and text."""
+
+    filename: str
+    media_type: str
+    text: str
+
+
+def gains_file(doc: GainsDocument, fmt: str, stem: str) -> GainsFile:
+    """``doc`` rendered as ``fmt`` (a key of :data:`EXPORT_FORMATS`), named ``stem + suffix``.
+
+    Raises:
+        ParameterError: an unknown format (named ``format``).
+    """
+    if fmt not in EXPORT_FORMATS:
+        raise ParameterError("format", f"must be one of {', '.join(EXPORT_FORMATS)}, "
+                                       f"got {fmt!r}")
+    f = EXPORT_FORMATS[fmt]
+    return GainsFile(stem + f.suffix, f.media_type, f.render(doc))

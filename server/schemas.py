@@ -7,6 +7,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
@@ -16,11 +17,19 @@ from pydantic import (
     field_serializer,
 )
 
+from kdmr_core import limits
 from kdmr_core.plant import Plant
-from kdmr_core.scenario import InputWeight, PlantIn, PresetName, Scenario, StateWeight
+from kdmr_core.scenario import AxisIn, InputWeight, PlantIn, PresetName, Scenario, StateWeight
+from server.insight_schemas import (
+    ChannelZerosOut,
+    Complex,
+    DesignStepOut,
+    DiscretePoleOut,
+    LoopResponseOut,
+    MarginsOut,
+    PoleOut,
+)
 from server.metric_schemas import RunMetricsOut
-
-Complex = tuple[float, float]
 
 
 def _as_array(value: object) -> np.ndarray:
@@ -33,6 +42,22 @@ SeriesValues = Annotated[
     np.ndarray, PlainValidator(_as_array),
     PlainSerializer(lambda a: a.tolist(), when_used="json"),
     WithJsonSchema({"type": "array", "items": {"type": "number"}})]
+
+
+def _axis_field(name: str) -> Any:
+    """The request field ``name`` of an axis (``AxisIn``): declared once on AxisScenario."""
+    return AxisIn.model_fields[name]
+
+
+def _insight(description: str) -> Any:
+    """An insight field of an LQR body: always given, null only in runs stored before it."""
+    return Field(default=None, description=description)
+
+
+def _limit(description: str, required: bool = False) -> Any:
+    """A Bryson limit: a finite JSON number > 0 (optional unless ``required``)."""
+    return Field(... if required else None, description=description, strict=True,
+                 allow_inf_nan=False, ge=limits.BRYSON_LIMIT_MIN, le=limits.BRYSON_LIMIT_MAX)
 
 
 def iso_utc(moment: datetime) -> str:
@@ -50,10 +75,41 @@ class LqrRequest(BaseModel):
     Q: StateWeight | None = Field(default=None, description="3x3 state weight, symmetric PSD")
     R: InputWeight | None = Field(default=None, description="2x2 input weight, symmetric PD")
     plant: PlantIn | None = Field(default=None, description="plant parameters to override")
+    # the axis' own fields, with their limits (declared once, on AxisScenario)
+    control_rate_hz: float | None = _axis_field("control_rate_hz")
+    settling_band: float | None = _axis_field("settling_band")
+
+
+class BrysonRequest(BaseModel):
+    """Bryson's rule: Q = diag(1 / x_max^2), R = diag(1 / u_max^2).
+
+    From the largest acceptable excursions; a state left out is not weighted (docs/model.md,
+    section 12).
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    axis: Literal["pitch", "roll"] = Field(description="pitch (forward, x) or roll "
+                                                       "(sideways, y)")
+    v_error_max_mps: float | None = _limit("largest acceptable |v_des - v| [m/s]; required "
+                                           "in practice: the cart's velocity mode shows only "
+                                           "in v")
+    phi_max_rad: float | None = _limit("largest acceptable |phi| [rad]; leave out to leave "
+                                       "it unweighted")
+    phi_dot_max_radps: float | None = _limit("largest acceptable |phi_dot| [rad/s]; leave "
+                                             "out to leave it unweighted")
+    f_max_n: float = _limit("largest acceptable |f| [N]", required=True)
+    tau_max_nm: float = _limit("largest acceptable |tau| [N m]", required=True)
+    plant: PlantIn | None = Field(default=None, description="plant parameters to override")
+    control_rate_hz: float | None = _axis_field("control_rate_hz")
+    settling_band: float | None = _axis_field("settling_band")
 
 
 class LqrResponse(BaseModel):
-    """Gain, Riccati solution, poles and zeros of one axis' design."""
+    """Gain, Riccati solution, poles and zeros of one axis' design, and its insight.
+
+    The insight fields (``poles`` .. ``step``) are null only in runs stored before they
+    existed.
+    """
 
     axis: Literal["pitch", "roll"] = Field(description="the axis designed")
     K: list[list[float]] = Field(description="2x3 gain of u = K (x_d - x), u = [f_n, tau_nm], "
@@ -70,6 +126,25 @@ class LqrResponse(BaseModel):
     plant: Plant = Field(description="the plant the design was computed with: the axis "
                                      "model's (with plant.pendulum inertia_equivalent, the "
                                      "equivalent point mass: docs/model.md, 16)")
+    poles: list[PoleOut] | None = _insight(
+        "closed-loop poles with damping and natural frequency, slowest first")
+    channel_zeros: list[ChannelZerosOut] | None = _insight(
+        "open-loop zeros of v and phi from f and tau; v from f has +-sqrt(g/l), the "
+        "right-half-plane one is the reverse action")
+    margins: list[MarginsOut] | None = _insight(
+        "the loop broken at f, then at tau (the other closed): gain, phase and disk margins "
+        "(an infinite margin is null)")
+    loop_response: list[LoopResponseOut] | None = _insight(
+        "frequency response of each broken loop, for a Bode plot")
+    step: DesignStepOut | None = _insight(
+        "the continuous loop's 1 m/s step: rise, peak and settling time (settling_band), "
+        "undershoot, overshoot")
+    K_discrete: list[list[float]] | None = _insight(
+        "2x3 lqrd gain at dt_s: u_k = K_discrete (x_d - x_k), held for dt_s (docs/model.md, "
+        "section 12)")
+    dt_s: float | None = _insight("control period of K_discrete, 1 / control_rate_hz [s]")
+    discrete_poles: list[DiscretePoleOut] | None = _insight(
+        "poles z of the discrete closed loop Phi - Gamma K_discrete")
 
 
 RUN_ID_DESCRIPTION = (
@@ -92,10 +167,79 @@ SERIES_DESCRIPTION = (
     "(eq. (17)); decimated to series_hz when output_hz is given")
 
 
-class RunResponse(BaseModel):
-    """A stored run: its id and link, full scenario, designs, metrics and series."""
+#: Rules of a run's metadata (``PATCH /api/v1/runs/{id}``).
+RUN_NAME_MAX = 200
+RUN_NOTES_MAX = 10_000
+RUN_TAGS_MAX = 32
+TAG_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,39}$"
 
+
+def _unique(tags: list[str] | None) -> list[str]:
+    return list(dict.fromkeys(tags or []))
+
+
+#: A run's name: what a team calls it (the id still names its content).
+RunName = Annotated[str | None, Field(
+    max_length=RUN_NAME_MAX, description=f"the run's name, at most {RUN_NAME_MAX} characters; "
+                                         "null when it has none (sending null or an empty "
+                                         "string clears it)",
+    examples=["pitch R x4, softer launch"])]
+#: A run's notes: free text.
+RunNotes = Annotated[str | None, Field(
+    max_length=RUN_NOTES_MAX, description=f"free notes on the run, at most {RUN_NOTES_MAX} "
+                                          "characters; null when it has none (sending null "
+                                          "or an empty string clears them)")]
+#: One tag: a letter or digit, then up to 39 letters, digits, '.', '_' or '-'.
+Tag = Annotated[str, Field(pattern=TAG_PATTERN, max_length=40,
+                           description="a tag: a letter or digit, then up to 39 letters, "
+                                       "digits, '.', '_' or '-' (case-sensitive)",
+                           examples=["floor-test"])]
+#: A run's tags, in the order given, duplicates removed.
+RunTags = Annotated[list[Tag] | None, Field(
+    max_length=RUN_TAGS_MAX, description=f"the run's tags, at most {RUN_TAGS_MAX}, in the "
+                                         "order given, duplicates removed; null or [] "
+                                         "clears them",
+    examples=[["floor-test", "v2"]]), AfterValidator(_unique)]
+
+
+class RunPatch(BaseModel):
+    """A change of a run's metadata: only the fields sent change, null clears one.
+
+    The run's content (scenario, designs, metrics, series) and so its id never change.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    name: RunName = None
+    notes: RunNotes = None
+    tags: RunTags = None
+
+    def changes(self) -> dict[str, Any]:
+        """The fields sent, by name (tags as a list; a null ``tags`` clears them: [])."""
+        return {f: getattr(self, f) for f in ("name", "notes", "tags") if f in
+                self.model_fields_set}
+
+
+class RunRecord(BaseModel):
+    """A run's id and metadata as sent back: the same in a run's body and in the listing."""
+
+    model_config = ConfigDict(json_schema_serialization_defaults_required=True)
     id: str = Field(description=RUN_ID_DESCRIPTION, examples=[RUN_ID_EXAMPLE])
+    name: RunName = None
+    notes: RunNotes = None
+    tags: list[str] = Field(default_factory=list, description="the run's tags, in the order "
+                                                               "given (see PATCH); [] when none")
+    updated_at: datetime | None = Field(
+        default=None, description="when the name, notes or tags last changed (UTC); null when "
+                                  "they never did (the content never changes)")
+
+    @field_serializer("updated_at")
+    def _updated(self, moment: datetime | None) -> str | None:
+        return None if moment is None else iso_utc(moment)
+
+
+class RunResponse(RunRecord):
+    """A stored run: its id and link, metadata, full scenario, designs, metrics and series."""
+
     share_url: str = Field(description="absolute link to the run's page, built from the "
                                        "server's public URL; opens the same run anywhere",
                            examples=[f"http://127.0.0.1:8000/r/{RUN_ID_EXAMPLE}"])
@@ -123,10 +267,9 @@ class RunResponse(BaseModel):
         return iso_utc(moment)
 
 
-class RunSummary(BaseModel):
-    """A run in a listing: no series, only the key metrics."""
+class RunSummary(RunRecord):
+    """A run in a listing: its metadata and key metrics, no series."""
 
-    id: str = Field(description=RUN_ID_DESCRIPTION, examples=[RUN_ID_EXAMPLE])
     share_url: str = Field(description="absolute link to the run's page")
     created_at: datetime = Field(description="when the run was first stored (UTC)")
     model_version: str = Field(description="version of the model that computed the run")
@@ -141,11 +284,13 @@ class RunSummary(BaseModel):
 
 
 class RunPage(BaseModel):
-    """One page of the run listing, newest first."""
+    """One page of the run listing, in the order asked for (default: newest first)."""
 
-    items: list[RunSummary] = Field(description="at most `limit` runs, newest first")
+    items: list[RunSummary] = Field(description="at most `limit` runs of the listing, in its "
+                                                "order (`sort`; default newest first)")
     next_before: str | None = Field(
-        description="pass as `before` to get the next (older) page; null on the last page",
+        description="pass as `before`, with the same filters and sort, to get the next page; "
+                    "null on the last page",
         examples=[RUN_ID_EXAMPLE])
 
 

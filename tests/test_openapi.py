@@ -57,6 +57,10 @@ CALLS: list[tuple[str, str, Any]] = [
     ("/api/v1/presets", "get", lambda rid: {}),
     ("/api/v1/defaults", "get", lambda rid: {}),
     ("/api/v1/lqr", "post", lambda rid: {"json": {"axis": "pitch", "preset": "fixed-zmp"}}),
+    ("/api/v1/lqr/bryson", "post", lambda rid: {"json": {"axis": "roll", "v_error_max_mps": 1.0,
+                                                         "f_max_n": 300.0, "tau_max_nm": 300.0}}),
+    *((f"/api/v1/runs/{{run_id}}/gains{suffix}", "get", lambda rid: {})
+      for suffix in (".yaml", ".json", ".h", ".m", ".ros2.yaml")),
     ("/api/v1/runs", "post", lambda rid: {"json": SHORT, "params": {"output_hz": 50}}),
     ("/api/v1/runs", "get", lambda rid: {"params": {"limit": 2}}),
     ("/api/v1/runs/{run_id}", "get", lambda rid: {"params": {"output_hz": 10}}),
@@ -71,6 +75,8 @@ CALLS: list[tuple[str, str, Any]] = [
 
 BAD: list[tuple[str, str, dict[str, Any], int]] = [
     ("/api/v1/lqr", "post", {"json": {"axis": "yaw"}}, 422),
+    ("/api/v1/lqr/bryson", "post", {"json": {"axis": "pitch", "phi_max_rad": 0.1,
+                                             "f_max_n": 300.0, "tau_max_nm": 30.0}}, 422),
     ("/api/v1/runs", "post", {"json": {"pitch": {"R": [[1, 0], [0, -1]]}}}, 422),
     ("/api/v1/runs", "get", {"params": {"limit": 0}}, 422),
     ("/api/v1/runs", "get", {"params": {"before": "aaaaaaaaaaaaaaaa"}}, 404),

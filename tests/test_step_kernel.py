@@ -50,25 +50,31 @@ def _cases() -> list[tuple]:
     return cases
 
 
+#: Settling bands: the default (2 %) and an axis' own settling_band, wider and narrower.
+BANDS = [0.02, 0.05, 0.005]
+
+
+@pytest.mark.parametrize("band", BANDS)
 @pytest.mark.parametrize("case", _cases(), ids=lambda c: f"case{c[-1]}")
-def test_step_figures_equal_step_metrics(case: tuple) -> None:
+def test_step_figures_equal_step_metrics(case: tuple, band: float) -> None:
     t, v, t_step, t_end, v_from, v_to, _ = case
-    ref = step_metrics(t, v, t_step, t_end, v_from, v_to)
-    figures = step_figures(t, v, t_step, t_end, v_from, v_to)
+    ref = step_metrics(t, v, t_step, t_end, v_from, v_to, band=band)
+    figures = step_figures(t, v, t_step, t_end, v_from, v_to, band)
     got = StepMetrics(t_step, v_from, v_to, *(figures or (0.0, 0.0, 0.0, 0.0, None)))
     assert got == ref
     for a, b in zip(got.__dict__.values(), ref.__dict__.values(), strict=True):
         assert type(a) is type(b) and repr(a) == repr(b)  # signed zeros too
 
 
+@pytest.mark.parametrize("band", BANDS)
 @pytest.mark.parametrize("case", _cases(), ids=lambda c: f"case{c[-1]}")
-def test_step_timing_equals_velocity_step_info(case: tuple) -> None:
+def test_step_timing_equals_velocity_step_info(case: tuple, band: float) -> None:
     t, v, t_step, t_end, v_from, v_to, _ = case
-    got = step_timing(t, v, t_step, t_end, v_from, v_to)
+    got = step_timing(t, v, t_step, t_end, v_from, v_to, band)
     if not np.any((t >= t_step) & (t < t_end)):
         assert got is None
         return
-    ref = velocity_step_info(t, v, t_step, v_from, v_to, t_end_s=t_end)
+    ref = velocity_step_info(t, v, t_step, v_from, v_to, band=band, t_end_s=t_end)
     assert got == ref
     for a, b in zip(got.__dict__.values(), ref.__dict__.values(), strict=True):
         assert type(a) is type(b) and repr(a) == repr(b)  # signed zeros too

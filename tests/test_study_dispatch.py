@@ -1,6 +1,8 @@
-"""How a study's members reach the workers: guided batches, every member once, stored.
+"""How a study's members reach the workers: paced, guided batches, every member once, stored.
 
-The batches shrink as a study nears its end so the workers finish together; the runner
+A batch is the smaller of the pace's size (~BATCH_PERIOD_S of the cluster's work, so a
+watching Study tab sees the study grow at least twice a second) and the guided share of what
+is left (batches shrink as a study nears its end so the workers finish together); the runner
 writes finished members in groups. A study of more batches than tasks in flight (the case
 a lost batch would show) runs on a real one-worker LocalCluster and must store every member.
 """
@@ -16,20 +18,43 @@ from server.store import FILENAME, RunStore
 from server.store.studies import StudyStore
 from server.studies.cluster import Cluster
 from server.studies.execute import (
+    BATCH_FIRST,
     BATCH_MAX,
     BATCH_MIN,
+    BATCH_PERIOD_S,
     IN_FLIGHT_PER_WORKER,
+    Pace,
     batch_size,
     task_batches,
 )
 from server.studies.runner import StudyRunner
 
 
+class Clock:
+    """A clock the test moves: ``now`` [s]."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def known_pace(members_per_s: float) -> Pace:
+    """A Pace that has seen the cluster finish ``members_per_s`` members a second."""
+    clock = Clock()
+    pace = Pace(BATCH_MAX, clock)
+    pace.finished(10)  # the first batch: starts the clock, not counted
+    clock.now = 2.0
+    pace.finished(int(2 * members_per_s))
+    return pace
+
+
 @pytest.mark.parametrize(("members", "workers"), [(1, 1), (7, 2), (1000, 2), (100_000, 2),
                                                   (333, 3)])
 def test_batches_cover_every_member_once_in_order(members: int, workers: int) -> None:
     tasks = [(i, None, (float(i),)) for i in range(members)]
-    batches = list(task_batches(tasks, workers))
+    batches = list(task_batches(tasks, workers, known_pace(400.0)))
     assert [t for b in batches for t in b] == tasks
     sizes = [len(b) for b in batches]
     assert all(1 <= s <= BATCH_MAX for s in sizes)
@@ -41,10 +66,26 @@ def test_batches_cover_every_member_once_in_order(members: int, workers: int) ->
 
 
 def test_batch_size_is_a_share_of_what_is_left() -> None:
-    """1,000 members on 2 workers, 4 tasks in flight each, share 0.5: ceil(62.5) = 63."""
-    assert batch_size(1000, 2) == 63
+    """2 workers, 4 tasks in flight each, share 0.5: 100 left -> ceil(6.25) = 7; 1,000 left
+    -> ceil(62.5) = 63, capped at BATCH_MAX."""
+    assert batch_size(100, 2) == 7
+    assert batch_size(1000, 2) == min(63, BATCH_MAX)
     assert batch_size(3, 2) == 3 and batch_size(10, 2) == BATCH_MIN
     assert batch_size(10**6, 2) == BATCH_MAX
+
+
+def test_the_pace_sizes_batches_to_the_period_until_the_guided_share_is_smaller() -> None:
+    """Before any batch finished: BATCH_FIRST. At 40 members/s over the cluster a batch is
+    40 x 0.25 = 10 members (one finishes every 0.25 s); at 2/s, 0.5 -> at least 1 (long
+    members: the pace wins over BATCH_MIN); at 400/s 100, capped at BATCH_MAX; near the
+    end the guided share (7 of 100 left on 2 workers) is the smaller."""
+    assert Pace(BATCH_MAX).size() == BATCH_FIRST
+    assert known_pace(40.0).size() == int(40.0 * BATCH_PERIOD_S) == 10
+    assert known_pace(2.0).size() == 1
+    assert known_pace(400.0).size() == BATCH_MAX
+    tasks = [(i, None, (0.0,)) for i in range(100)]
+    assert len(next(task_batches(tasks, 2, known_pace(40.0)))) == 7
+    assert [len(b) for b in task_batches(tasks[:3], 2, known_pace(2.0))] == [1, 1, 1]
 
 
 def test_a_study_of_many_batches_stores_every_member(tmp_path: Path) -> None:
@@ -58,7 +99,8 @@ def test_a_study_of_many_batches_stores_every_member(tmp_path: Path) -> None:
             "kind": "sweep", "base": {"duration_s": 0.2}, "samples": 120, "seed": 2,
             "parameters": [{"path": "pitch.R[0][0]", "low": 1e-6, "high": 1e-3,
                             "scale": "log"}]})
-        assert len(list(task_batches([(i, i, (0.0,)) for i in range(120)], 1))) > 4
+        assert len(list(task_batches([(i, i, (0.0,)) for i in range(120)], 1,
+                                     Pace(BATCH_MAX)))) > 4
         done = runner.wait(runner.create(spec).id, timeout_s=300)
         assert done.status == "done", done.error
         assert done.done == 120

@@ -15,12 +15,15 @@ import viser
 
 from kdmr_core import PRESETS, RunResult, Scenario, ScenarioIn, resolve
 from web.controls import CUSTOM_PRESET, Controls
+from web.design_panel import DesignPanel
 from web.metrics_panel import metrics_html
 from web.playback import Playback
 from web.plots import Plots
-from web.protocol import RunService
+from web.protocol import RunService, StudyService
+from web.records import RecordPanel, markdown_text
 from web.runner import RunWorker
 from web.scene import Frames, RobotScene
+from web.study_tab import StudyTab
 from web.views import View
 
 #: Lead of the panels' window over the scene's [s]: viser's client applies a batch of
@@ -42,14 +45,15 @@ class ClientSession:
     """Everything one client sees; every change re-runs the shared service (latest wins)."""
 
     def __init__(self, client: viser.ClientHandle, service: RunService,
-                 scenario: Scenario, start: bool = True) -> None:
+                 scenario: Scenario, start: bool = True, link_base: str | None = None,
+                 studies: StudyService | None = None) -> None:
         self.client = client
         self.service = service
         self.shown: Shown | None = None
         self.reference: RunResult | None = None
         self.notice = ""
         #: The address this client's page was opened at (the base of its links); None: unknown.
-        self.link_base: str | None = None
+        self.link_base = link_base
         gui = client.gui
         gui.configure_theme(control_width="medium", show_share_button=False,
                             brand_color=(47, 84, 150))
@@ -65,16 +69,33 @@ class ClientSession:
             self.pin = gui.add_button("Pin as reference (A/B)")
             self.unpin = gui.add_button("Clear reference")
             self.share = gui.add_button("Share link")
+            self.offline = gui.add_button("Download offline copy",
+                                          hint="one HTML file of this run: 3D playback, "
+                                               "charts, metrics; opens with no server")
             self.link = gui.add_text("link", "", disabled=True)
             self.yaml_link = gui.add_text("YAML", "", disabled=True,
                                           hint="the run's scenario for `kdmr run`")
+            self.gains_format = gui.add_dropdown(
+                "gains format", service.gains_formats,
+                initial_value="c" if "c" in service.gains_formats else service.gains_formats[0])
+            self.download = gui.add_button(
+                "Download gains", hint="the controller on screen: K continuous and discrete, "
+                                       "Q, R, plant, arm gains (C header: u = K_d (x_d - x))")
+        self.records = RecordPanel(gui, service, self._store_shown, link_base)
         with gui.add_folder("Tuning"):
-            self.controls = Controls(gui, scenario, self.request_run)
+            self.controls = Controls(gui, scenario, self.request_run, self.show_error)
+        self.records.add_recent(gui)
         self.plots = Plots(gui)
+        with self.plots.panel.add_tab("Design"):
+            self.design = DesignPanel(gui)
         self.scene = RobotScene(client)
+        # the Study tab (web/study_tab.py): only when the application runs studies
+        self.study = StudyTab(self, studies) if studies is not None else None
         self.pin.on_click(lambda _: self.pin_reference(self.shown.run if self.shown else None))
         self.unpin.on_click(lambda _: self.pin_reference(None))
         self.share.on_click(lambda _: self.show_share_links())
+        self.download.on_click(lambda _: self.download_gains())
+        self.offline.on_click(lambda _: self.download_offline_copy())
         self.controls.reset.on_click(lambda _: self.load_preset(self.controls.preset.value))
         self.controls.preset.on_update(self._preset_chosen)
         self.playback.start()
@@ -91,9 +112,11 @@ class ClientSession:
         """Show a new result: panels first, then the scene; the playback then holds a while."""
         try:
             self.shown = Shown(rid, run)  # one reference swap: the playback thread reads it
+            name = self.records.show(rid)
             status = None
             if not self.worker.has_pending:
                 note = f" · {self.notice}" if self.notice else ""
+                note += f" · **{markdown_text(name)}**" if name else ""
                 if run.arm.metrics.status != "ok":  # shown as such, not as a good result
                     note += f" · **⚠ arm {run.arm.metrics.status}**"
                 status = f"**ready** · run `{rid}` · {elapsed_ms:.0f} ms{note}"
@@ -107,6 +130,8 @@ class ClientSession:
             with self.client.atomic():
                 self.scene.set_run(frames)
                 self.draw_frame(self.playback.t_s)
+            if self.study is not None:
+                self.study.run_shown()
         finally:
             self.playback.hold()
 
@@ -131,6 +156,8 @@ class ClientSession:
         self.reference = run
         self._redraw_panels()
         self.draw_frame(self.playback.t_s)
+        if self.study is not None:
+            self.study.run_shown()
 
     def show_share_links(self) -> None:
         """Store the run on screen and show its share and YAML links."""
@@ -138,6 +165,36 @@ class ClientSession:
             self.link.value = self.share_link()
             base = self.link.value.split("/r/")[0]
             self.yaml_link.value = f"{base}/api/v1/runs/{self.shown.rid}/scenario.yaml"
+            self.records.refresh_recent()
+
+    def _store_shown(self) -> str | None:
+        """Store the run on screen (if new) and show its links; its id, None if none."""
+        if self.shown is None:
+            return None
+        self.show_share_links()
+        return self.shown.rid
+
+    def download_gains(self) -> None:
+        """Send the controller on screen to this browser as a file in the chosen format."""
+        if self.shown is None:
+            return
+        request = ScenarioIn.model_validate(self.shown.run.scenario.model_dump())
+        name, content = self.service.gains_file(request, str(self.gains_format.value))
+        self.client.send_file_download(name, content, save_immediately=True)
+
+    def download_offline_copy(self) -> None:
+        """Store the run on screen and send its offline copy to this browser as a file."""
+        if self.shown is None:
+            return
+        self.show_share_links()  # stored now, and its link on screen
+        rid = self.shown.rid
+        self.offline.disabled = True
+        try:
+            page = self.service.offline_copy(rid)
+            self.client.send_file_download(f"kdmr-run-{rid}.html", page.encode(),
+                                           save_immediately=True)
+        finally:
+            self.offline.disabled = False
 
     def share_link(self) -> str:
         """Store the run on screen; its link, with this client's camera and playback time."""
@@ -179,6 +236,7 @@ class ClientSession:
             return
         with self.client.atomic():
             self.plots.show(shown.run, self.reference)
+            self.design.show(shown.run, self.reference)
             self.metrics.content = metrics_html(shown.run, self.reference)
             self.playback.set_length(float(shown.run.t_s[-1]))
 
@@ -195,3 +253,5 @@ class ClientSession:
         """Stop the playback and the worker threads."""
         self.playback.close()
         self.worker.stop()
+        if self.study is not None:
+            self.study.close()

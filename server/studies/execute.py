@@ -1,10 +1,13 @@
 """Members on the cluster: batches submitted to Dask, results streamed back in order.
 
 A task carries a batch of members (metrics only, no series) to amortize Dask's per-task
-overhead (~2 ms); batches shrink as the study nears its end (guided self-scheduling), so the
-workers finish together; at most a few tasks per worker are in flight, so a study of any
-size keeps constant memory in the server. A worker that dies mid-task has its task rescheduled
-by Dask on another worker; a member is stored once however often it ran.
+overhead (~2 ms). Its size is the smaller of two: the pace's (:class:`Pace`: ~0.25 s of the
+cluster's work, so a watching Study tab sees a study grow at least twice a second however
+long a member takes) and a guided share of what is left (:func:`batch_size`: batches shrink
+as the study nears its end, so the workers finish together). At most a few tasks per worker
+are in flight, so a study of any size keeps constant memory in the server. A worker that
+dies mid-task has its task rescheduled by Dask on another worker; a member is stored once
+however often it ran.
 """
 
 from __future__ import annotations
@@ -12,7 +15,8 @@ from __future__ import annotations
 import itertools
 import math
 import threading
-from collections.abc import Iterator, Sequence
+import time
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,11 +24,19 @@ from kdmr_core.study.members import MemberTask, evaluate_batch
 from kdmr_core.study.spec import StudyPlan
 from server.studies.cluster import Cluster
 
-#: Most and fewest members one task carries.
-BATCH_MAX, BATCH_MIN = 128, 4
+#: Most members one task carries: 24 members of the default 6 s scenario are ~0.1-0.25 s of
+#: work (~1-3 % of it the task's dispatch); 200 held a watching Study tab back ~2 s a batch.
+BATCH_MAX = 24
+#: Fewest members of a guided batch (the pace may ask for fewer: long members).
+BATCH_MIN = 4
+#: Members of each first task, before the pace is known.
+BATCH_FIRST = 4
+#: Aimed time between two finished batches [s]: a Study tab sees the study grow at least
+#: twice a second however long a member takes (a loaded machine, long runs).
+BATCH_PERIOD_S = 0.25
 #: Tasks in flight per worker.
 IN_FLIGHT_PER_WORKER = 4
-#: A task takes this share of the members left per worker and task in flight (guided
+#: A task takes at most this share of the members left per worker and task in flight (guided
 #: self-scheduling: large tasks first, small ones last, so no worker idles while another
 #: finishes a long last task).
 GUIDED_SHARE = 0.5
@@ -53,21 +65,57 @@ class Control:
 
 
 def batch_size(remaining: int, workers: int) -> int:
-    """Members of the next task when ``remaining`` are not submitted yet (guided).
+    """The guided size of the next task when ``remaining`` members are not submitted yet.
 
     ``GUIDED_SHARE`` of an equal split of what is left among the tasks in flight, between
     BATCH_MIN and BATCH_MAX (never more than is left): for 1,000 members on two workers the
-    first tasks carry 63, the last few 4.
+    first tasks may carry 24 (63 before the cap), the last few 4.
     """
     share = GUIDED_SHARE * remaining / (max(1, workers) * IN_FLIGHT_PER_WORKER)
     return max(1, min(remaining, BATCH_MAX, max(BATCH_MIN, math.ceil(share))))
 
 
-def task_batches(tasks: Sequence[MemberTask], workers: int) -> Iterator[list[MemberTask]]:
-    """``tasks`` in order, cut into the batches :func:`batch_size` gives (generated lazily)."""
+class Pace:
+    """Batch sizes from the pace members finish at: ~``BATCH_PERIOD_S`` between batches.
+
+    The pace is measured from the first finished batch on (a first study's workers start
+    up before it), members per second over the whole cluster.
+
+    Args:
+        cap: most members a task.
+        clock: monotonic time [s] (tests give their own).
+    """
+
+    def __init__(self, cap: int, clock: Callable[[], float] = time.monotonic) -> None:
+        self.cap = cap
+        self._clock = clock
+        self._t0: float | None = None
+        self._done = 0
+
+    def finished(self, members: int) -> None:
+        """A batch of ``members`` finished."""
+        if self._t0 is None:
+            self._t0 = self._clock()
+        else:
+            self._done += members
+
+    def size(self) -> int:
+        """Members for the next task."""
+        elapsed = self._clock() - self._t0 if self._t0 is not None else 0.0
+        if self._done == 0 or elapsed <= 0:
+            return min(self.cap, BATCH_FIRST)
+        return max(1, min(self.cap, int(self._done / elapsed * BATCH_PERIOD_S)))
+
+
+def task_batches(tasks: Sequence[MemberTask], workers: int,
+                 pace: Pace) -> Iterator[list[MemberTask]]:
+    """``tasks`` in order, cut lazily: each batch the pace's size or the guided one if smaller.
+
+    Lazily: a batch's size is decided when it is taken (submitted), from the pace then.
+    """
     start = 0
     while start < len(tasks):
-        size = batch_size(len(tasks) - start, workers)
+        size = min(pace.size(), batch_size(len(tasks) - start, workers))
         yield list(tasks[start:start + size])
         start += size
 
@@ -75,6 +123,8 @@ def task_batches(tasks: Sequence[MemberTask], workers: int) -> Iterator[list[Mem
 def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
              control: Control) -> Iterator[list[dict[str, Any]]]:
     """Run ``tasks`` on the cluster; yield each finished batch's member rows.
+
+    Each task's size follows :func:`task_batches` (the pace, the guided share).
 
     Raises:
         StudyStoppedError: the control was set (remaining tasks are cancelled).
@@ -84,8 +134,8 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
 
     client = cluster.client()
     workers = max(1, cluster.worker_count())
-
-    chunks = task_batches(tasks, workers)
+    pace = Pace(BATCH_MAX)
+    chunks = task_batches(tasks, workers, pace)
     args = (plan.base_request, plan.base, plan.paths)
 
     def submit(chunk: list[MemberTask]) -> Any:
@@ -98,12 +148,13 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
             if control.stopped:
                 raise StudyStoppedError
             rows = future.result()
+            pace.finished(len(rows))
             nxt = next(chunks, None)
             if nxt is not None:
                 pending.add(submit(nxt))
             yield rows
     finally:
-        for future in pending.futures:
+        for future in list(pending.futures):  # a copy: finishing futures leave the set
             future.cancel()
     if control.stopped:
         raise StudyStoppedError

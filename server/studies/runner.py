@@ -24,17 +24,19 @@ from kdmr_core.study.members import MemberTask
 from kdmr_core.study.spec import MEMBERS_MAX_DEFAULT, StudyPlan, StudySpec, plan
 from server.store.studies import FINAL, StoredStudy, StudyNotFoundError, StudyStore
 from server.studies.cluster import Cluster, ClusterUnavailableError
-from server.studies.execute import Control, StudyStoppedError, evaluate
+from server.studies.execute import BATCH_PERIOD_S, Control, StudyStoppedError, evaluate
 from server.studies.results import study_result
 from server.studies.trials import candidates
 from server.studies.tuner import tune
 
 log = logging.getLogger(__name__)
 
-#: Finished members are written together, at least every FLUSH_S seconds or FLUSH_ROWS
-#: rows (a durable commit costs an fsync, ~5 ms here): a server killed mid-study keeps every
-#: member written, and re-runs at most FLUSH_S of finished ones on resume.
-FLUSH_S, FLUSH_ROWS = 0.5, 2000
+#: Finished members are written together, when a batch arrives FLUSH_S seconds or more after
+#: the last write or FLUSH_ROWS rows are waiting (a durable commit costs an fsync, ~5 ms
+#: here): a watching Study tab sees them at least twice a second (batches come every
+#: ~BATCH_PERIOD_S), a server killed mid-study keeps every member written and re-runs at
+#: most ~0.5 s of finished ones on resume.
+FLUSH_S, FLUSH_ROWS = BATCH_PERIOD_S, 2000
 #: Stores a member's run as a full run: request -> (run id, share url, flat metrics).
 RecordRun = Callable[[dict[str, Any]], tuple[str, str, dict[str, Any]]]
 
