@@ -46,9 +46,9 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, float | 
     """Per numeric metric: mean, p5, p50, p95, worst, and how many members had a value."""
     better = {m.name: m.better for m in scalar_metrics()}
     out: dict[str, dict[str, float | int | None]] = {}
+    ran = sum(1 for r in rows if r["status"] != "failed")
     for name in numeric_metrics():
         x = column(rows, name)
-        ran = sum(1 for r in rows if r["status"] != "failed")
         if x.size == 0:
             out[name] = {"mean": None, "p5": None, "p50": None, "p95": None, "worst": None,
                          "count": 0, "missing": ran}

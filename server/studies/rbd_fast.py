@@ -16,7 +16,7 @@ deterministic: a seeded study reproduces them exactly.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import periodogram
+from scipy import fft
 from scipy.stats import norm
 
 #: SALib's defaults: harmonics summed (the interference factor), bootstrap resamples, level.
@@ -29,9 +29,23 @@ def _order(x: np.ndarray) -> np.ndarray:
     return np.concatenate([idx[..., ::2], idx[..., 1::2][..., ::-1]], axis=-1)
 
 
+def _periodogram(x: np.ndarray) -> np.ndarray:
+    """``scipy.signal.periodogram(x, axis=-1)[1]``, straight from the FFT.
+
+    Its defaults: constant detrend, boxcar window, density scaling, one-sided. scipy's
+    periodogram goes through its short-time FFT machinery (padding, slicing,
+    detrending a frame at a time): ~0.3 ms a study member in the result phase for this.
+    """
+    n = x.shape[-1]
+    spectrum = fft.rfft(x - x.mean(axis=-1, keepdims=True), axis=-1)
+    pxx = (spectrum.real**2 + spectrum.imag**2) / n
+    pxx[..., 1:-1 if n % 2 == 0 else None] *= 2  # one-sided: all but DC (and Nyquist)
+    return pxx
+
+
 def _s1(permuted: np.ndarray, m: int, n: int) -> np.ndarray:
     """compute_first_order then unskew_S1 of SALib, along the last axis."""
-    _, pxx = periodogram(permuted, axis=-1)
+    pxx = _periodogram(permuted)
     s1 = np.sum(pxx[..., 1:m + 1], axis=-1) / np.sum(pxx[..., 1:], axis=-1)
     lamb = (2 * m) / n
     return s1 - lamb / (1 - lamb) * (1 - s1)
@@ -72,6 +86,6 @@ class RbdFast:
                                                           strict=True)):
             s1[:, i] = _s1(ys[:, order], self.m, n)
             boot = _s1(ys[:, resampled], self.m, idx.shape[1])  # (k, resamples)
-            conf[:, i] = [z * row.std(ddof=1) for row in boot]
+            conf[:, i] = z * boot.std(axis=-1, ddof=1)
         return ([[float(v) for v in row] for row in s1],
                 [[float(v) for v in row] for row in conf])
