@@ -235,10 +235,31 @@ def design_lqr(A: np.ndarray, B: np.ndarray, Q: object, R: object,
     return _design_of(key, field_q, field_r)
 
 
+@lru_cache(maxsize=DESIGN_CACHE_SIZE)
+def _weights_of(key: _Key, n: int, m: int, field_q: str,
+                field_r: str) -> tuple[np.ndarray, np.ndarray]:
+    Q, R = (np.frombuffer(data).reshape(shape) for shape, data in key)
+    Qm, Rm = validate_weights(Q, R, n, m, field_q, field_r)
+    return frozen(Qm), frozen(Rm)
+
+
+def _weights(Q: object, R: object, n: int, m: int, field_q: str,
+             field_r: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`validate_weights`, kept by value.
+
+    A study's members share Q and R while the plant changes (~0.1 ms of each fresh design);
+    a refusal is checked again, not kept.
+    """
+    key = _value_key(Q, R)
+    if key is None or any(len(shape) != 2 for shape, _ in key):  # refused by name there
+        return validate_weights(Q, R, n, m, field_q, field_r)
+    return _weights_of(key, n, m, field_q, field_r)
+
+
 def _design(A: np.ndarray, B: np.ndarray, Q: object, R: object, field_q: str,
             field_r: str) -> LqrDesign:
     n, m = B.shape
-    Qm, Rm = validate_weights(Q, R, n, m, field_q, field_r)
+    Qm, Rm = _weights(Q, R, n, m, field_q, field_r)
     if bad := _uncontrollable_unstable(A, B):
         raise ParameterError("plant", f"(A, B) is not stabilizable: modes {bad} cannot be moved")
     if bad := _uncontrollable_unstable(A.T, Qm):
