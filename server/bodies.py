@@ -12,6 +12,9 @@ import csv
 import io
 import itertools
 import math
+import pickle
+import threading
+from collections import OrderedDict
 from collections.abc import Iterator, Mapping
 from typing import Any
 
@@ -80,12 +83,43 @@ def lqr_body(axis: Axis, design: LqrDesign, plant: Plant, spec: AxisScenario,
         **insight_fields(insight, step))
 
 
+#: Most design bodies kept by value (:func:`lqr_json`), each a few kB.
+LQR_BODIES_KEPT = 256
+_lqr_lock = threading.Lock()
+_lqr_kept: OrderedDict[tuple[Any, ...], bytes] = OrderedDict()
+
+
+def lqr_json(axis: Axis, design: LqrDesign, plant: Plant, spec: AxisScenario) -> dict[str, Any]:
+    """``lqr_body(axis, design, plant, spec).model_dump(mode="json")``, kept by value.
+
+    The body (its insight: margins, Bode data, the discrete gain; ~10 ms an axis) is a
+    function of the axis, its plant, Q, R, the control period and the settling band (the
+    design follows from them), so runs that change only the command, the arm or the
+    duration build it once. A fresh copy each call (callers own it).
+    """
+    key = (axis, plant, np.asarray(spec.Q, dtype=float).tobytes(),
+           np.asarray(spec.R, dtype=float).tobytes(), spec.control_period_s,
+           spec.settling_band)
+    with _lqr_lock:
+        kept = _lqr_kept.get(key)
+        if kept is not None:
+            _lqr_kept.move_to_end(key)
+    if kept is None:
+        kept = pickle.dumps(lqr_body(axis, design, plant, spec).model_dump(mode="json"))
+        with _lqr_lock:
+            _lqr_kept[key] = kept
+            while len(_lqr_kept) > LQR_BODIES_KEPT:
+                _lqr_kept.popitem(last=False)
+    body: dict[str, Any] = pickle.loads(kept)  # noqa: S301 - our own bytes, never input
+    return body
+
+
 def result_parts(result: RunResult) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any],
                                              dict[str, np.ndarray]]:
     """A result as the parts a run is stored as: scenario, designs, metrics, series (JSON)."""
     scenario = result.scenario
-    lqr = {axis: lqr_body(axis, result.axis(axis).design, result.axis(axis).plant,
-                          getattr(scenario, axis)).model_dump(mode="json") for axis in AXES}
+    lqr = {axis: lqr_json(axis, result.axis(axis).design, result.axis(axis).plant,
+                          getattr(scenario, axis)) for axis in AXES}
     return scenario.model_dump(mode="json"), {"lqr": lqr}, result_metrics(result), result.series()
 
 
