@@ -76,7 +76,7 @@ def baseline(scenario) -> dict:  # noqa: ANN001
         r = AxisResponse(axis, t, x[:, 0], v_des, x @ A[0] + u @ B[0], x[:, 1], x[:, 2],
                          u[:, 0], u[:, 1], zmp, zmp / plant.half_span_m(axis))
         responses[axis] = (r, axis_metrics(r, command, plant.g_mps2, plant.half_span_m(axis)))
-    arm, params = arm_of(), scenario.arm
+    arm, params = arm_of(scenario.arm.arm_params), scenario.arm
     model = arm.model
     py, pyd, pydd, ax = pendulum_motion(plant, responses["pitch"][0])
     px, pxd, pxdd, ay = pendulum_motion(plant, responses["roll"][0])

@@ -98,3 +98,24 @@ def test_a_study_table_equals_salib_metric_by_metric() -> None:
         for key in ("s1", "s1_conf"):
             assert _close([found[key][p] for p in paths], [want[key][p] for p in paths])
     assert sensitivity(rows, paths, bounds, 3) == got  # deterministic
+
+
+def test_a_constant_metric_has_no_sensitivity_and_the_table_is_finite() -> None:
+    """A metric with the same value for every member (an axis' settling_band) does not vary:
+    no SRC and no S1 (the regression's std of equal values rounds to ~1e-18, not 0, and the
+    bootstrap's 0/0 would put NaN into a study's stored result). A metric that varies beside
+    it keeps its entry."""
+    rng = np.random.default_rng(7)
+    paths = ["arm.payload_kg"]
+    names = [n for n in numeric_metrics()][:2]
+    rows = []
+    for _ in range(400):
+        value = float(rng.uniform(0, 10))
+        rows.append({"values": [value], "status": "ok",
+                     "metrics": {names[0]: 0.02, names[1]: value * 0.3 + rng.normal() * 0.1}})
+    y = np.full(400, 0.02)
+    assert np.std(y) != 0  # the rounding the check must not be fooled by
+    got = sensitivity(rows, paths, [(0.0, 10.0)], 3)
+    assert names[0] not in got and names[1] in got and "s1" in got[names[1]]
+    assert all(np.isfinite(v) for entry in got.values()
+               for key in ("s1", "s1_conf") for v in entry.get(key, {}).values())

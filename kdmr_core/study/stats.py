@@ -91,10 +91,11 @@ def regression_sensitivity(x: np.ndarray, y: np.ndarray,
 
     Returns:
         ``{"r2", "src": {name: coefficient}, "ranking": [names, most influential first]}``;
-        None when y does not vary or there are too few members (fewer than k + 2).
+        None when y does not vary (every value the same: np.std of equal values need not be
+        exactly 0, the mean rounds) or there are too few members (fewer than k + 2).
     """
     n, k = x.shape
-    if n < k + 2 or np.std(y) == 0:
+    if n < k + 2 or np.ptp(y) == 0 or np.std(y) == 0:
         return None
     sx = x.std(axis=0)
     keep = sx > 0

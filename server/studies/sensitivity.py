@@ -52,7 +52,7 @@ def sensitivity(rows: Sequence[dict[str, Any]], paths: Sequence[str],
             warnings.simplefilter("ignore")
             s1s, confs = RbdFast(x, seed).analyze_many(np.stack([y for _, y in metrics]))
         for (name, _), s1, s1_conf in zip(metrics, s1s, confs, strict=True):
-            if all(np.isfinite(s1)):
+            if all(np.isfinite(s1)) and all(np.isfinite(s1_conf)):  # never NaN in a result
                 found = out[name]
                 found["s1"] = dict(zip(paths, s1, strict=True))
                 found["s1_conf"] = dict(zip(paths, s1_conf, strict=True))
