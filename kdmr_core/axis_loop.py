@@ -25,7 +25,7 @@ after it (a control update or a breakpoint at that instant applies), like simula
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numba import njit
@@ -35,7 +35,7 @@ from kdmr_core.command import VelocityCommand
 from kdmr_core.errors import ParameterError
 from kdmr_core.floor import PIVOT_PLANE, FloorGeometry, cart_pendulum_zmp_m
 from kdmr_core.plant import Axis, Plant, linear_model
-from kdmr_core.simulate import AxisResponse
+from kdmr_core.simulate import AxisResponse, AxisSeries
 
 #: Default step: at most this over the fastest linear mode's |eigenvalue| [rad].
 STEP_FRACTION = 0.05
@@ -163,22 +163,19 @@ def _run(A, B, K, nonlinear, s, mc, mp, ln, g, fmax, tmax, brk_t, brk_v, ctrl_dt
 
 
 @dataclass(frozen=True)
-class AxisLoopResponse:
+class AxisLoopResponse(AxisSeries):
     """Time series of one axis under :func:`simulate_axis_loop`, sampled at ``t_s``.
 
-    Samples past ``valid`` (after a fall or a blow-up) hold the last valid one.
+    The :class:`~kdmr_core.simulate.AxisSeries` (``f_n``, ``tau_nm`` the applied, clipped
+    inputs; ``zmp_m``, ``zmp_norm`` in the pivot plane, eq. (3), nonlinear: s tau / N), and
+    what the time-stepped loop adds. Samples past ``valid`` (after a fall or a blow-up) hold
+    the last valid one.
 
     Attributes:
-        axis: "pitch" or "roll".
         nonlinear: the plant was the nonlinear one.
-        t_s: sample times [s].
-        v_mps, v_des_mps: cart velocity and its command [m/s].
-        accel_mps2: cart acceleration dv/dt [m/s^2].
-        phi_rad, phi_dot_radps, phi_ddot_radps2: pendulum angle, rate, acceleration.
-        f_n, tau_nm: applied (clipped) cart force [N] and pivot torque [N m].
+        phi_ddot_radps2: pendulum acceleration [rad/s^2].
         f_demand_n, tau_demand_nm: what the feedback asked for, before clipping.
         vertical_force_n: floor's vertical force N (M g when linear) [N].
-        zmp_m, zmp_norm: ZMP in the pivot plane (eq. (3); nonlinear: s tau / N) [m], [-].
         zmp_floor_m, zmp_floor_norm: ZMP on the floor (docs/model.md 13) [m], [-].
         saturated_time_f_s, saturated_time_tau_s: time each demand exceeded its limit [s].
         saturated_time_either_s: time either demand exceeded its limit [s].
@@ -186,22 +183,11 @@ class AxisLoopResponse:
         valid: number of valid samples.
     """
 
-    axis: Axis
     nonlinear: bool
-    t_s: np.ndarray
-    v_mps: np.ndarray
-    v_des_mps: np.ndarray
-    accel_mps2: np.ndarray
-    phi_rad: np.ndarray
-    phi_dot_radps: np.ndarray
     phi_ddot_radps2: np.ndarray
-    f_n: np.ndarray
-    tau_nm: np.ndarray
     f_demand_n: np.ndarray
     tau_demand_nm: np.ndarray
     vertical_force_n: np.ndarray
-    zmp_m: np.ndarray
-    zmp_norm: np.ndarray
     zmp_floor_m: np.ndarray
     zmp_floor_norm: np.ndarray
     saturated_time_f_s: float
@@ -217,9 +203,7 @@ class AxisLoopResponse:
 
     def as_axis_response(self) -> AxisResponse:
         """The series :mod:`kdmr_core.simulate` has, with the pivot-plane ZMP."""
-        return AxisResponse(self.axis, self.t_s, self.v_mps, self.v_des_mps, self.accel_mps2,
-                            self.phi_rad, self.phi_dot_radps, self.f_n, self.tau_nm,
-                            self.zmp_m, self.zmp_norm)
+        return AxisResponse(**{f.name: getattr(self, f.name) for f in fields(AxisSeries)})
 
 
 def _limit(value: float, field: str) -> float:

@@ -112,16 +112,19 @@ class AxisScenario(CoreModel):
         return 1.0 / self.control_rate_hz
 
 
+def _axis_description(axis: str) -> str:
+    """What a scenario's axis section holds, for pitch and roll alike."""
+    return f"{axis} axis: weights and velocity command"
+
+
 class Scenario(CoreModel):
     """A complete scenario: everything a run depends on."""
 
     preset: str | None = Field(default=None, description="preset the fields were filled from "
                                                          "(a label: not part of the run id)")
     plant: Plant = Field(description="plant parameters (docs/model.md, section 5)")
-    pitch: AxisScenario = Field(description="pitch (forward, x) axis: weights and velocity "
-                                            "command")
-    roll: AxisScenario = Field(description="roll (sideways, y) axis: weights and velocity "
-                                           "command")
+    pitch: AxisScenario = Field(description=_axis_description("pitch (forward, x)"))
+    roll: AxisScenario = Field(description=_axis_description("roll (sideways, y)"))
     arm: ArmScenario = Field(default=ArmScenario(),
                              description="the arm in the loop: CCT and wrist gains, model "
                                          "mismatch, motors, rate (docs/model.md, sections 6-9)")

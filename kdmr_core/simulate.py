@@ -26,8 +26,12 @@ from kdmr_core.plant import Axis, Plant, linear_model, zmp_m
 
 
 @dataclass(frozen=True)
-class AxisResponse:
-    """Time series of one axis' closed loop, all sampled at ``t_s``.
+class AxisSeries:
+    """The time series every closed loop of one axis has, all sampled at ``t_s``.
+
+    The exact linear loop (:class:`AxisResponse`) and the clipped, time-stepped one
+    (:class:`kdmr_core.axis_loop.AxisLoopResponse`) both carry these, so the metrics, the
+    decimation and the export read one set of names.
 
     Attributes:
         axis: "pitch" or "roll".
@@ -35,12 +39,9 @@ class AxisResponse:
         v_mps, v_des_mps: cart velocity and its command [m/s].
         accel_mps2: cart acceleration dv/dt [m/s^2].
         phi_rad, phi_dot_radps: pendulum angle [rad] and rate [rad/s].
-        f_n, tau_nm: cart force [N] and pivot torque [N m].
+        f_n, tau_nm: cart force [N] and pivot torque [N m] (the applied ones).
         zmp_m: ZMP relative to the pivot, eq. (3) [m].
         zmp_norm: ZMP over the support polygon's half span [-].
-        limits: what the real machine's limits add (floor ZMP, traction, clipping, the
-            nonlinear check; :class:`kdmr_core.axis_limits.AxisLimits`), once a run has
-            computed them; None for the paper's model alone.
     """
 
     axis: Axis
@@ -54,6 +55,18 @@ class AxisResponse:
     tau_nm: np.ndarray
     zmp_m: np.ndarray
     zmp_norm: np.ndarray
+
+
+@dataclass(frozen=True)
+class AxisResponse(AxisSeries):
+    """One axis' closed loop: the :class:`AxisSeries`, and its limits once computed.
+
+    Attributes:
+        limits: what the real machine's limits add (floor ZMP, traction, clipping, the
+            nonlinear check; :class:`kdmr_core.axis_limits.AxisLimits`), once a run has
+            computed them; None for the paper's model alone.
+    """
+
     limits: AxisLimits | None = None
 
 

@@ -18,6 +18,8 @@ from fastapi.responses import Response
 
 IMMUTABLE = "public, max-age=31536000, immutable"
 REVALIDATE = "no-cache"
+#: the media type of every CSV export
+CSV = "text/csv; charset=utf-8"
 
 
 def etag(*parts: str) -> str:
@@ -48,3 +50,13 @@ def conditional(request: Request, tag: str, cache_control: str,
     response.headers["ETag"] = tag
     response.headers["Cache-Control"] = cache_control
     return response
+
+
+def immutable(request: Request, run_id: str, make: Callable[[], Response]) -> Response:
+    """:func:`conditional` for a representation of a run that never changes (``immutable``)."""
+    return conditional(request, etag(run_id, representation(request)), IMMUTABLE, make)
+
+
+def attachment(filename: str) -> dict[str, str]:
+    """The header that makes a browser save the body as ``filename``."""
+    return {"content-disposition": f'attachment; filename="{filename}"'}

@@ -33,3 +33,8 @@ def run_bodies(**descriptions: str) -> dict[int | str, dict[str, Any]]:
     return {int(code[1:]): {"model": RunResponse, "description": text,
                             "content": {"application/x-npz": {}}}
             for code, text in descriptions.items()}
+
+
+def stored_export(media_type: str, description: str) -> dict[int | str, dict[str, Any]]:
+    """A stored run's export: 200 in ``media_type``, or 404 / 410 like the run itself."""
+    return {200: {"content": {media_type: {}}, "description": description}, **NOT_FOUND, **GONE}

@@ -14,7 +14,15 @@ from fastapi.responses import Response, StreamingResponse
 
 from kdmr_core.run import MODEL_VERSION
 from kdmr_core.scenario import ScenarioIn
-from server.api.caching import IMMUTABLE, REVALIDATE, conditional, etag, representation
+from server.api.caching import (
+    CSV,
+    REVALIDATE,
+    attachment,
+    conditional,
+    etag,
+    immutable,
+    representation,
+)
 from server.api.deps import LinkBaseDep, ServiceDep
 from server.api.encoding import ModelResponse
 from server.api.npz import MEDIA_TYPE as NPZ
@@ -37,6 +45,7 @@ from server.api.responses import (
     TOO_LARGE,
     UNAVAILABLE,
     run_bodies,
+    stored_export,
 )
 from server.gains_export import EXPORT_FORMATS, FORMAT_VERSION, GAINS_DESCRIPTIONS
 from server.schemas import RunPage, RunPatch, RunResponse, RunSummary
@@ -122,46 +131,33 @@ def delete_run(run_id: RunIdPath, service: ServiceDep) -> Response:
 
 
 @router.get("/runs/{run_id}/series.csv", response_class=StreamingResponse,
-            responses={200: {"content": {"text/csv": {}},
-                             "description": "header row of series names, one row per sample"},
-                       **STORED})
+            responses=stored_export("text/csv", "header row of series names, one row per sample"))
 def get_series_csv(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
     """The run's series at full rate as CSV; numbers round-trip exactly (repr precision)."""
     service.check_run(run_id)
-    return conditional(request, etag(run_id, representation(request)), IMMUTABLE,
-                       lambda: StreamingResponse(
-                           service.series_csv(run_id), media_type="text/csv; charset=utf-8",
-                           headers={"content-disposition":
-                                    f'attachment; filename="kdmr-run-{run_id}.csv"'}))
+    return immutable(request, run_id, lambda: StreamingResponse(
+        service.series_csv(run_id), media_type=CSV, headers=attachment(f"kdmr-run-{run_id}.csv")))
 
 
 @router.get("/runs/{run_id}/metrics.csv", response_class=Response,
-            responses={200: {"content": {"text/csv": {}},
-                             "description": "a header row of metric names (pitch.peak_accel_g, "
-                                            "arm.voltage_peak_v, ...) and one row of values"},
-                       **STORED})
+            responses=stored_export("text/csv", "a header row of metric names (pitch.peak_accel_g, "
+                                    "arm.voltage_peak_v, ...) and one row of values"))
 def get_metrics_csv(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
     """The run's scalar metrics as CSV, by the names REST and study tables use."""
     service.check_run(run_id)
-    return conditional(request, etag(run_id, representation(request)), IMMUTABLE,
-                       lambda: Response(service.metrics_csv(run_id),
-                                        media_type="text/csv; charset=utf-8", headers={
-                                            "content-disposition": f'attachment; filename='
-                                            f'"kdmr-run-{run_id}-metrics.csv"'}))
+    return immutable(request, run_id, lambda: Response(
+        service.metrics_csv(run_id), media_type=CSV,
+        headers=attachment(f"kdmr-run-{run_id}-metrics.csv")))
 
 
 @router.get("/runs/{run_id}/scenario.yaml", response_class=Response,
-            responses={200: {"content": {"application/yaml": {}},
-                             "description": "the run's full scenario, for `kdmr run`"},
-                       **STORED})
+            responses=stored_export("application/yaml", "the run's full scenario, for `kdmr run`"))
 def get_scenario_yaml(run_id: RunIdPath, service: ServiceDep, request: Request) -> Response:
     """The run's complete scenario (tuned gains included) as YAML that `kdmr run` reads back."""
     service.check_run(run_id)
-    return conditional(request, etag(run_id, representation(request)), IMMUTABLE,
-                       lambda: Response(service.scenario_yaml(run_id),
-                                        media_type="application/yaml", headers={
-                                            "content-disposition":
-                                            f'attachment; filename="kdmr-{run_id}.yaml"'}))
+    return immutable(request, run_id, lambda: Response(
+        service.scenario_yaml(run_id), media_type="application/yaml",
+        headers=attachment(f"kdmr-{run_id}.yaml")))
 
 
 def _gains_route(fmt: str) -> Callable[[str, TunerService, Request], Response]:
@@ -173,8 +169,8 @@ def _gains_route(fmt: str) -> Callable[[str, TunerService, Request], Response]:
 
         def make() -> Response:
             exported = service.gains(run_id, fmt)
-            return Response(exported.text, media_type=exported.media_type, headers={
-                "content-disposition": f'attachment; filename="{exported.filename}"'})
+            return Response(exported.text, media_type=exported.media_type,
+                            headers=attachment(exported.filename))
 
         return conditional(request, tag, REVALIDATE, make)
 
@@ -188,6 +184,5 @@ for _name, _fmt in EXPORT_FORMATS.items():  # one documented route a format: its
     router.add_api_route(
         f"/runs/{{run_id}}/gains{_fmt.suffix}", _gains_route(_name), methods=["GET"],
         response_class=Response, name=f"get_gains_{_name}", summary=f"Get gains{_fmt.suffix}",
-        responses={200: {"content": {_fmt.media_type: {}},
-                         "description": f"the tuned controller ({GAINS_DESCRIPTIONS[_name]})"},
-                   **STORED})
+        responses=stored_export(_fmt.media_type,
+                                f"the tuned controller ({GAINS_DESCRIPTIONS[_name]})"))

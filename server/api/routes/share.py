@@ -11,7 +11,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import HTMLResponse, Response
 
-from server.api.caching import IMMUTABLE, conditional, etag, representation
+from server.api.caching import attachment, immutable
 from server.api.deps import LinkBaseDep, ServiceDep
 from server.api.params import RunIdPath
 from server.api.responses import BAD_INPUT, NOT_FOUND, UNAVAILABLE
@@ -67,10 +67,8 @@ def get_offline_copy(run_id: RunIdPath, service: ServiceDep, request: Request,
     """
     def page() -> Response:
         service.check_run(run_id)
-        return conditional(request, etag(run_id, representation(request)), IMMUTABLE,
-                           lambda: HTMLResponse(service.offline_copy(run_id), headers={
-                               "content-disposition":
-                               f'attachment; filename="kdmr-run-{run_id}.html"'}))
+        return immutable(request, run_id, lambda: HTMLResponse(
+            service.offline_copy(run_id), headers=attachment(f"kdmr-run-{run_id}.html")))
 
     return _unless_gone(service, base, page)
 

@@ -9,6 +9,7 @@ from fastapi.responses import HTMLResponse, StreamingResponse
 
 from kdmr_core.scenario import RUN_ID_LENGTH, RUN_ID_PATTERN
 from kdmr_core.study.spec import StudySpec
+from server.api.caching import CSV, attachment
 from server.api.deps import LinkBaseDep
 from server.api.encoding import ModelResponse
 from server.api.params import LimitQuery
@@ -62,9 +63,8 @@ def get_study(study_id: StudyIdPath, studies: StudiesDep, base: LinkBaseDep) -> 
             responses={200: {"content": {"text/csv": {}}}, **NOT_FOUND})
 def members_csv(study_id: StudyIdPath, studies: StudiesDep) -> StreamingResponse:
     """One row per member: its parameter values by path, status, reason, metrics by name."""
-    return StreamingResponse(studies.members_csv(study_id), media_type="text/csv; "
-                             "charset=utf-8", headers={"content-disposition":
-                             f'attachment; filename="kdmr-study-{study_id}.csv"'})
+    return StreamingResponse(studies.members_csv(study_id), media_type=CSV,
+                             headers=attachment(f"kdmr-study-{study_id}.csv"))
 
 
 @router.get("/api/v1/studies/{study_id}/events", response_class=StreamingResponse,
