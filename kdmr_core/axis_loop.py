@@ -39,7 +39,7 @@ from kdmr_core.simulate import AxisResponse, AxisSeries
 
 #: Default step: at most this over the fastest linear mode's |eigenvalue| [rad].
 STEP_FRACTION = 0.05
-#: Most RK4 steps in one run (its cost: ~0.1 us each).
+#: Most RK4 steps in one run (they bound its cost).
 STEPS_MAX = 5_000_000
 STATUS_OK, STATUS_DIVERGED, STATUS_FELL = 0, 1, 2
 _STATUS_TEXT = {STATUS_DIVERGED: "the state became non-finite",

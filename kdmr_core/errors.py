@@ -28,10 +28,6 @@ class ParameterError(KdmrError, ValueError):
         self.rule = rule
         super().__init__(f"{field}: {rule}")
 
-    def under(self, prefix: str) -> ParameterError:
-        """Return the same error with ``prefix`` put in front of its field path."""
-        return type(self)(f"{prefix}.{self.field}" if self.field else prefix, self.rule)
-
 
 class NumericalError(ParameterError):
     """Valid parameters whose combination the numerics cannot handle accurately.

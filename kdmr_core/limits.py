@@ -27,8 +27,8 @@ TORQUE_LIMIT_MAX_NM = 1e6
 DURATION_MAX_S = 60.0
 DT_MIN_S = 1e-4
 DT_MAX_S = 0.1
-#: Most time steps (duration_s / dt_s) of one run: its cost (~20 us a step and axis) and the
-#: size of its answer (19 series) grow with it. 60 s at 1 ms, or 6 s at 0.1 ms.
+#: Most time steps (duration_s / dt_s) of one run: its cost and the size of its answer (19
+#: series) grow with it. 60 s at 1 ms, or 6 s at 0.1 ms.
 SAMPLES_MAX = 60_000
 BREAKPOINTS_MAX = 1_000
 BREAKPOINT_TIME_MAX_S = 3_600.0
@@ -54,7 +54,7 @@ BRYSON_LIMIT_MIN = WEIGHT_ABS_MAX ** -0.5
 BRYSON_LIMIT_MAX = WEIGHT_ABS_MAX ** 0.5
 #: Widest settling band of the step metrics, as a fraction of the step.
 SETTLING_BAND_MAX = 0.5
-#: Most CCT steps (duration_s x control_rate_hz) of one run: ~1 us each, 60 s at 2 kHz.
+#: Most CCT steps (duration_s x control_rate_hz) of one run: 60 s at 2 kHz.
 CONTROL_STEPS_MAX = 120_000
 #: The payload (docs/model.md, section 16): up to 20 kg, its centre of mass from 0.15 m before
 #: to 0.2 m beyond the end-effector along the tool (a nominal posture exists over all of it).

@@ -128,7 +128,7 @@ def _care_schur(A: np.ndarray, B: np.ndarray, Q: np.ndarray,
     S = U2 U1^-1 (Laub's method), polished by one Newton-Kleinman step (a Lyapunov solve) when
     its residual is not already at rounding level.
     Returns None when the stable subspace or the residual is not right; the caller then
-    uses python-control's solver. For the 3-state models this is ~20x faster.
+    uses python-control's solver. For the 3-state models this is much faster (README).
     """
     n = A.shape[0]
     G = B @ np.linalg.solve(R, B.T)

@@ -124,7 +124,7 @@ def balanced_disk_alpha(num: np.ndarray, den: np.ndarray, omega: np.ndarray) -> 
     S = 1 / (1 + L) with L = num / den gives S - 1/2 = (den - num) / (2 (den + num)): the same
     quantity python-control's ``disk_margins`` evaluates at skew 0 (a test holds the two
     together), from two polynomial evaluations instead of a state-space solve per frequency
-    (~400x faster, which the dashboard's latency needs). Where den = num the loop is exactly
+    (far faster, which the dashboard's latency needs). Where den = num the loop is exactly
     at L = 1 and alpha is infinite.
     """
     s = 1j * np.asarray(omega, dtype=float)

@@ -60,7 +60,7 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
             file, share keys in a data folder that cannot keep their secret).
     """
     settings = settings or Settings()
-    # 3x3 problems: a multithreaded BLAS only adds contention on two cores (~20x slower)
+    # 3x3 problems: a multithreaded BLAS only adds contention on two cores
     threadpool_limits(limits=1)
     try:
         settings.data_dir.mkdir(parents=True, exist_ok=True)

@@ -38,7 +38,7 @@ class RunInsight:
 
 
 #: Insight of recent designs by (plant, axis, Q, R, control period): while a slider moves one
-#: axis, the other axis' design is the same and costs nothing (~5 ms an axis otherwise).
+#: axis, the other axis' design is the same and costs nothing.
 _RECENT: OrderedDict[tuple[Any, ...], AxisInsight] = OrderedDict()
 _RECENT_MAX = 16
 _RECENT_LOCK = threading.Lock()

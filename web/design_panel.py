@@ -2,7 +2,7 @@
 
 Every new result redraws it with the other panels (same window, so within the dashboard's
 latency); the pinned reference's poles and loop are overlaid in grey. Charts are uPlot (as the
-rest of the dashboard): a few dozen points and ~200-point curves cost ~1 ms to draw, where a
+rest of the dashboard): a few dozen points and ~200-point curves are cheap to draw, where a
 Plotly figure is re-sent as JSON and re-laid out on every change (docs: viser notes).
 """
 

@@ -142,8 +142,3 @@ def envelope(series: Sequence[Mapping[str, np.ndarray]], name: str) -> np.ndarra
         return None
     n = min(len(y) for y in stack)
     return np.percentile(np.stack([y[:n] for y in stack]), [5, 50, 95], axis=0)
-
-
-def metric_names() -> tuple[str, ...]:
-    """Every numeric metric (the histogram's choices)."""
-    return numeric_metrics()

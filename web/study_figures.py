@@ -10,7 +10,7 @@ for a GL context.
 
 Each figure is plotly.js's JSON (``{"data": [...], "layout": {...}}``) built as plain data
 and encoded by orjson (:func:`figure_json`): plotly.py's figure objects validate every
-property, ~25-45 ms a figure here, against ~1 ms, and the study's refresh runs several times
+property, which costs many times more (README), and the study's refresh runs several times
 a second beside the cluster's workers.
 """
 

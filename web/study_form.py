@@ -163,7 +163,6 @@ class StudyForm:
 
     def __init__(self, gui: viser.GuiApi, controls: Controls,
                  base: Callable[[], Scenario]) -> None:
-        self._controls = controls
         self._base = base
         self._sliders = slider_paths(controls)
         self.kind = gui.add_dropdown("kind", KINDS, initial_value="robustness")

@@ -42,7 +42,7 @@ X_AXIS, Y_AXIS = 0, 1
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """A x b for 3-vectors (np.cross is ~30x slower on tiny arrays, and this is the hot path)."""
+    """A x b for 3-vectors (np.cross is much slower on tiny arrays, and this is the hot path)."""
     a0, a1, a2 = np.asarray(a, dtype=float).tolist()
     b0, b1, b2 = np.asarray(b, dtype=float).tolist()
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])

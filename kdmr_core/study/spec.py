@@ -17,7 +17,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from kdmr_core.errors import ParameterError
-from kdmr_core.scenario import Scenario, ScenarioIn, resolve
+from kdmr_core.scenario import ScenarioIn, resolve
 from kdmr_core.study.goals import Constraint, Objective, check_goals
 from kdmr_core.study.paths import FieldPath, field_path
 
@@ -273,8 +273,3 @@ def _bound(inclusive: float | None, exclusive: float | None, side: int) -> float
         import math
         return math.nextafter(exclusive, side * math.inf)
     return side * 1e12
-
-
-def base_scenario(plan_: StudyPlan) -> Scenario:
-    """The complete base scenario as a model."""
-    return Scenario.model_validate(plan_.base)

@@ -2,7 +2,7 @@
 
 Every JSON route returns a :class:`ModelResponse` of its response model. The model is dumped
 in Python mode (series stay numpy arrays) and encoded by orjson, which writes float64 arrays
-straight from their buffers (~50x faster than the standard library on a run's series); floats
+straight from their buffers (far faster than the standard library on a run's series); floats
 are written in their shortest round-trip form, as ``json.dumps`` writes them.
 """
 

@@ -43,11 +43,6 @@ class Cluster:
         self._local: Any = None
         self._closed = False
 
-    @property
-    def started(self) -> bool:
-        """Whether a client is connected."""
-        return self._client is not None
-
     def client(self) -> Any:
         """The ``distributed.Client``, connecting or starting the cluster on first use.
 

@@ -1,7 +1,7 @@
 """Members on the cluster: batches submitted to Dask, results streamed back in order.
 
 A task carries a batch of members (metrics only, no series) to amortize Dask's per-task
-overhead (~2 ms); at most a few tasks per worker are in flight, so a study of any size
+overhead; at most a few tasks per worker are in flight, so a study of any size
 keeps constant memory in the server. A worker that dies mid-task has its task rescheduled
 by Dask on another worker; a member is stored once however often it ran.
 """
@@ -19,8 +19,8 @@ from kdmr_core.study.members import MemberTask, evaluate_batch
 from kdmr_core.study.spec import StudyPlan
 from server.studies.cluster import Cluster
 
-#: Most members one task carries: 24 members of the default 6 s scenario are ~0.25 s of work
-#: (~1 % of it the task's dispatch); 200 held a watching Study tab back ~2 s a batch.
+#: Most members one task carries: enough that the task's dispatch is a small part of its
+#: work, few enough that a watching Study tab is not held back a whole batch (README).
 BATCH_MAX = 24
 #: Members of each first task, before the pace is known.
 BATCH_FIRST = 4
