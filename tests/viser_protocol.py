@@ -24,20 +24,25 @@ class ViserTestClient:
     def __init__(self, url: str) -> None:
         self.ws: ClientConnection = connect(
             url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None,  # type: ignore[list-item]
-            open_timeout=30)
+            # an unbounded queue: the reading thread never pauses, so the server's close frame
+            # is read at once (a full queue left close() waiting its whole 10 s timeout)
+            max_queue=None, open_timeout=30)
         self.gui: dict[str, dict[str, Any]] = {}  # uuid -> {"type", "label", "props", ...}
         self.scene_updates = 0
         self.uplot_updates = 0
         self.value_arrivals: dict[str, list[float]] = {}  # uuid -> monotonic arrival times
         self.text_arrivals: list[tuple[float, str]] = []  # (arrival, new text of an element)
         self.downloads: dict[str, dict[str, Any]] = {}  # transfer uuid -> filename, parts
+        self.local_storage: dict[str, str] = {}  # the page's localStorage, empty at first
         self._zstd = zstandard.ZstdDecompressor()
         camera = _messages.ViewerCameraMessage(
             wxyz=(1.0, 0.0, 0.0, 0.0), position=(-2.0, -2.0, 1.0), fov=1.0, near=0.01,
             far=100.0, image_height=800, image_width=1200, look_at=(0.0, 0.0, 0.3),
             up_direction=(0.0, 0.0, 1.0))
         self.send(camera)
-        self.wait_for(lambda: self._replayed, timeout_s=60)
+        # the session reads the page's localStorage (answered in _handle) before it builds its
+        # GUI: once a GUI element is here, nothing waits on this client between two pumps
+        self.wait_for(lambda: self._replayed and bool(self.gui), timeout_s=60)
 
     _replayed = False
 
@@ -49,6 +54,16 @@ class ViserTestClient:
         kind = msg.get("type")
         if kind == "ReplayDoneMessage":
             self._replayed = True
+        elif kind == "LocalStorageGetItemRequestMessage":  # answered as a browser answers
+            self.send(_messages.LocalStorageGetItemResponseMessage(
+                value=self.local_storage.get(msg["key"]), error=None,
+                request_uuid=msg["request_uuid"]))
+        elif kind == "LocalStorageSetItemMessage":
+            self.local_storage[msg["key"]] = msg["value"]
+        elif kind == "LocalStorageRemoveItemMessage":
+            self.local_storage.pop(msg["key"], None)
+        elif kind == "LocalStorageClearMessage":
+            self.local_storage.clear()
         elif kind == "GuiComponentMessage" or (kind or "").startswith("Gui") and "props" in msg:
             props = msg.get("props", {})
             self.gui[msg["uuid"]] = {"type": kind, "label": props.get("label"),
