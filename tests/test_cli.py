@@ -5,18 +5,19 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import httpx
 import pytest
+from cli_runner import KDMR, kdmr
 from conftest import LiveServer
 
 pytestmark = pytest.mark.server
-KDMR = str(Path(sys.executable).with_name("kdmr"))
 
 
-def kdmr(*args: str, cwd: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+def kdmr_process(*args: str, cwd: Path,
+                 env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """The installed ``kdmr`` script in a new process (for what only a fresh process shows)."""
     return subprocess.run([KDMR, *args], cwd=cwd, capture_output=True, text=True, timeout=120,
                           env={**os.environ, **(env or {})})
 
@@ -96,6 +97,6 @@ def test_run_prints_the_arm_too(tmp_path: Path) -> None:
 
 def test_warm_up_fills_the_numba_cache_it_is_given(tmp_path: Path) -> None:
     cache = tmp_path / "cache"
-    done = kdmr("warm-up", cwd=tmp_path, env={"NUMBA_CACHE_DIR": str(cache)})
+    done = kdmr_process("warm-up", cwd=tmp_path, env={"NUMBA_CACHE_DIR": str(cache)})
     assert done.returncode == 0, done.stderr
     assert any(p.suffix == ".nbi" for p in cache.rglob("*"))  # numba's cache index files

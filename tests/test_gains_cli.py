@@ -2,50 +2,17 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
-import os
-import subprocess
-import sys
-import traceback
 from pathlib import Path
 
 import httpx
 import pytest
 import yaml
+from cli_runner import kdmr
 
-from server.cli import main as cli_main
-
-KDMR = str(Path(sys.executable).with_name("kdmr"))
 TUNED = {"duration_s": 3.0, "pitch": {"R": [[1e-4, 0.0], [0.0, 100.0]], "controller": "discrete",
                                       "control_rate_hz": 200.0},
          "roll": {"Q": [[1.0, 0.0, 0.1], [0.0, 0.0, 0.0], [0.1, 0.0, 0.5]]}}
-
-
-def kdmr(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    """``kdmr ARGS`` in ``cwd``, in this process: the console script's own ``main`` (argv,
-    exit status, stdout, stderr as the script has them), without a new interpreter's imports
-    each call. An exception ``main`` lets escape is written to stderr as its traceback, as
-    the script would. ``tests/test_cli.py`` runs the installed ``kdmr`` as a subprocess."""
-    out, err, env, here = io.StringIO(), io.StringIO(), dict(os.environ), os.getcwd()
-    code: int | str | None = 0
-    os.chdir(cwd)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                cli_main(list(args))
-            except SystemExit as exc:
-                code = exc.code
-            except Exception:  # noqa: BLE001 - reported as the script reports it
-                traceback.print_exc()
-                code = 1
-    finally:
-        os.chdir(here)
-        os.environ.clear()
-        os.environ.update(env)
-    status = code if isinstance(code, int) else (0 if code is None else 1)
-    return subprocess.CompletedProcess([KDMR, *args], status, out.getvalue(), err.getvalue())
 
 
 def test_gains_of_a_stored_run_equal_the_rest_export(tmp_path: Path, api: httpx.Client) -> None:
