@@ -31,16 +31,19 @@ def browser_pages(n: int = 1) -> Iterator[list[Page]]:
 
 
 def ready_run(page: Page, timeout_ms: float = 90_000, not_id: str | None = None) -> str:
-    """Wait until the status says ready with a run id (other than ``not_id``); return it."""
-    page.wait_for_function(
+    """Wait until the status says ready with a run id (other than ``not_id``); return it.
+
+    The id is the one the page showed when the wait ended (read again afterwards, a next
+    run already under way would have replaced the status).
+    """
+    found = page.wait_for_function(
         """([pattern, notId]) => {
             const m = document.body.innerText.match(new RegExp(pattern));
-            return m !== null && m[1] !== notId;
+            return m !== null && m[1] !== notId ? m[1] : null;
         }""",
-        arg=[READY.pattern, not_id], timeout=timeout_ms)
-    match = READY.search(page.inner_text("body"))
-    assert match is not None
-    return match.group(1)
+        arg=[READY.pattern, not_id], timeout=timeout_ms).json_value()
+    assert isinstance(found, str) and found != not_id
+    return found
 
 
 def slider_input(page: Page, label: str, nth: int = 0):  # type: ignore[no-untyped-def]

@@ -137,7 +137,7 @@ def test_sweep_pick_the_best_share_it_then_a_robustness_study(
         peak = best["metrics"]["pitch.peak_accel_g"]
         page.wait_for_function("t => document.body.innerText.includes(t)", arg=f"{peak:.3f}")
         assert metric(page, "peak |a| [g]") == f"{peak:.3f}"
-        assert metric(page, "settling 2 % [s]") == \
+        assert metric(page, "settling [s]") == \
             f"{best['metrics']['pitch.settling_time_s']:.2f}"
         choose(page, "x", "pitch.peak_accel_g")  # two metrics, both lower-better: a front
         plot(page, "Pareto front")
