@@ -168,8 +168,12 @@ def test_sweep_pick_the_best_share_it_then_a_robustness_study(
                                arg=f"most influential on arm.zmp_floor_margin_min_norm: {top}")
         titled(page, "arm.zmp_floor_margin_min_norm: 64 members").screenshot(
             path=str(SHOTS / "study-histogram.png"))
-        titled(page, "what matters for arm.zmp_floor_margin_min_norm").screenshot(
-            path=str(SHOTS / "study-sensitivity.png"))
+        bars = titled(page, "what matters for arm.zmp_floor_margin_min_norm")
+        ranking = body["sensitivity"]["arm.zmp_floor_margin_min_norm"]["ranking"]
+        # a bar per uncertain parameter, each named on the axis (a numeric axis drew none)
+        assert bars.locator(".barlayer .point").count() == len(ranking)
+        assert sorted(bars.locator(".ytick text").all_text_contents()) == sorted(ranking)
+        bars.screenshot(path=str(SHOTS / "study-sensitivity.png"))
         page.get_by_text("violation probabilities", exact=False).scroll_into_view_if_needed()
         page.screenshot(path=str(SHOTS / "study-robustness.png"))
         page.get_by_role("tab", name="ZMP").click()

@@ -158,5 +158,7 @@ def sensitivity_bars(found: dict[str, float], metric: str, what: str) -> Figure:
     order = sorted(found, key=lambda k: abs(found[k]))
     trace = {"type": "bar", "orientation": "h", "x": [abs(found[k]) for k in order],
              "y": order, "marker": {"color": ORANGE}}
-    return _figure([trace], f"what matters for {metric}", _axis(what), _axis(""),
-                   showlegend=False)
+    width = max((len(k) for k in order), default=0)
+    categories = {**_axis(""), "type": "category"}  # names, not numbers: a linear axis drops them
+    return _figure([trace], f"what matters for {metric}", _axis(what), categories,
+                   showlegend=False, margin={"l": 16 + 6 * width, "r": 12, "t": 30, "b": 44})
