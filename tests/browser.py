@@ -6,7 +6,8 @@ import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from playwright.sync_api import Page, sync_playwright
+from playwright.sync_api import Error as PlaywrightError
+from playwright.sync_api import Locator, Page, sync_playwright
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = [
@@ -97,3 +98,19 @@ def share(page: Page) -> str:
     page.wait_for_function("([el, old]) => el.value.includes('/r/') && el.value !== old",
                            arg=[box.element_handle(), old])
     return box.input_value()
+
+
+def scroll_to(locator: Locator, attempts: int = 5) -> None:
+    """Scroll ``locator`` into view; a chart the dashboard redraws meanwhile is found again.
+
+    uPlot charts are re-created on a refresh, so the element found can be detached before
+    it is scrolled to; the locator is then resolved anew.
+    """
+    for attempt in range(attempts):
+        try:
+            locator.scroll_into_view_if_needed()
+            return
+        except PlaywrightError as exc:
+            if "not attached" not in str(exc) or attempt == attempts - 1:
+                raise
+

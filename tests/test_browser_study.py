@@ -17,7 +17,7 @@ from pathlib import Path
 
 import httpx
 import pytest
-from browser import browser_pages, metric, ready_run, slider_input
+from browser import browser_pages, metric, ready_run, scroll_to, slider_input
 from conftest import LiveServer
 from playwright.sync_api import Locator, Page
 
@@ -177,7 +177,7 @@ def test_sweep_pick_the_best_share_it_then_a_robustness_study(
         page.get_by_text("violation probabilities", exact=False).scroll_into_view_if_needed()
         page.screenshot(path=str(SHOTS / "study-robustness.png"))
         page.get_by_role("tab", name="ZMP").click()
-        page.get_by_text("ZMP x, study p5–p95").first.scroll_into_view_if_needed()
+        scroll_to(page.get_by_text("ZMP x, study p5–p95").first)
         page.screenshot(path=str(SHOTS / "study-envelope.png"))
 
 
