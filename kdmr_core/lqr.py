@@ -129,7 +129,7 @@ def _care_schur(A: np.ndarray, B: np.ndarray, Q: np.ndarray,
     S = U2 U1^-1 (Laub's method), polished by one Newton-Kleinman step (a Lyapunov solve) when
     its residual is not already at rounding level.
     Returns None when the stable subspace or the residual is not right; the caller then
-    uses python-control's solver. For the 3-state models this is ~20x faster.
+    uses python-control's solver. For the 3-state models this is much faster (README).
     """
     n = A.shape[0]
     G = B @ np.linalg.solve(R, B.T)
@@ -247,8 +247,8 @@ def _weights(Q: object, R: object, n: int, m: int, field_q: str,
              field_r: str) -> tuple[np.ndarray, np.ndarray]:
     """:func:`validate_weights`, kept by value.
 
-    A study's members share Q and R while the plant changes (~0.1 ms of each fresh design);
-    a refusal is checked again, not kept.
+    A study's members share Q and R while the plant changes; a refusal is checked again,
+    not kept.
     """
     key = _value_key(Q, R)
     if key is None or any(len(shape) != 2 for shape, _ in key):  # refused by name there

@@ -2,9 +2,9 @@
 
 The references are :func:`kdmr_core.metrics.step_metrics` (undershoot, reverse action,
 overshoot, settling) and :func:`kdmr_core.step_info.velocity_step_info` (rise, peak and
-settling times as python-control's ``step_info`` defines them). Together they take ~135 us
-a step, mostly the fixed cost of ~40 numpy calls over the run's samples and ``step_info``'s
-figures the metrics do not read; this pass reads the step's window once or twice (~5 us).
+settling times as python-control's ``step_info`` defines them). Together they cost mostly the
+fixed overhead of ~40 numpy calls over the run's samples and ``step_info``'s figures the
+metrics do not read; this pass reads the step's window once or twice.
 
 Every result is a sample time, a difference of two, or an extremum of the references'
 elementwise expressions, evaluated in the references' order without ``fastmath``, so the

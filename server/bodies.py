@@ -92,7 +92,7 @@ _lqr_kept: OrderedDict[tuple[Any, ...], bytes] = OrderedDict()
 def lqr_json(axis: Axis, design: LqrDesign, plant: Plant, spec: AxisScenario) -> dict[str, Any]:
     """``lqr_body(axis, design, plant, spec).model_dump(mode="json")``, kept by value.
 
-    The body (its insight: margins, Bode data, the discrete gain; ~10 ms an axis) is a
+    The body (its insight: margins, Bode data, the discrete gain: most of its cost) is a
     function of the axis, its plant, Q, R, the control period and the settling band (the
     design follows from them), so runs that change only the command, the arm or the
     duration build it once. A fresh copy each call (callers own it).

@@ -6,7 +6,8 @@ import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from playwright.sync_api import Page, sync_playwright
+from playwright.sync_api import Error as PlaywrightError
+from playwright.sync_api import Locator, Page, sync_playwright
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = [
@@ -31,16 +32,19 @@ def browser_pages(n: int = 1) -> Iterator[list[Page]]:
 
 
 def ready_run(page: Page, timeout_ms: float = 90_000, not_id: str | None = None) -> str:
-    """Wait until the status says ready with a run id (other than ``not_id``); return it."""
-    page.wait_for_function(
+    """Wait until the status says ready with a run id (other than ``not_id``); return it.
+
+    The id is the one the page showed when the wait ended (read again afterwards, a next
+    run already under way would have replaced the status).
+    """
+    found = page.wait_for_function(
         """([pattern, notId]) => {
             const m = document.body.innerText.match(new RegExp(pattern));
-            return m !== null && m[1] !== notId;
+            return m !== null && m[1] !== notId ? m[1] : null;
         }""",
-        arg=[READY.pattern, not_id], timeout=timeout_ms)
-    match = READY.search(page.inner_text("body"))
-    assert match is not None
-    return match.group(1)
+        arg=[READY.pattern, not_id], timeout=timeout_ms).json_value()
+    assert isinstance(found, str) and found != not_id
+    return found
 
 
 def slider_input(page: Page, label: str, nth: int = 0):  # type: ignore[no-untyped-def]
@@ -94,3 +98,19 @@ def share(page: Page) -> str:
     page.wait_for_function("([el, old]) => el.value.includes('/r/') && el.value !== old",
                            arg=[box.element_handle(), old])
     return box.input_value()
+
+
+def scroll_to(locator: Locator, attempts: int = 5) -> None:
+    """Scroll ``locator`` into view; a chart the dashboard redraws meanwhile is found again.
+
+    uPlot charts are re-created on a refresh, so the element found can be detached before
+    it is scrolled to; the locator is then resolved anew.
+    """
+    for attempt in range(attempts):
+        try:
+            locator.scroll_into_view_if_needed()
+            return
+        except PlaywrightError as exc:
+            if "not attached" not in str(exc) or attempt == attempts - 1:
+                raise
+

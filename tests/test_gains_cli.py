@@ -3,24 +3,16 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import httpx
 import pytest
 import yaml
+from cli_runner import kdmr
 
-KDMR = str(Path(sys.executable).with_name("kdmr"))
 TUNED = {"duration_s": 3.0, "pitch": {"R": [[1e-4, 0.0], [0.0, 100.0]], "controller": "discrete",
                                       "control_rate_hz": 200.0},
          "roll": {"Q": [[1.0, 0.0, 0.1], [0.0, 0.0, 0.0], [0.1, 0.0, 0.5]]}}
-
-
-def kdmr(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([KDMR, *args], cwd=cwd, capture_output=True, text=True, timeout=120,
-                          env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
 
 
 def test_gains_of_a_stored_run_equal_the_rest_export(tmp_path: Path, api: httpx.Client) -> None:

@@ -150,7 +150,7 @@ class ArmParams:
 
 @lru_cache(maxsize=1024)
 def nominal_posture(params: ArmParams) -> SagittalPosture:
-    """:attr:`ArmParams.nominal` of ``params``, kept by value (a root solve, ~0.25 ms).
+    """:attr:`ArmParams.nominal` of ``params``, kept by value (a root solve).
 
     Raises:
         ParameterError: if no elbow-forward posture meets both conditions.

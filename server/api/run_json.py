@@ -1,7 +1,7 @@
 """A run's JSON body with its series encoded once per run and stride.
 
-Runs are content-addressed and never change, so the JSON of a run's series (4.7 MB and ~5 ms
-of orjson at full rate, most of a body) is the same every time it is sent. The first body of
+Runs are content-addressed and never change, so the JSON of a run's series (most of a
+full-rate body) is the same every time it is sent. The first body of
 a run at a stride is encoded whole and kept, in a cache bounded by size (least recently used
 out first); later bodies encode only the rest (links follow the reader's address, metadata
 may change) and splice the kept series JSON after it. The result is byte for byte
@@ -34,8 +34,9 @@ def run_json(body: RunResponse, keep: bool = True) -> bytes:
     Args:
         body: a run's response model.
         keep: cache the series of a run not cached yet. A run just created is sent once
-            and not kept: caching its 4.7 MB costs more (~4 ms, fresh memory) than a later
-            read of it saves; its first GET keeps it.
+            and not kept: keeping a fresh body costs its POST more (fresh memory) than a
+            later read saves (README, "Why some code is shaped for speed"); its first GET
+            keeps it.
     """
     if not keep and not cached(body.id, body.series_stride):
         return encode(body)

@@ -21,8 +21,8 @@ from server.admission import cores
 #: The embedded cluster's workers: no statistical profiler (it samples every thread's stack
 #: 100 times a second for a dashboard this cluster does not serve), and glibc's own malloc
 #: thresholds instead of the Nanny's MALLOC_TRIM_THRESHOLD_=64 kB, which also fixes the mmap
-#: threshold at 128 kB: every run's larger arrays were then fresh mappings, ~640 page faults
-#: a member against ~2 (measured); a worker's memory is one run's working set either way.
+#: threshold at 128 kB: every run's larger arrays were then fresh mappings, page faults on
+#: every member (README); a worker's memory is one run's working set either way.
 LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
                        "distributed.nanny.pre-spawn-environ": {
                            "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
@@ -53,11 +53,6 @@ class Cluster:
         self._local: Any = None
         self._warming: list[Any] = []
         self._closed = False
-
-    @property
-    def started(self) -> bool:
-        """Whether a client is connected."""
-        return self._client is not None
 
     def client(self) -> Any:
         """The ``distributed.Client``, connecting or starting the cluster on first use.

@@ -1,7 +1,7 @@
 """Members on the cluster: batches submitted to Dask, results streamed back in order.
 
 A task carries a batch of members (metrics only, no series) to amortize Dask's per-task
-overhead (~2 ms). Its size is the smaller of two: the pace's (:class:`Pace`: ~0.25 s of the
+overhead. Its size is the smaller of two: the pace's (:class:`Pace`: ~0.25 s of the
 cluster's work, so a watching Study tab sees a study grow at least twice a second however
 long a member takes) and a guided share of what is left (:func:`batch_size`: batches shrink
 as the study nears its end, so the workers finish together). At most a few tasks per worker
@@ -24,8 +24,8 @@ from kdmr_core.study.members import MemberTask, evaluate_batch
 from kdmr_core.study.spec import StudyPlan
 from server.studies.cluster import Cluster
 
-#: Most members one task carries: 24 members of the default 6 s scenario are ~0.1-0.25 s of
-#: work (~1-3 % of it the task's dispatch); 200 held a watching Study tab back ~2 s a batch.
+#: Most members one task carries: enough that the task's dispatch is a small part of its
+#: work, few enough that a watching Study tab is not held back a whole batch (README).
 BATCH_MAX = 24
 #: Fewest members of a guided batch (the pace may ask for fewer: long members).
 BATCH_MIN = 4

@@ -1,8 +1,8 @@
-"""SALib's RBD-FAST first-order indices, batched: SALib's estimates, ~20x sooner.
+"""SALib's RBD-FAST first-order indices, batched: SALib's estimates, sooner.
 
 :func:`SALib.analyze.rbd_fast.analyze` estimates S1 and its bootstrap confidence with one
-periodogram per parameter and per resample (100 by default): ~70 ms per metric on 1,000
-members, 43 metrics on a robustness study, ~3 s of a study's wall time. Here the series of
+periodogram per parameter and per resample (100 by default), metric by metric: most of a
+robustness study's result phase (README). Here the series of
 one parameter (every metric's, and every resample's) go through one periodogram of a 2-D
 array, the resampling draws are the same calls of the same generator in the same order, and
 the sort orders of the inputs (which depend on x alone) are computed once for every metric
@@ -34,7 +34,7 @@ def _periodogram(x: np.ndarray) -> np.ndarray:
 
     Its defaults: constant detrend, boxcar window, density scaling, one-sided. scipy's
     periodogram goes through its short-time FFT machinery (padding, slicing,
-    detrending a frame at a time): ~0.3 ms a study member in the result phase for this.
+    detrending a frame at a time), a cost each study member's result phase paid.
     """
     n = x.shape[-1]
     spectrum = fft.rfft(x - x.mean(axis=-1, keepdims=True), axis=-1)

@@ -32,8 +32,8 @@ from server.studies.tuner import tune
 log = logging.getLogger(__name__)
 
 #: Finished members are written together, when a batch arrives FLUSH_S seconds or more after
-#: the last write or FLUSH_ROWS rows are waiting (a durable commit costs an fsync, ~5 ms
-#: here): a watching Study tab sees them at least twice a second (batches come every
+#: the last write or FLUSH_ROWS rows are waiting (each durable commit costs an
+#: fsync): a watching Study tab sees them at least twice a second (batches come every
 #: ~BATCH_PERIOD_S), a server killed mid-study keeps every member written and re-runs at
 #: most ~0.5 s of finished ones on resume.
 FLUSH_S, FLUSH_ROWS = BATCH_PERIOD_S, 2000
