@@ -28,6 +28,11 @@ class ParameterError(KdmrError, ValueError):
         self.rule = rule
         super().__init__(f"{field}: {rule}")
 
+    def __reduce__(self) -> tuple[type[ParameterError], tuple[str, str]]:
+        # rebuilt from field and rule when it crosses back from a worker process (the
+        # default would call __init__ with the message alone)
+        return type(self), (self.field, self.rule)
+
 
 class NumericalError(ParameterError):
     """Valid parameters whose combination the numerics cannot handle accurately.

@@ -150,6 +150,11 @@ class MetricValues(Mapping[str, Any]):
     def __repr__(self) -> str:
         return f"MetricValues({self._values!r})"
 
+    def __reduce__(self) -> tuple[type[MetricValues], tuple[dict[str, Any]]]:
+        # pickled by its values: a run's result crosses to and from worker processes, and
+        # unpickling an instance without ``_values`` would recurse in ``__getattr__``
+        return MetricValues, (self._values,)
+
     def as_json(self) -> dict[str, Any]:
         """Plain JSON values: dataclasses as dicts, tuples as lists, floats finite or None."""
         return {k: _jsonable(v) for k, v in self._values.items()}
