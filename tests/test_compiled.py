@@ -85,20 +85,22 @@ def test_a_fresh_process_loads_the_kernels_from_the_cache() -> None:
     import subprocess
     import sys
 
-    run_scenario(resolve(ScenarioIn(duration_s=0.01)))  # compiled and cached by now
+    run_scenario(resolve(ScenarioIn()))  # compiled and cached by now
     code = (
         "import json\n"
         "from kdmr_core.run import run_scenario\n"
         "from kdmr_core.scenario import ScenarioIn, resolve\n"
-        "from kdmr_core import simulate\n"
-        "from kdmr_core.arm import kernel_loop\n"
-        "run_scenario(resolve(ScenarioIn(duration_s=0.01)))\n"
+        "from kdmr_core import axis_kernels, step_kernel\n"
+        "from kdmr_core.arm import kernel_inputs, kernel_loop\n"
+        "run_scenario(resolve(ScenarioIn()))\n"
         "print(json.dumps({f.__name__: [sum(f.stats.cache_hits.values()),\n"
         "                               sum(f.stats.cache_misses.values())]\n"
-        "                  for f in (kernel_loop.simulate, simulate._propagate)}))\n"
+        "                  for f in (kernel_loop.simulate, axis_kernels._closed_loop,\n"
+        "                            axis_kernels._floor_traction, step_kernel._metrics,\n"
+        "                            step_kernel._info, kernel_inputs._inputs)}))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     stats = json.loads(out.stdout.strip().splitlines()[-1])
-    for name, (hits, misses) in stats.items():
+    for name, (hits, misses) in stats.items():  # every kernel a default run calls
         assert hits >= 1 and misses == 0, (name, hits, misses)
