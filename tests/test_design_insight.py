@@ -18,6 +18,7 @@ from web.design_data import (
     LOOPS,
     PZ_SERIES,
     bode_data,
+    held_decades,
     held_range,
     pole_zero_data,
     run_insight,
@@ -184,3 +185,11 @@ def test_design_table_shows_k_poles_margins_and_the_rhp_zero() -> None:
     assert f"{ins.pitch.margins[0].phase_margin_deg:.1f}" in text
     assert f"{ins.roll.poles[0].damping:.3f}" in text
     assert "RHP 4.994: reverse action" in text
+
+
+def test_held_decades_keeps_a_log_axis_that_still_fits() -> None:
+    """A Bode axis of whole decades: kept while it holds the need and is not over twice it."""
+    assert held_decades((1e-3, 1e3), (1e-2, 1e3)) == (1e-3, 1e3)  # 5 of 6 decades
+    assert held_decades((1e-2, 1e3), (1e-3, 1e3)) == (1e-3, 1e3)  # wider: follows
+    assert held_decades((1e-3, 1e3), (1.0, 10.0)) == (1.0, 10.0)  # 1 of 6 decades
+    assert held_decades(None, (0.1, 100.0)) == (0.1, 100.0)

@@ -183,6 +183,22 @@ def held_range(current: tuple[float, float] | None, needed: tuple[float, float],
     return (lo - pad, hi + pad)
 
 
+def held_decades(current: tuple[float, float] | None, needed: tuple[float, float],
+                 fill: float = 0.5) -> tuple[float, float]:
+    """:func:`held_range` of a log axis in whole decades (a Bode chart's frequencies).
+
+    ``current`` while it holds ``needed`` and ``needed`` spans at least ``fill`` of its
+    decades; else ``needed`` itself. Two designs a slider toggles between often need one
+    decade more or less at the low end; without this both Bode charts were rebuilt on every
+    change.
+    """
+    if current is not None:
+        (c_lo, c_hi), (lo, hi) = np.log10(current), np.log10(needed)
+        if c_lo <= lo and hi <= c_hi and hi - lo >= fill * (c_hi - c_lo):
+            return current
+    return needed
+
+
 def _fmt(value: float | None, unit: str = "", digits: int = 3) -> str:
     return "∞" if value is None else f"{value:.{digits}g}{unit}"
 

@@ -19,6 +19,7 @@ from web.design_data import (
     ChartData,
     RunInsight,
     bode_data,
+    held_decades,
     held_range,
     pole_zero_data,
     run_insight,
@@ -122,7 +123,7 @@ def _draw(handle: viser.GuiUplotHandle, chart: ChartData, log_x: bool) -> None:
     scales = handle.scales or {}
     x_now = tuple(scales.get("x", {}).get("range", ())) or None
     y_now = tuple(scales.get("y", {}).get("range", ())) or None
-    x = chart.x_range if log_x else held_range(x_now, chart.x_range)  # type: ignore[arg-type]
+    x = (held_decades if log_x else held_range)(x_now, chart.x_range)  # type: ignore[arg-type]
     y = held_range(y_now, chart.y_range, grow=0.0 if log_x else 0.15)  # type: ignore[arg-type]
     if (x, y) != (x_now, y_now):
         handle.scales = {"x": {"time": False, "auto": False, "range": x,
