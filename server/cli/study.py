@@ -43,8 +43,11 @@ def _study(args: argparse.Namespace) -> int:
         raise CliError(str(exc), UNAVAILABLE) from exc
     service = TunerService(store, settings.public_url, fallback_url=settings.base_url)
     studies = study_service(store, service, settings)
+    where = None if settings.public_url else (
+        f"(the links open where this store is served: `kdmr serve --data-dir "
+        f"{settings.data_dir}` at {settings.base_url}; --public-url names another address)")
     try:
-        return run_study(studies, args.spec, args.output)
+        return run_study(studies, args.spec, args.output, where)
     finally:
         studies.runner.shutdown()
         studies.runner.cluster.close()

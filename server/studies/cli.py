@@ -47,7 +47,7 @@ def _print_answer(body: Any) -> None:
     console = Console()
     chosen = [body.best] if body.best else (body.pareto or [])
     for c in chosen:
-        table = Table(title=f"run {c['run_id']}  {c['share_url']}")
+        table = Table(title=f"run {c['run_id']}")
         table.add_column("parameter / metric")
         table.add_column("value", justify="right")
         for k, v in c["parameters"].items():
@@ -57,6 +57,7 @@ def _print_answer(body: Any) -> None:
         for k in dict.fromkeys(names):
             table.add_row(k, str(c["metrics"].get(k)))
         console.print(table)
+        print(f"run {c['run_id']}  {c['share_url']}")  # whole on one line, to copy
     if body.kind == "robustness" and body.summary:
         table = Table(title="robustness")
         for col in ("metric", "mean", "p5", "p50", "p95", "worst"):
@@ -67,8 +68,8 @@ def _print_answer(body: Any) -> None:
         console.print(table)
         for k, p in body.violations.items():
             console.print(f"P({k}) = {p:.3f}")
-    console.print(f"study {body.id}: {body.status}, {body.progress.done}/{body.progress.total} "
-                  f"members, {body.elapsed_s:.1f} s  {body.share_url}")
+    print(f"study {body.id}: {body.status}, {body.progress.done}/{body.progress.total} "
+          f"members, {body.elapsed_s:.1f} s  {body.share_url}")
 
 
 def _list(objective: Any) -> list[dict[str, Any]]:
@@ -77,8 +78,13 @@ def _list(objective: Any) -> list[dict[str, Any]]:
     return objective if isinstance(objective, list) else [objective]
 
 
-def run_study(service: StudyService, spec_path: Path, output: Path | None) -> int:
-    """Run the study in ``spec_path`` to its end; print it; return the exit status."""
+def run_study(service: StudyService, spec_path: Path, output: Path | None,
+              where: str | None = None) -> int:
+    """Run the study in ``spec_path`` to its end; print it; return the exit status.
+
+    ``where`` is printed under the answer: where its links open (None when they name the
+    store's public address).
+    """
     from kdmr_core.errors import ParameterError
     from kdmr_core.study.spec import StudySpec
     from server.scenario_files import read_document
@@ -101,6 +107,8 @@ def run_study(service: StudyService, spec_path: Path, output: Path | None) -> in
             for chunk in service.members_csv(created.id):
                 f.write(chunk)
     _print_answer(body)
+    if where:
+        print(where)
     if body.status != "done":
         print(f"kdmr study: the study ended {body.status}"
               + (f": {body.error}" if body.error else ""), file=sys.stderr)
