@@ -98,6 +98,17 @@ def test_the_nonlinear_pendulum_is_overlaid(dash: SceneClient, api: httpx.Client
     assert body["id"] == rid
     deviation = body["metrics"]["roll"]["nonlinear_zmp_deviation"]
     assert deviation is not None and math.isfinite(deviation)
+    # every time chart spans the run: the series changed, so viser's client rebuilt the
+    # charts, and an automatic x range was taken from the empty data of the rebuild (0-1 s
+    # or 0-100 s on screen); the range is now sent with the data
+    span = [0.0, float(body["scenario"]["duration_s"])]
+    timed = [e["props"] for e in dash.gui.values() if e["type"] == "GuiUplotMessage"
+             and e["props"]["axes"][0].get("label") == "t [s]"
+             and "study" not in e["props"]["title"]]  # a study's envelopes: fixed series
+    assert len(timed) >= 10
+    for props in timed:
+        x = props["scales"]["x"]
+        assert (x["auto"], list(x["range"])) == (False, span), props["title"]
 
 
 def test_the_wheels_turn_red_where_they_slip(dash: SceneClient, api: httpx.Client) -> None:

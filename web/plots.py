@@ -255,4 +255,8 @@ class Plots:
             if shown != self._shown[i]:  # series and data change together: counts agree
                 handle.series = self._series_config(chart, curves, refs)
                 self._shown[i] = shown
+            x_range = (float(t[0]), float(t[-1]))
+            if (handle.scales or {}).get("x", {}).get("range") != x_range:
+                handle.scales = {"x": {"time": False, "auto": False, "range": x_range},
+                                 "y": {"auto": True}}
             handle.data = payload
