@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from bang_phase import bang_phase
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
-from scipy.optimize import brentq
 
 from kdmr_core.axis_loop import nonlinear_zmp_deviation, rhs, simulate_axis_loop
 from kdmr_core.command import VelocityCommand
@@ -224,21 +224,8 @@ def test_saturated_step_follows_the_analytic_bang_phase(plant: Plant, axis: str,
     bang phase ends when |K_f (x_d - x(t))| falls to f_max (root by Brent's method)."""
     K = gains(plant, axis, 2)
     A, B = linear_model(plant, axis)
-    xd = np.array([v, 0.0, 0.0])
-    f_sat = math.copysign(f_max, K[0] @ xd)
-    aug = np.zeros((4, 4))
-    aug[:3, :3] = A - np.outer(B[:, 1], K[1])
-    aug[:3, 3] = B[:, 1] * (K[1] @ xd) + B[:, 0] * f_sat
-
-    def x_bang(s: float) -> np.ndarray:
-        return expm(aug * s)[:3, 3]
-
-    def excess(s: float) -> float:
-        return abs(K[0] @ (xd - x_bang(s))) - f_max
-
-    grid = np.arange(1, 2001) * 1e-3  # the first sign change, then Brent inside it
-    first = next(i for i, s in enumerate(grid) if excess(s) < 0)
-    t_end = brentq(excess, grid[first - 1], grid[first], xtol=1e-12)
+    bang = bang_phase(A, B, K, np.array([v, 0.0, 0.0]), f_max)
+    f_sat, x_bang, t_end = bang.f_sat, bang.x, bang.t_end_s
     t = time_grid(3.0, 1e-3)
     loop = simulate_axis_loop(plant, axis, K, VelocityCommand.from_breakpoints([[0.0, v]]), t,
                               f_max_n=f_max)

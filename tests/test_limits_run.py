@@ -11,12 +11,11 @@ import math
 
 import numpy as np
 import pytest
+from bang_phase import bang_phase
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.integrate import solve_ivp
-from scipy.linalg import expm
-from scipy.optimize import brentq
 
 from kdmr_core.arm import kernel_math
 from kdmr_core.arm.kernel_control import zmp_floor as kernel_zmp
@@ -215,21 +214,8 @@ def test_a_force_limit_clips_the_reverse_jolt_along_the_analytic_bang_phase(plan
     r = run(preset="relaxed-zmp", pitch={"v_des": [[0.0, 3.5]], "f_max_n": 600.0},
             duration_s=3.0)
     K, (A, B) = r.pitch.design.K, linear_model(plant, "pitch")
-    xd = np.array([3.5, 0.0, 0.0])
-    f_sat = math.copysign(600.0, K[0] @ xd)
-    aug = np.zeros((4, 4))
-    aug[:3, :3] = A - np.outer(B[:, 1], K[1])
-    aug[:3, 3] = B[:, 1] * (K[1] @ xd) + B[:, 0] * f_sat
-
-    def x_bang(s: float) -> np.ndarray:
-        return expm(aug * s)[:3, 3]
-
-    def excess(s: float) -> float:
-        return abs(K[0] @ (xd - x_bang(s))) - 600.0
-
-    grid = np.arange(1, 2001) * 1e-3
-    first = next(i for i, s in enumerate(grid) if excess(s) < 0)
-    t_end = brentq(excess, grid[first - 1], grid[first], xtol=1e-12)
+    bang = bang_phase(A, B, K, np.array([3.5, 0.0, 0.0]), 600.0)
+    f_sat, x_bang, t_end = bang.f_sat, bang.x, bang.t_end_s
     t, resp = r.t_s, r.pitch.response
     inside = t < t_end - 1e-3
     assert inside.sum() > 50
