@@ -59,6 +59,15 @@ class Chart:
         return tuple(c for c in self.curves if c.present(run))
 
 
+def _time_scales(x_range: tuple[float, float]) -> dict:
+    """A time chart's scales: x over the run's span, y automatic.
+
+    The x range is sent, not left to uPlot: viser's client rebuilds a chart whose series
+    change and would take an automatic x range from the rebuild's empty data.
+    """
+    return {"x": {"time": False, "auto": False, "range": x_range}, "y": {"auto": True}}
+
+
 def display_indices(n: int, series: list[np.ndarray], max_points: int = MAX_POINTS) -> np.ndarray:
     """Evenly strided sample indices plus every series' argmin and argmax, sorted."""
     if n <= max_points:
@@ -226,7 +235,7 @@ class Plots:
         self._shown[len(self._charts)] = (tuple(c.label for c in always), ())
         return gui.add_uplot(
             data=empty, series=self._series_config(chart, always), title=chart.title,
-            scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
+            scales=_time_scales((0.0, 1.0)),  # the first run sets its own span
             axes=({"label": "t [s]"}, {"label": chart.y_label}),
             legend={"show": True}, aspect=2.0,
         )
@@ -257,6 +266,5 @@ class Plots:
                 self._shown[i] = shown
             x_range = (float(t[0]), float(t[-1]))
             if (handle.scales or {}).get("x", {}).get("range") != x_range:
-                handle.scales = {"x": {"time": False, "auto": False, "range": x_range},
-                                 "y": {"auto": True}}
+                handle.scales = _time_scales(x_range)
             handle.data = payload
