@@ -193,3 +193,22 @@ def test_held_decades_keeps_a_log_axis_that_still_fits() -> None:
     assert held_decades((1e-2, 1e3), (1e-3, 1e3)) == (1e-3, 1e3)  # wider: follows
     assert held_decades((1e-3, 1e3), (1.0, 10.0)) == (1.0, 10.0)  # 1 of 6 decades
     assert held_decades(None, (0.1, 100.0)) == (0.1, 100.0)
+
+
+def test_the_design_tab_reads_the_plant_the_run_designed_on() -> None:
+    """An inertia-equivalent pendulum: K is designed on the axis model's plant, so the loop
+    broken at f, K_f (sI - (A - b_tau K_tau))^-1 b_f, is that plant's (python-control's phase
+    margin of it), not the point-mass plant's of the scenario's fields."""
+    run = run_scenario(resolve(ScenarioIn(plant={"pendulum": "inertia_equivalent"})))
+
+    def phase_margin(plant: Plant, axis: str) -> float:
+        A, B = linear_model(plant, axis)
+        K = run.axis(axis).design.K
+        loop = ct.ss(A - np.outer(B[:, 1], K[1]), B[:, [0]], K[[0]], 0)
+        return float(ct.stability_margins(loop)[1])
+
+    insight = run_insight(run)
+    for axis in ("pitch", "roll"):
+        got = insight.axis(axis).margins[0].phase_margin_deg
+        assert got == pytest.approx(phase_margin(run.axis(axis).plant, axis), abs=1e-6)
+        assert abs(got - phase_margin(run.scenario.plant, axis)) > 1e-3  # the plants differ

@@ -46,13 +46,13 @@ _RECENT_LOCK = threading.Lock()
 
 def _axis(run: RunResult, axis: str) -> AxisInsight:
     spec = getattr(run.scenario, axis)
-    key = (run.scenario.plant, axis, json.dumps(spec.Q), json.dumps(spec.R),
-           spec.control_period_s)
+    plant = run.axis(axis).plant  # the axis model's (an inertia-equivalent pendulum's), as K's
+    key = (plant, axis, json.dumps(spec.Q), json.dumps(spec.R), spec.control_period_s)
     with _RECENT_LOCK:
         if key in _RECENT:
             _RECENT.move_to_end(key)
             return _RECENT[key]
-    found = axis_insight(run.scenario.plant, axis, run.axis(axis).design,  # type: ignore[arg-type]
+    found = axis_insight(plant, axis, run.axis(axis).design,  # type: ignore[arg-type]
                          spec.Q, spec.R, spec.control_period_s)
     with _RECENT_LOCK:
         _RECENT[key] = found
