@@ -145,12 +145,14 @@ def main() -> None:
     fresh = [scenario.model_copy(update={"plant": scenario.plant.model_copy(
         update={"m_c_kg": 80.0 + 1e-3 * i})}) for i in range(2 * args.repeat)]
     checked, tasks = member_tasks(2 * args.repeat + 1)
-    evaluate_member(checked.base_request, checked.base, checked.paths, tasks[-1])  # warm
+    evaluate_member(checked.base_request, checked.base, checked.paths, tasks[-1],
+                    checked.nominal_from)  # warm
     fresh_ms, member_ms = [], []
     for i in range(2 * args.repeat):
         fresh_ms += timed(lambda i=i: result_metrics(run_scenario(fresh[i])), 1)
         member_ms += timed(lambda i=i: evaluate_member(checked.base_request, checked.base,
-                                                       checked.paths, tasks[i]), 1)
+                                                       checked.paths, tasks[i],
+                                                       checked.nominal_from), 1)
     print(f"ours_ms before / after the baseline: {statistics.median(ours_before):.2f} / "
           f"{statistics.median(ours_after):.2f} (medians)")
     base, ours = statistics.median(base_ms), statistics.median(ours_ms)

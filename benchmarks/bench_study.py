@@ -127,11 +127,13 @@ def main() -> None:
     checked = plan(StudySpec.model_validate(robust))
     values = member_values(checked)
     tasks = [(i, None, tuple(float(x) for x in v)) for i, v in enumerate(values)]
-    evaluate_batch(checked.base_request, checked.base, checked.paths, tasks[:2])  # warm
+    evaluate_batch(checked.base_request, checked.base, checked.paths, tasks[:2],
+                   checked.nominal_from)  # warm
     n_serial = min(200, len(tasks))
     clock = CpuClock()
     t0, (c0, _) = time.perf_counter(), clock.read()
-    evaluate_batch(checked.base_request, checked.base, checked.paths, tasks[:n_serial])
+    evaluate_batch(checked.base_request, checked.base, checked.paths, tasks[:n_serial],
+                   checked.nominal_from)
     member_ms = (time.perf_counter() - t0) / n_serial * 1e3
     member_cpu_ms = (clock.read()[0] - c0) / n_serial * 1e3
     print(f"one member in this process: {member_ms:.2f} ms ({member_cpu_ms:.2f} ms CPU)")

@@ -3,7 +3,8 @@
 Steps (docs/model.md, 13-16):
 
 1. the axis model's plant (:func:`kdmr_core.pendulum_equivalent.axis_plant`: the paper's point
-   mass, or the inertia-equivalent pendulum) and its LQR design;
+   mass, or the inertia-equivalent pendulum) and its LQR design, or the report of a given
+   gain ``<axis>.K`` on it (:func:`axis_design`);
 2. the linear closed loop under the axis' controller (``continuous``: eq. (18) with K;
    ``discrete``: the lqrd gain sampled and held at ``control_rate_hz``): exact
    (:func:`kdmr_core.simulate.simulate_axis`, bit for bit today's, or
@@ -32,9 +33,9 @@ from kdmr_core.axis_limits import AxisLimits
 from kdmr_core.axis_loop import AxisLoopResponse, simulate_axis_loop
 from kdmr_core.command import VelocityCommand
 from kdmr_core.discrete import design_discrete_axis
-from kdmr_core.errors import NumericalError
+from kdmr_core.errors import NumericalError, ParameterError
 from kdmr_core.floor import FloorGeometry, axis_sign, cart_pendulum_zmp_m, floor_of
-from kdmr_core.lqr import LqrDesign, design_axis
+from kdmr_core.lqr import LqrDesign, design_axis, given_gain_design
 from kdmr_core.metrics import axis_metrics
 from kdmr_core.pendulum_equivalent import axis_plant
 from kdmr_core.plant import Axis, Plant
@@ -228,7 +229,7 @@ def run_axis(plant: Plant, axis: Axis, spec: AxisScenario, t_s: np.ndarray,
         NumericalError: a response that overflowed, named by the axis.
     """
     model = axis_plant(plant, axis, arm)
-    design = design_axis(model, axis, spec.Q, spec.R)
+    design = axis_design(model, axis, spec)
     command = VelocityCommand.from_breakpoints(spec.v_des, field=f"{axis}.v_des")
     floor = floor_of(plant)
     limits = (_limit(spec.f_max_n), _limit(spec.tau_max_nm))
@@ -266,6 +267,22 @@ def run_axis(plant: Plant, axis: Axis, spec: AxisScenario, t_s: np.ndarray,
         None if nonlinear is None else nonlinear.loop.status))
     metrics = axis_metrics(response, command, plant.g_mps2, half, spec.settling_band)
     return AxisRun(design, response, metrics, model, loop, nonlinear), fine
+
+
+def axis_design(model: Plant, axis: Axis, spec: AxisScenario) -> LqrDesign:
+    """The axis' design on its model's plant: the LQR of Q, R, or the given gain's report.
+
+    Raises:
+        ParameterError: bad weights, an unstabilizable plant, or a given ``<axis>.K`` that
+            does not stabilize this plant or asks for the discrete controller.
+    """
+    if spec.K is None:
+        return design_axis(model, axis, spec.Q, spec.R)
+    if spec.controller != "continuous":
+        raise ParameterError(f"{axis}.K", "a given gain is a continuous controller's: set "
+                                          f"{axis}.controller to continuous, or leave K "
+                                          "null to hold the lqrd gain of Q, R")
+    return given_gain_design(model, axis, spec.K, spec.Q, spec.R)
 
 
 def controller_gain(model: Plant, axis: Axis, spec: AxisScenario, design: LqrDesign,

@@ -34,6 +34,8 @@ BREAKPOINTS_MAX = 1_000
 BREAKPOINT_TIME_MAX_S = 3_600.0
 SPEED_MAX_MPS = 30.0
 WEIGHT_ABS_MAX = 1e12
+#: Largest |entry| of a given gain K (N per m/s, N per rad, ...): far above any design here.
+GAIN_ABS_MAX = 1e9
 #: Longest preset name a request may carry.
 PRESET_NAME_MAX = 64
 #: The arm section (docs/model.md, sections 6-9).

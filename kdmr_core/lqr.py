@@ -293,6 +293,36 @@ def _design(A: np.ndarray, B: np.ndarray, Q: object, R: object, field_q: str,
     return LqrDesign(frozen(K), frozen(S), frozen(poles), frozen(zeros))
 
 
+def given_gain_design(plant: Plant, axis: Axis, K: object, Q: object, R: object,
+                      field: str | None = None) -> LqrDesign:
+    """The report of a gain given instead of designed (``<axis>.K``) on ``plant``.
+
+    K is the gain the controller runs; ``closed_loop_poles`` are those of A - B K on this
+    plant, ``S`` is the gain's LQ cost matrix for Q and R, the solution of the Lyapunov
+    equation (A - B K)^T S + S (A - B K) + Q + K^T R K = 0 (x0^T S x0 is the cost (19) from
+    x0). For the LQR gain of the same Q, R on the same plant, S is the Riccati solution.
+
+    Raises:
+        ParameterError: naming ``field`` (default ``<axis>.K``): not a 2x3 matrix of finite
+            numbers, or a closed loop with a pole in the closed right half plane (the robot
+            falls); the weights by their fields.
+    """
+    A, B = linear_model(plant, axis)
+    field = f"{axis}.K" if field is None else field
+    n, m = B.shape
+    Km = _as_matrix(K, field, (m, n))
+    Qm, Rm = _weights(Q, R, n, m, f"{axis}.Q", f"{axis}.R")
+    Acl = A - B @ Km
+    poles = np.linalg.eigvals(Acl)
+    if not np.all(poles.real < 0):
+        worst = poles[np.argmax(poles.real)]
+        raise ParameterError(field, "the closed loop A - B K is unstable on this plant (pole "
+                                    f"{complex(worst):.4g}): the robot falls")
+    S = solve_continuous_lyapunov(Acl.T, -(Qm + Km.T @ Rm @ Km))
+    zeros = _siso_zeros(A, B[:, 0], np.eye(1, n)[0])
+    return LqrDesign(frozen(Km), frozen((S + S.T) / 2), frozen(poles), frozen(zeros))
+
+
 def design_axis(plant: Plant, axis: Axis, Q: object, R: object,
                 prefix: str | None = None) -> LqrDesign:
     """LQR design for the pitch or roll model of ``plant`` (fields named under ``prefix``)."""

@@ -37,6 +37,10 @@ StateWeight = Annotated[list[Annotated[list[Weight], Field(min_length=3, max_len
 #: R of eq. (19): 2x2 weight on [f_n, tau_nm]; symmetric PD (checked).
 InputWeight = Annotated[list[Annotated[list[Weight], Field(min_length=2, max_length=2)]],
                         Field(min_length=2, max_length=2)]
+#: A given gain K of u = K (x_d - x): 2x3, [f_n, tau_nm] from [v_mps, phi_rad, phi_dot_radps].
+Gain = Annotated[list[Annotated[list[Annotated[float, Field(
+    strict=True, allow_inf_nan=False, ge=-limits.GAIN_ABS_MAX, le=limits.GAIN_ABS_MAX)]],
+    Field(min_length=3, max_length=3)]], Field(min_length=2, max_length=2)]
 Breakpoint = tuple[
     Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0,
                            le=limits.BREAKPOINT_TIME_MAX_S,
@@ -76,6 +80,14 @@ class AxisScenario(CoreModel):
                                        "symmetric PSD", json_schema_extra={"symmetric": True})
     R: InputWeight = Field(description="2x2 input weight on [f_n, tau_nm], symmetric PD",
                            json_schema_extra={"symmetric": True})
+    K: Gain | None = Field(
+        default=None,
+        description="the gain the controller runs, u = K (x_d - x), 2x3 ([f_n, tau_nm] from "
+                    "[v_mps, phi_rad, phi_dot_radps]), instead of the LQR design of Q and R: "
+                    "a gain from the robot's controller, or a study's nominal design run on a "
+                    "changed robot; the lqr block then reports this gain (its poles on this "
+                    "plant, its cost S for Q, R); continuous controller only; null: the LQR "
+                    "design (docs/model.md, section 20)")
     v_des: Command = Field(description="velocity command as breakpoints [[t_s, v_mps], ...]; "
                                        "see the array's own description")
     f_max_n: float | None = quantity(
@@ -243,7 +255,7 @@ def check_cost(scenario: Scenario) -> None:
 #: Fields added after model version 2 whose defaults leave every result unchanged: at their
 #: defaults they are left out of the id, so the ids (and links) of earlier runs still hold.
 _AXIS_NEUTRAL: dict[str, object] = {
-    "controller": "continuous", "control_rate_hz": 1000.0, "settling_band": 0.02}
+    "controller": "continuous", "control_rate_hz": 1000.0, "settling_band": 0.02, "K": None}
 ID_NEUTRAL_DEFAULTS: dict[str, dict[str, object]] = {
     "arm": {"payload_kg": 6.0, "payload_offset_m": 0.0},
     "pitch": _AXIS_NEUTRAL, "roll": _AXIS_NEUTRAL}

@@ -93,13 +93,13 @@ def lqr_json(axis: Axis, design: LqrDesign, plant: Plant, spec: AxisScenario) ->
     """``lqr_body(axis, design, plant, spec).model_dump(mode="json")``, kept by value.
 
     The body (its insight: margins, Bode data, the discrete gain: most of its cost) is a
-    function of the axis, its plant, Q, R, the control period and the settling band (the
-    design follows from them), so runs that change only the command, the arm or the
-    duration build it once. A fresh copy each call (callers own it).
+    function of the axis, its plant, Q, R, the control period, the settling band and the
+    given gain if any (the design follows from them), so runs that change only the command,
+    the arm or the duration build it once. A fresh copy each call (callers own it).
     """
     key = (axis, plant, np.asarray(spec.Q, dtype=float).tobytes(),
            np.asarray(spec.R, dtype=float).tobytes(), spec.control_period_s,
-           spec.settling_band)
+           spec.settling_band, None if spec.K is None else design.K.tobytes())
     with _lqr_lock:
         kept = _lqr_kept.get(key)
         if kept is not None:

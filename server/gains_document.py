@@ -20,7 +20,7 @@ from kdmr_core.arm.params import ArmParams
 from kdmr_core.arrays import frozen
 from kdmr_core.discrete import check_period, design_discrete_axis
 from kdmr_core.errors import ParameterError
-from kdmr_core.lqr import design_axis
+from kdmr_core.lqr import design_axis, given_gain_design
 from kdmr_core.pendulum_equivalent import axis_plant
 from kdmr_core.plant import AXES, INPUT_NAMES, STATE_NAMES, Axis, Plant
 from kdmr_core.run import MODEL_VERSION
@@ -59,6 +59,8 @@ class AxisGains:
         K_discrete: the lqrd gain at ``control_period_s`` (2 x 3).
         control_period_s: this axis' control period [s].
         controller: the gain the scenario's simulation ran (``continuous`` or ``discrete``).
+        gain: ``lqr`` (designed from Q, R) or ``given`` (the scenario's ``<axis>.K``: both
+            gains are that K, the discrete one held at the period by emulation).
     """
 
     axis: Axis
@@ -68,6 +70,7 @@ class AxisGains:
     K_discrete: np.ndarray
     control_period_s: float
     controller: str = "continuous"
+    gain: str = "lqr"
 
 
 @dataclass(frozen=True)
@@ -139,7 +142,8 @@ class GainsDocument:
                               "K_continuous": g.K_continuous.tolist(),
                               "K_discrete": g.K_discrete.tolist(),
                               "control_period_s": g.control_period_s,
-                              "controller": g.controller} for g in self.axes},
+                              "controller": g.controller, "gain": g.gain}
+                     for g in self.axes},
             "arm": dict(self.arm),
         }
         if self.scenario is not None:
@@ -168,8 +172,13 @@ def build_gains_document(plant: Plant, weights: Mapping[str, tuple[object, objec
                          arm: Mapping[str, object], model_version: str = MODEL_VERSION,
                          controllers: Mapping[str, str] | None = None,
                          scenario: Mapping[str, Any] | None = None,
-                         arm_params: ArmParams | None = None) -> GainsDocument:
+                         arm_params: ArmParams | None = None,
+                         given: Mapping[str, object] | None = None) -> GainsDocument:
     """Design both axes (continuous and discrete) and collect the document.
+
+    An axis in ``given`` (its ``K``, a run's ``<axis>.K``) runs that gain instead of its LQR
+    design: both of its gains are the given one (the discrete controller holds it at the
+    period, by emulation), since that is what the scenario ran.
 
     Args:
         plant: the plant parameters.
@@ -178,6 +187,7 @@ def build_gains_document(plant: Plant, weights: Mapping[str, tuple[object, objec
         arm: the arm's settings as a plain dict, e.g. ``ArmScenario(...).model_dump()``.
         model_version: the models' version.
         controllers: the gain each axis' simulation ran (default ``continuous``).
+        given: each axis' given gain ``K`` or None (its LQR design).
         scenario: the complete scenario as JSON data, to carry along (YAML, JSON).
         arm_params: the arm (its payload), for the inertia-equivalent pendulum's plant.
 
@@ -199,11 +209,17 @@ def build_gains_document(plant: Plant, weights: Mapping[str, tuple[object, objec
             field = "control_period_s"
             dt = check_period(control_period_s, field)
         model = axis_plant(plant, axis, arm_params or ArmParams())
-        design = design_axis(model, axis, Q, R)
-        discrete = design_discrete_axis(model, axis, Q, R, dt, field_dt=field, checked=True)
+        if given is not None and given.get(axis) is not None:
+            K = given_gain_design(model, axis, given[axis], Q, R).K
+            K_discrete = K
+        else:
+            K = design_axis(model, axis, Q, R).K
+            K_discrete = design_discrete_axis(model, axis, Q, R, dt, field_dt=field,
+                                              checked=True).K
         axes.append(AxisGains(axis, frozen(np.asarray(Q, dtype=float)),
-                              frozen(np.asarray(R, dtype=float)), design.K, discrete.K, dt,
-                              (controllers or {}).get(axis, "continuous")))
+                              frozen(np.asarray(R, dtype=float)), K, K_discrete, dt,
+                              (controllers or {}).get(axis, "continuous"),
+                              "lqr" if given is None or given.get(axis) is None else "given"))
     common = axes[0].control_period_s if (axes[0].control_period_s
                                           == axes[1].control_period_s) else None
     return GainsDocument(model_version, common, DesignPlant.of(plant), axes[0], axes[1],
@@ -221,4 +237,5 @@ def scenario_gains_document(scenario: Scenario,
         scenario.plant, {a: (s.Q, s.R) for a, s in axes.items()},
         {a: s.control_period_s for a, s in axes.items()}, scenario.arm.model_dump(),
         model_version, controllers={a: s.controller for a, s in axes.items()},
-        scenario=scenario.model_dump(mode="json"), arm_params=scenario.arm.arm_params)
+        scenario=scenario.model_dump(mode="json"), arm_params=scenario.arm.arm_params,
+        given={a: s.K for a, s in axes.items()})

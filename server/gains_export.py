@@ -64,6 +64,8 @@ def _header_lines(doc: GainsDocument) -> list[str]:
         "State x = [v (m/s), phi (rad), phi_dot (rad/s)]; input u = [f (N), tau (N m)].",
         *(f"{axis}: {FRAMES[axis]}." for axis in AXES),
         f"Discrete gains: {DISCRETIZATION}.",
+        *(f"{g.axis}: a given gain K, not designed from Q, R; its K_discrete is K itself, "
+          "held at the control period." for g in doc.axes if g.gain == "given"),
     ]
     return [wrapped for line in text
             for wrapped in textwrap.wrap(line, 92, subsequent_indent="  ")]

@@ -113,8 +113,11 @@ class LqrResponse(BaseModel):
 
     axis: Literal["pitch", "roll"] = Field(description="the axis designed")
     K: list[list[float]] = Field(description="2x3 gain of u = K (x_d - x), u = [f_n, tau_nm], "
-                                             "x = [v_mps, phi_rad, phi_dot_radps]")
-    S: list[list[float]] = Field(description="3x3 Riccati solution, eq. (20)")
+                                             "x = [v_mps, phi_rad, phi_dot_radps]: the LQR "
+                                             "design, or the run's given <axis>.K")
+    S: list[list[float]] = Field(description="3x3 Riccati solution, eq. (20); for a given K "
+                                             "its LQ cost matrix for Q, R (the Lyapunov "
+                                             "solution: docs/model.md, 21)")
     Q: list[list[float]] = Field(description="3x3 state weight used, symmetric PSD")
     R: list[list[float]] = Field(description="2x2 input weight used, symmetric PD")
     closed_loop_poles: list[Complex] = Field(

@@ -133,14 +133,18 @@ def test_picking_a_member_loads_its_scenario_and_runs_it(
     before = ready_id(dash)
     dash.set_value(dash.find("pick member"), "3")
     dash.wait_for(lambda: ready_id(dash) not in (None, before), timeout_s=60)
+    # the member runs the nominal gains: the base run's own LQR gains (gains: nominal)
+    nominal = live_api.post("/api/v1/runs", json={"preset": "paper-fig5"}).json()["lqr"]
     body = live_api.post("/api/v1/runs", json={
         "preset": "paper-fig5", "arm": {"payload_kg": float(member["arm.payload_kg"]),
                                         "mismatch_m": float(member["arm.mismatch_m"])},
-        "plant": {"m_c_kg": float(member["plant.m_c_kg"])}}).json()
+        "plant": {"m_c_kg": float(member["plant.m_c_kg"])},
+        **{axis: {"K": nominal[axis]["K"]} for axis in ("pitch", "roll")}}).json()
     assert body["metrics"]["arm"]["zmp_margin_min_norm"] == pytest.approx(
         float(member["arm.zmp_margin_min_norm"]), rel=1e-12)
     assert ready_id(dash) == body["id"]
     assert f"{body['metrics']['pitch']['peak_accel_g']:.3f}" in dash.html()
+    assert dash.markdown_with("runs a given gain K") is not None
 
 
 def test_a_study_that_cannot_start_says_why(dash: ViserTestClient) -> None:

@@ -57,6 +57,11 @@ def log_slider_value(value: float, low: float, high: float) -> float:
     return min(max(math.log10(value), low), high)
 
 
+def _matrix(rows: Any) -> str:
+    """A small matrix as text, rows joined by ``;`` (4 significant digits)."""
+    return "[" + "; ".join(", ".join(f"{float(v):.4g}" for v in row) for row in rows) + "]"
+
+
 def weight_from_slider(position: float, low: float, zero_at_low: bool) -> float:
     """The weight a slider position stands for (``0`` at the left end of a Q slider)."""
     if zero_at_low and position <= low:
@@ -163,22 +168,24 @@ class Controls:
         for i, label in enumerate(Q_LABELS):
             h = gui.add_slider(f"log10 {label}", low, high, LOG_STEP, 0.0,
                                marks=((low, "0"), (0.0, "1"), (high, f"1e{high:g}")))
-            h.on_update(self._edit(lambda v, i=i: self._set((axis, "Q", i, i),
-                                                            weight_from_slider(v, low, True))))
+            h.on_update(self._edit(lambda v, i=i: self._set_design((axis, "Q", i, i),
+                                                                   weight_from_slider(v, low,
+                                                                                      True))))
             out["q"].append(h)
         low_r, high_r = R_LOG_RANGE
         for i, label in enumerate(R_LABELS):
             marks = ((low_r, f"1e{low_r:g}"), (0.0, "1"), (high_r, f"1e{high_r:g}"))
             h = gui.add_slider(f"log10 {label}", low_r, high_r, LOG_STEP, 0.0, marks=marks)
-            h.on_update(self._edit(lambda v, i=i: self._set((axis, "R", i, i),
-                                                            weight_from_slider(v, low_r, False))))
+            h.on_update(self._edit(lambda v, i=i: self._set_design(
+                (axis, "R", i, i), weight_from_slider(v, low_r, False))))
             out["r"].append(h)
         out["controller"] = gui.add_dropdown("controller", CONTROLLERS,
                                              initial_value=CONTROLLERS[0])
         out["rate"] = gui.add_dropdown("control rate [Hz]", tuple(map(str, CONTROL_RATES_HZ)),
                                        initial_value="1000")
         out["controller"].on_update(self._edit(
-            lambda v, a=axis: self._set((a, "controller"), v)))  # type: ignore[arg-type]
+            lambda v, a=axis: self._set_design((a, "controller"), v)))  # type: ignore[arg-type]
+        out["gain"] = gui.add_markdown("")
         out["rate"].on_update(self._edit(
             lambda v, a=axis: self._set((a, "control_rate_hz"), float(v))))
         with gui.add_folder("exact Q, R", expand_by_default=False):
@@ -220,6 +227,7 @@ class Controls:
     def set_weights(self, axis: str, Q: Matrix, R: Matrix) -> None:  # noqa: N803
         """Make ``Q``, ``R`` (exact) the weights of ``axis``, show them and run."""
         self._state[axis]["Q"], self._state[axis]["R"] = Q, R
+        self._design_again(axis)
         self._loading = True
         try:
             self._show_weights(axis, Q, R)
@@ -245,6 +253,22 @@ class Controls:
         for key in path[:-1]:
             node = node[key]
         node[path[-1]] = value
+
+    def _set_design(self, path: tuple[Any, ...], value: Any) -> None:
+        """Set a field of an axis' design (a weight, the controller): it designs again."""
+        self._set(path, value)
+        self._design_again(path[0])
+
+    def _design_again(self, axis: str) -> None:
+        """Drop a given gain (``<axis>.K``, a study member's nominal design): design again."""
+        self._state[axis]["K"] = None
+        self._show_gain(axis)
+
+    def _show_gain(self, axis: str) -> None:
+        gain = self._state[axis].get("K")
+        self.axes[axis]["gain"].content = "" if gain is None else (
+            f"*runs a given gain K = {_matrix(gain)} (a study member's nominal design): moving "
+            "a weight or the controller designs from the weights again*")
 
     def _set_command(self, axis: str) -> None:
         c = self.axes[axis]
@@ -292,6 +316,7 @@ class Controls:
                 for field, (low, high) in LIMIT_LOG_RANGES.items():
                     c[field].value = limit_slider_value(getattr(spec, field), low, high)
                 c["nonlinear"].value = spec.nonlinear
+                self._show_gain(axis)
             self.pendulum.value = scenario.plant.pendulum
             for (section, name), h in self.scalars.items():
                 value = getattr(getattr(scenario, section), name)

@@ -55,6 +55,10 @@ class ConstraintChoice:
     on: bool
 
 
+#: The gains a member with uncertain values runs (``StudySpec.gains``), the default first.
+GAINS = ("nominal", "redesigned")
+
+
 def _ee_error(limit_mm: float) -> list[Constraint]:
     return [Constraint(metric=f"arm.ee_error_peak_{c}_m", op="<=", value=limit_mm / 1000.0)
             for c in "xyz"]
@@ -179,6 +183,10 @@ class StudyForm:
             self.uncertain = [Row(gui, f"uncertain {i + 1}", labels, DEFAULT_UNCERTAIN[i])
                               for i in range(ROWS)]
             self.draws = gui.add_number("robust draws (tune)", 8, min=1, step=1)
+            self.gains = gui.add_dropdown(
+                "gains", GAINS, initial_value=GAINS[0],
+                hint="nominal: each member runs the design of the nominal robot (a controller "
+                     "not told the truth); redesigned: designed again on each member's robot")
         with gui.add_folder("Objective and constraints", expand_by_default=False):
             metrics = numeric_metrics()
             self.objective = gui.add_dropdown("objective", (NONE, *metrics),
@@ -243,7 +251,8 @@ class StudyForm:
             metric=self.objective.value, goal=self.goal.value)
         body: dict[str, Any] = {
             "kind": kind, "base": study_base(base), "parameters": params, "uncertain": uncertain,
-            "constraints": constraints, "objective": objective, "seed": seed}
+            "constraints": constraints, "objective": objective, "seed": seed,
+            "gains": self.gains.value}
         if kind == "sweep" and self.grid.value:
             body["grid"] = [n] * len(params)
         else:

@@ -267,7 +267,8 @@ class StudyTab:
     def _request(self, values: list[float]) -> ScenarioIn:
         assert self.plan is not None
         return ScenarioIn.model_validate(member_request(
-            self.plan.base_request, self.plan.base, self.plan.paths, values))
+            self.plan.base_request, self.plan.base, self.plan.paths, values,
+            self.plan.nominal_from))
 
     def _picked(self, event: viser.GuiEvent) -> None:
         text = self.pick.value.strip()

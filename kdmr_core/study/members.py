@@ -4,19 +4,25 @@
 a batch of members, metrics only, no series. A member goes through the same request path
 as ``POST /api/v1/runs`` (the request form, :func:`~kdmr_core.scenario.resolve`,
 :func:`~kdmr_core.run.run_scenario`, the registry's JSON form of the metrics), so its
-metrics equal that run's exactly. A member whose run fails physically (bad weights, an
+metrics equal that run's exactly. A member with uncertain values runs the nominal robot's
+gains by default (``gains: nominal``: each axis' ``K`` in its request, docs/model.md, 20).
+A member whose run fails physically (bad weights, an
 unstabilizable plant, an overflow) is a row with ``status`` ``failed`` and its reason; a
 member whose arm loop diverged is ``diverged`` with the arm's status as the reason.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from functools import lru_cache
 from typing import Any
 
+from kdmr_core.axis_run import axis_design
 from kdmr_core.errors import KdmrError
 from kdmr_core.metric_catalog import flat_metrics
+from kdmr_core.pendulum_equivalent import axis_plant
+from kdmr_core.plant import AXES
 from kdmr_core.run import result_metrics, run_scenario
 from kdmr_core.scenario import ScenarioIn, resolve
 from kdmr_core.study.paths import FieldPath, field_path, set_values
@@ -31,20 +37,63 @@ def _path(path: str) -> FieldPath:
 
 
 def member_request(base_request: dict[str, Any], base: dict[str, Any],
-                   paths: Sequence[str], values: Sequence[float]) -> dict[str, Any]:
-    """The run request (``POST /api/v1/runs`` body) of one member."""
-    return set_values(base_request, base, {_path(p): float(v)
-                                           for p, v in zip(paths, values, strict=True)})
+                   paths: Sequence[str], values: Sequence[float],
+                   nominal_from: int | None = None) -> dict[str, Any]:
+    """The run request (``POST /api/v1/runs`` body) of one member.
+
+    With ``nominal_from`` (:attr:`~kdmr_core.study.spec.StudyPlan.nominal_from`), the values
+    from there on are uncertain and the member runs the nominal gains: each axis' ``K`` is
+    the design of the member's nominal robot, the base with the values before it
+    (:func:`nominal_gains`).
+
+    Raises:
+        ParameterError: an index past the end of an array; the nominal design's refusal.
+    """
+    request = set_values(base_request, base, {_path(p): float(v)
+                                              for p, v in zip(paths, values, strict=True)})
+    if nominal_from is None or nominal_from >= len(paths):
+        return request
+    gains = nominal_gains(base_request, base, paths[:nominal_from], values[:nominal_from])
+    for axis, K in gains.items():
+        request.setdefault(axis, {})["K"] = [list(row) for row in K]
+    return request
+
+
+def nominal_gains(base_request: dict[str, Any], base: dict[str, Any],
+                  paths: Sequence[str], values: Sequence[float]) -> dict[str, Any]:
+    """Each axis' gain on the nominal robot: the base with these design values set.
+
+    The gain the axis would run there (:func:`kdmr_core.axis_run.axis_design`: the LQR of
+    its Q, R on its model's plant, or the base's own given ``K``), kept by value: a
+    robustness study designs once, a robust tune once per candidate.
+    """
+    key = json.dumps([base_request, base, list(paths), [float(v) for v in values]],
+                     sort_keys=True)
+    return {axis: K for axis, K in _nominal_gains(key)}
+
+
+@lru_cache(maxsize=256)
+def _nominal_gains(key: str) -> tuple[tuple[str, tuple[tuple[float, ...], ...]], ...]:
+    base_request, base, paths, values = json.loads(key)
+    scenario = resolve(ScenarioIn.model_validate(member_request(base_request, base, paths,
+                                                                values)))
+    out = []
+    for axis in AXES:
+        model = axis_plant(scenario.plant, axis, scenario.arm.arm_params)
+        K = axis_design(model, axis, getattr(scenario, axis)).K
+        out.append((axis, tuple(tuple(float(k) for k in row) for row in K)))
+    return tuple(out)
 
 
 def evaluate_member(base_request: dict[str, Any], base: dict[str, Any],
-                    paths: Sequence[str], task: MemberTask) -> dict[str, Any]:
+                    paths: Sequence[str], task: MemberTask,
+                    nominal_from: int | None = None) -> dict[str, Any]:
     """Run one member; return its row (index, trial, values, status, reason, metrics)."""
     index, trial, values = task
     row: dict[str, Any] = {"index": index, "trial": trial, "values": [float(v) for v in values],
                            "status": "ok", "reason": None, "metrics": {}}
     try:
-        request = member_request(base_request, base, paths, values)
+        request = member_request(base_request, base, paths, values, nominal_from)
         result = run_scenario(resolve(ScenarioIn.model_validate(request)))
     except (KdmrError, ValueError) as exc:  # ParameterError, NumericalError, validation
         row["status"], row["reason"] = "failed", _reason(exc)
@@ -57,9 +106,10 @@ def evaluate_member(base_request: dict[str, Any], base: dict[str, Any],
 
 
 def evaluate_batch(base_request: dict[str, Any], base: dict[str, Any],
-                   paths: Sequence[str], tasks: Sequence[MemberTask]) -> list[dict[str, Any]]:
+                   paths: Sequence[str], tasks: Sequence[MemberTask],
+                   nominal_from: int | None = None) -> list[dict[str, Any]]:
     """Run a batch of members in order (one Dask task; amortizes its overhead)."""
-    return [evaluate_member(base_request, base, paths, t) for t in tasks]
+    return [evaluate_member(base_request, base, paths, t, nominal_from) for t in tasks]
 
 
 def warm() -> None:

@@ -17,6 +17,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from kdmr_core.errors import ParameterError
+from kdmr_core.plant import AXES
 from kdmr_core.scenario import ScenarioIn, resolve
 from kdmr_core.study.goals import Constraint, Objective, check_goals
 from kdmr_core.study.paths import FieldPath, field_path
@@ -99,6 +100,13 @@ class StudySpec(_Model):
     batch: int = Field(default=16, ge=1, le=1024, description="tune: trials asked and "
                                                               "evaluated in parallel at once")
     seed: int = Field(default=0, ge=0, le=2**32 - 1, description="seed of every random draw")
+    gains: Literal["nominal", "redesigned"] = Field(
+        default="nominal",
+        description="the gains a member with uncertain values runs: nominal, the LQR design "
+                    "of the nominal robot (the base with the member's design values) run on "
+                    "the changed one, as a real controller that does not know the truth; "
+                    "redesigned, designed again on each member's robot (a gain schedule "
+                    "that knows it)")
 
 
 @dataclass(frozen=True)
@@ -130,6 +138,16 @@ class StudyPlan:
         """Members per trial: the robust samples of a tune, else 1."""
         robust = self.spec.robust
         return robust.samples if self.spec.kind == "tune" and robust else 1
+
+    @property
+    def nominal_from(self) -> int | None:
+        """Where a member's uncertain values start if it runs the nominal gains, else None.
+
+        ``gains: nominal`` with uncertain parameters: after the design values.
+        """
+        if self.spec.gains == "nominal" and self.uncertain:
+            return len(self.parameters)
+        return None
 
     @property
     def paths(self) -> tuple[str, ...]:
@@ -168,6 +186,8 @@ def plan(spec: StudySpec, members_max: int = MEMBERS_MAX_DEFAULT) -> StudyPlan:
     seen: dict[tuple[tuple[str, ...], tuple[int, ...]], str] = {}
     parameters = tuple((p, _design_path(p, i, seen)) for i, p in enumerate(spec.parameters))
     uncertain = tuple((u, _uncertain_path(u, i, seen)) for i, u in enumerate(spec.uncertain))
+    if spec.gains == "nominal" and uncertain:
+        _check_nominal(uncertain, base.model_dump(mode="json"))
     objectives = _objectives(spec)
     check_goals(objectives, spec.constraints)
     trials, members = _count(spec)
@@ -177,6 +197,26 @@ def plan(spec: StudySpec, members_max: int = MEMBERS_MAX_DEFAULT) -> StudyPlan:
                              "member cap)")
     return StudyPlan(spec, request, base.model_dump(mode="json"), parameters, uncertain,
                      objectives, members, trials)
+
+
+#: Axis fields that only shape the design: an uncertain one changes nothing under nominal gains.
+_DESIGN_ONLY = ("Q", "R", "K")
+
+
+def _check_nominal(uncertain: tuple[tuple[UncertainParameter, FieldPath], ...],
+                   base: dict[str, Any]) -> None:
+    """Refuse what nominal gains cannot mean: an uncertain weight, a discrete base axis."""
+    for i, (_, fp) in enumerate(uncertain):
+        if fp.names[0] in AXES and fp.names[1] in _DESIGN_ONLY:
+            raise ParameterError(f"uncertain[{i}].path", f"{fp.path!r} only shapes the design: "
+                                 "with gains: nominal every member runs the nominal gain, so "
+                                 "it changes nothing; make it a design parameter, or set "
+                                 "gains: redesigned")
+    for axis in AXES:
+        if base[axis]["controller"] != "continuous":
+            raise ParameterError("gains", f"nominal gains are continuous gains ({axis}.K) and "
+                                 f"the base's {axis} runs the discrete controller: set "
+                                 "gains: redesigned, or the continuous controller")
 
 
 def _objectives(spec: StudySpec) -> tuple[Objective, ...]:

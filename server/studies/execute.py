@@ -139,7 +139,7 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
     args = (plan.base_request, plan.base, plan.paths)
 
     def submit(chunk: list[MemberTask]) -> Any:
-        return client.submit(evaluate_batch, *args, chunk, pure=False)
+        return client.submit(evaluate_batch, *args, chunk, plan.nominal_from, pure=False)
 
     first = [submit(c) for c in itertools.islice(chunks, workers * IN_FLIGHT_PER_WORKER)]
     pending = as_completed(first, loop=client.loop)
