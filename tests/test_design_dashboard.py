@@ -132,3 +132,33 @@ def test_discrete_controller_and_download_of_its_header(dash: ViserTestClient,
     name = f"kdmr-gains-{rid}.h"
     dash.wait_for(lambda: name in dash.downloaded())
     assert dash.downloaded()[name].decode() == api.get(f"/api/v1/runs/{rid}/gains.h").text
+
+
+def test_a_shared_run_with_a_given_gain_says_so_and_a_weight_designs_again(
+        live_server: LiveServer, live_api: httpx.Client) -> None:
+    """A run whose pitch runs the base's gain on a 60 kg cart (a study member's nominal gain),
+    opened from its link: the panel and the Design table name the given gain; moving a pitch
+    weight designs from the weights again (the REST run of the same fields without K)."""
+    K = live_api.post("/api/v1/runs", params={"output_hz": 1},
+                      json={"preset": "paper-fig5"}).json()["lqr"]["pitch"]["K"]
+    member = {"preset": "paper-fig5", "plant": {"m_c_kg": 60.0}, "pitch": {"K": K}}
+    rid = live_api.post("/api/v1/runs", params={"output_hz": 1}, json=member).json()["id"]
+    url = live_server.url.replace("http://", "ws://") + "/"
+    client = ViserTestClient(url, local_storage={"run": rid})
+    try:
+        client.wait_for(lambda: ready_id(client) == rid, timeout_s=60)
+        client.pump(0.5)
+        assert "runs a given gain K = [-182.6, -3161" in (
+            client.markdown_with("runs a given gain") or "")
+        html = design_html(client)
+        assert "K given f" in html and "not of the given K" in html
+        client.set_value(client.find("log10 Q v", 0), 0.5)
+        moved = new_run(client, rid)
+        body = live_api.post("/api/v1/runs", params={"output_hz": 1}, json={
+            "preset": "paper-fig5", "plant": {"m_c_kg": 60.0},
+            "pitch": {"Q": [[10**0.5, 0, 0], [0, 0, 0], [0, 0, 0]]}}).json()
+        assert moved == body["id"]
+        assert client.markdown_with("runs a given gain") is None
+        assert "K given" not in design_html(client)
+    finally:
+        client.close()

@@ -21,7 +21,9 @@ from websockets.sync.client import ClientConnection, connect
 class ViserTestClient:
     """Connects like a browser, tracks GUI state, sends GUI updates."""
 
-    def __init__(self, url: str) -> None:
+    def __init__(self, url: str, local_storage: dict[str, str] | None = None) -> None:
+        # the page's localStorage (what a share page leaves there), empty at first by default
+        self.local_storage: dict[str, str] = dict(local_storage or {})
         self.ws: ClientConnection = connect(
             url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None,  # type: ignore[list-item]
             # an unbounded queue: the reading thread never pauses, so the server's close frame
@@ -33,7 +35,6 @@ class ViserTestClient:
         self.value_arrivals: dict[str, list[float]] = {}  # uuid -> monotonic arrival times
         self.text_arrivals: list[tuple[float, str]] = []  # (arrival, new text of an element)
         self.downloads: dict[str, dict[str, Any]] = {}  # transfer uuid -> filename, parts
-        self.local_storage: dict[str, str] = {}  # the page's localStorage, empty at first
         self._zstd = zstandard.ZstdDecompressor()
         camera = _messages.ViewerCameraMessage(
             wxyz=(1.0, 0.0, 0.0, 0.0), position=(-2.0, -2.0, 1.0), fov=1.0, near=0.01,

@@ -267,8 +267,9 @@ class Controls:
     def _show_gain(self, axis: str) -> None:
         gain = self._state[axis].get("K")
         self.axes[axis]["gain"].content = "" if gain is None else (
-            f"*runs a given gain K = {_matrix(gain)} (a study member's nominal design): moving "
-            "a weight or the controller designs from the weights again*")
+            f"*runs a given gain K = {_matrix(gain)} instead of the design of Q, R (a study "
+            "member's nominal gain, or one set by hand): moving a weight or the controller "
+            "designs from the weights again*")
 
     def _set_command(self, axis: str) -> None:
         c = self.axes[axis]

@@ -43,7 +43,8 @@ def _margins(rows: list[str], a: AxisInsight) -> None:
 def axis_table(run: RunResult, a: AxisInsight) -> str:
     """One axis: gains, poles (and their discrete |z|), margins and the zeros of v/f."""
     rows = [_row([f"<b>{a.axis}</b>", "v", "φ", "φ̇"], head=True)]
-    _gains(rows, "K", run.axis(a.axis).design.K)
+    given = getattr(run.scenario, a.axis).K is not None
+    _gains(rows, "K given" if given else "K", run.axis(a.axis).design.K)
     _gains(rows, "K<sub>d</sub>", a.discrete.K)
     rows.append(_row(["pole", "ζ", "ω<sub>n</sub> [rad/s]", "|z|"], head=True))
     for p, z in zip(a.poles, a.discrete_poles, strict=True):
@@ -57,8 +58,8 @@ def axis_table(run: RunResult, a: AxisInsight) -> str:
     period = f"{1000 * a.discrete.dt_s:g} ms"
     return ('<table style="border-collapse:collapse;width:98%;margin-bottom:4px">'
             + "".join(rows) + "</table>"
-            + f'<div style="{_PAD}">zeros of v/f: {text}{note} · K<sub>d</sub>: lqrd at '
-              f"{period}</div>")
+            + f'<div style="{_PAD}">zeros of v/f: {text}{note} · K<sub>d</sub>: lqrd'
+              f"{' of Q, R (not of the given K)' if given else ''} at {period}</div>")
 
 
 def design_table(run: RunResult, insight: RunInsight) -> str:
