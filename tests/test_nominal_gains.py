@@ -118,3 +118,26 @@ def test_a_member_whose_robot_the_nominal_gain_cannot_hold_is_a_failed_row() -> 
     q = plan(p.spec.model_copy(update={"gains": "redesigned"}))
     assert evaluate_batch(q.base_request, q.base, q.paths, [(0, None, (l_m,))])[0][
         "status"] != "failed"
+
+
+def test_a_sweep_varies_a_given_gains_entries_and_names_a_null_one() -> None:
+    """pitch.K[0][1] is a study parameter when the base gives K: a member runs that entry
+    (its poles those of python-control's feedback with it); with K null the plan says so."""
+    K = lqr_gain({}, "pitch")
+    p = plan(StudySpec.model_validate({
+        "kind": "sweep", "base": {"pitch": {"K": K.tolist()}}, "samples": 2,
+        "parameters": [{"path": "pitch.K[0][1]", "low": -4000.0, "high": -2000.0}]}))
+    request = member_request(p.base_request, p.base, p.paths, (-2500.0,))
+    run = run_scenario(resolve(ScenarioIn.model_validate(request)))
+    K[0][1] = -2500.0
+    A, B = linear_model(run.scenario.plant, "pitch")
+    np.testing.assert_allclose(
+        np.sort_complex(run.pitch.design.closed_loop_poles),
+        np.sort_complex(ct.feedback(ct.ss(A, B, np.eye(3), np.zeros((3, 2))), K).poles()),
+        rtol=1e-9)
+    with pytest.raises(ParameterError) as caught:
+        plan(StudySpec.model_validate({
+            "kind": "sweep", "samples": 2,
+            "parameters": [{"path": "pitch.K[0][1]", "low": -4000.0, "high": -2000.0}]}))
+    assert caught.value.field == "parameters[0].path"
+    assert "pitch.K is null" in caught.value.rule

@@ -117,6 +117,10 @@ def field_path(path: str, field: str = "path") -> FieldPath:
                                         f"{sorted(k for k in props if k != 'preset')}")
         node = _deref(props[name])
     symmetric = bool(node.get("symmetric", False))
+    node = _deref(node)
+    if indices and "anyOf" in node:  # a nullable array (pitch.K: null, the LQR design)
+        arrays = [_deref(n) for n in node["anyOf"] if n.get("type") == "array"]
+        node = arrays[0] if len(arrays) == 1 else node
     for depth, i in enumerate(indices):
         node = _deref(node)
         if node.get("type") != "array":
@@ -179,6 +183,9 @@ def set_values(request: dict[str, Any], base: dict[str, Any],
 
 
 def _entry(arr: Any, i: int, fp: FieldPath) -> Any:
+    if arr is None:
+        raise ParameterError(fp.path, f"the base scenario's {'.'.join(fp.names)} is null: "
+                                      "give it in base to vary its entries")
     if not isinstance(arr, list) or i >= len(arr):
         raise ParameterError(fp.path, f"index {i} is past the end of the base scenario's "
                                       "array")

@@ -20,7 +20,7 @@ from kdmr_core.errors import ParameterError
 from kdmr_core.plant import AXES
 from kdmr_core.scenario import ScenarioIn, resolve
 from kdmr_core.study.goals import Constraint, Objective, check_goals
-from kdmr_core.study.paths import FieldPath, field_path
+from kdmr_core.study.paths import FieldPath, field_path, set_values
 
 #: Most members a study may have unless the server is configured otherwise.
 MEMBERS_MAX_DEFAULT = 100_000
@@ -186,8 +186,15 @@ def plan(spec: StudySpec, members_max: int = MEMBERS_MAX_DEFAULT) -> StudyPlan:
     seen: dict[tuple[tuple[str, ...], tuple[int, ...]], str] = {}
     parameters = tuple((p, _design_path(p, i, seen)) for i, p in enumerate(spec.parameters))
     uncertain = tuple((u, _uncertain_path(u, i, seen)) for i, u in enumerate(spec.uncertain))
+    base_json = base.model_dump(mode="json")
+    for name, items in (("parameters", parameters), ("uncertain", uncertain)):
+        for i, (_, fp) in enumerate(items):
+            try:  # the path reaches into the base (an array it indexes is there)
+                set_values(request, base_json, {fp: 0.0})
+            except ParameterError as exc:
+                raise ParameterError(f"{name}[{i}].path", exc.rule) from None
     if spec.gains == "nominal" and uncertain:
-        _check_nominal(uncertain, base.model_dump(mode="json"))
+        _check_nominal(uncertain, base_json)
     objectives = _objectives(spec)
     check_goals(objectives, spec.constraints)
     trials, members = _count(spec)
@@ -195,7 +202,7 @@ def plan(spec: StudySpec, members_max: int = MEMBERS_MAX_DEFAULT) -> StudyPlan:
         raise ParameterError("samples" if spec.grid is None else "grid",
                              f"{members} members; at most {members_max} (the server's "
                              "member cap)")
-    return StudyPlan(spec, request, base.model_dump(mode="json"), parameters, uncertain,
+    return StudyPlan(spec, request, base_json, parameters, uncertain,
                      objectives, members, trials)
 
 
