@@ -269,9 +269,15 @@ def peak_time_s(c: AxisContext) -> float:
     return max((s.peak_time_s for s in c.step_infos if s), default=0.0)
 
 
-@AXIS.metric("m/s", label="steady-state error [m/s]", fmt="{:.2g}")
-def steady_state_error_mps(c: AxisContext) -> float:
-    """The velocity error v_des - v at the end of the run."""
+@AXIS.metric("m/s", annotation=float | None, label="steady-state error [m/s]", fmt="{:.2g}")
+def steady_state_error_mps(c: AxisContext) -> float | None:
+    """The velocity error v_des - v at the end of the run; null if the run stopped early.
+
+    A time-stepped loop that stopped (the pendulum fell, the state blew up; ``status``
+    says when) holds its last valid sample to the end: that is no steady state.
+    """
+    if c.limits is not None and c.limits.status != "ok":
+        return None
     return float(c.response.v_des_mps[-1] - c.response.v_mps[-1])
 
 

@@ -44,6 +44,9 @@ def test_version_is_the_package_version(capsys: pytest.CaptureFixture[str]) -> N
     ("duration_s: 2\nplant: {half_span_pitch_m: 0.01}\n", CHECK_FAILED, "pitch.tipover==false"),
     # the arm's motors need ~9.6 V at the paper's stop: a 3 V supply is exceeded
     ("duration_s: 2\narm: {supply_v: 3.0}\n", CHECK_FAILED, "arm.voltage_limit_exceeded==false"),
+    # Model 1 needs ~640 N at its jolt (>= 402 N to catch the pendulum): 300 N loses it
+    ("preset: paper-fig5-left\nduration_s: 3\npitch: {f_max_n: 300}\n", CHECK_FAILED,
+     "pitch.status==ok"),
 ])
 def test_exit_status_follows_the_default_checks(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],

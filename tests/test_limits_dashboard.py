@@ -122,3 +122,18 @@ def test_the_wheels_turn_red_where_they_slip(dash: SceneClient, api: httpx.Clien
     assert ("/base/robot/slip_rear_right", True) in dash.visibility
     red = [c for name, c in dash.colors if name == "/base/robot/slip_rear_left"]
     assert red and tuple(red[-1]) in ((224, 49, 49), (245, 159, 0))
+
+
+def test_a_pendulum_that_falls_under_its_limits_is_flagged(dash: SceneClient,
+                                                            api: httpx.Client) -> None:
+    """100 N and 1 N m cannot catch the Fig. 5 stop (tests/test_limits_run.py): the status
+    line says the pitch loop stopped, as the REST run's pitch.status does."""
+    dash.rerun("log10 f max [N]", 2.0, nth=0)
+    rid = dash.rerun("log10 τ max [N·m]", 0.0, nth=0)
+    body = api.post("/api/v1/runs", json={"pitch": {"f_max_n": 100.0, "tau_max_nm": 1.0}},
+                    params={"output_hz": 1}).json()
+    assert body["id"] == rid
+    stopped = body["metrics"]["pitch"]["status"]
+    assert stopped.startswith("stopped at t = ")
+    assert body["metrics"]["pitch"]["steady_state_error_mps"] is None
+    assert f"⚠ pitch {stopped}" in (dash.markdown_with("**ready**") or "")

@@ -246,6 +246,10 @@ def test_a_limit_the_pendulum_cannot_live_with_is_reported() -> None:
     r = run(preset="paper-fig5-left", pitch={"f_max_n": 300.0})
     assert r.pitch.metrics.status.startswith("stopped at t = ") and "fell" in r.pitch.metrics.status
     assert np.all(np.isfinite(r.series()["pitch.phi_rad"]))
+    # the held samples after the stop are no steady state: no steady-state error, no settling
+    assert r.pitch.metrics.steady_state_error_mps is None
+    assert r.pitch.metrics.settling_time_s is None
+    assert r.roll.metrics.steady_state_error_mps == pytest.approx(0.0, abs=1e-3)  # roll ran
 
 
 def dop853(plant: Plant, axis: str, K: np.ndarray, v: float, t_step: float,

@@ -170,3 +170,17 @@ def test_regression_sensitivity_of_a_linear_response() -> None:
     assert s["src"]["a"] == pytest.approx(3 * x[:, 0].std() / y.std(), rel=1e-9)
     assert s["src"]["b"] == pytest.approx(0.5 * x[:, 1].std() / y.std(), rel=1e-9)
     assert s["ranking"] == ["a", "b"]
+
+
+def test_a_member_whose_pendulum_fell_under_clipped_inputs_is_diverged() -> None:
+    """Model 1 needs ~640 N at its jolt (>= 402 N to catch the pendulum): at 300 N the pitch
+    loop stops (its held samples are no run), so the member is diverged and says why."""
+    p = plan(StudySpec.model_validate({
+        "kind": "sweep", "base": {"preset": "paper-fig5-left"}, "samples": 2,
+        "parameters": [{"path": "pitch.f_max_n", "low": 100.0, "high": 2000.0}]}))
+    fell = evaluate_member(p.base_request, p.base, p.paths, (0, None, (300.0,)))
+    assert fell["status"] == "diverged"
+    assert "pitch: stopped at t = " in fell["reason"] and "fell" in fell["reason"]
+    assert fell["metrics"]["pitch.steady_state_error_mps"] is None
+    held = evaluate_member(p.base_request, p.base, p.paths, (1, None, (1500.0,)))
+    assert held["status"] == "ok" and held["reason"] is None

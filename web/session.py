@@ -117,8 +117,10 @@ class ClientSession:
             if not self.worker.has_pending:
                 note = f" · {self.notice}" if self.notice else ""
                 note += f" · **{markdown_text(name)}**" if name else ""
-                if run.arm.metrics.status != "ok":  # shown as such, not as a good result
-                    note += f" · **⚠ arm {run.arm.metrics.status}**"
+                for part in ("pitch", "roll", "arm"):  # shown as such, not as a good result
+                    stopped = getattr(run, part).metrics.status
+                    if stopped != "ok":
+                        note += f" · **⚠ {part} {stopped}**"
                 status = f"**ready** · run `{rid}` · {elapsed_ms:.0f} ms{note}"
             frames = Frames.from_run(run)
             with self.client.atomic():

@@ -8,7 +8,8 @@ metrics equal that run's exactly. A member with uncertain values runs the nomina
 gains by default (``gains: nominal``: each axis' ``K`` in its request, docs/model.md, 20).
 A member whose run fails physically (bad weights, an
 unstabilizable plant, an overflow) is a row with ``status`` ``failed`` and its reason; a
-member whose arm loop diverged is ``diverged`` with the arm's status as the reason.
+member whose arm loop diverged, or whose axis loop stopped early (the pendulum fell under
+clipped inputs), is ``diverged`` with each such loop's status as the reason.
 """
 
 from __future__ import annotations
@@ -99,9 +100,10 @@ def evaluate_member(base_request: dict[str, Any], base: dict[str, Any],
         row["status"], row["reason"] = "failed", _reason(exc)
         return row
     row["metrics"] = flat_metrics(result_metrics(result))
-    status = row["metrics"].get("arm.status", "ok")
-    if status != "ok":
-        row["status"], row["reason"] = "diverged", status
+    stopped = [f"{part}: {row['metrics'][f'{part}.status']}" for part in ("arm", *AXES)
+               if row["metrics"].get(f"{part}.status", "ok") != "ok"]
+    if stopped:  # a loop that stopped early holds its last sample: no full run
+        row["status"], row["reason"] = "diverged", "; ".join(stopped)
     return row
 
 

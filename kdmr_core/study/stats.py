@@ -64,9 +64,9 @@ def violations(rows: Sequence[Mapping[str, Any]],
                constraints: Sequence[Constraint]) -> dict[str, float]:
     """Probability (fraction of members) of each violation.
 
-    ``tipover`` (any ZMP left the polygon), ``voltage_limit``, ``diverged`` (the arm loop),
-    ``failed`` (the run was refused: unstabilizable, overflow), each constraint by its label,
-    and ``any_constraint``.
+    ``tipover`` (any ZMP left the polygon), ``voltage_limit``, ``diverged`` (the arm loop,
+    or an axis loop that stopped), ``failed`` (the run was refused: unstabilizable,
+    overflow), each constraint by its label, and ``any_constraint``.
     """
     n = len(rows)
     if n == 0:

@@ -26,8 +26,9 @@ _OPS: dict[str, Callable[[Any, Any], bool]] = {
 _CHECK = re.compile(r"^\s*([a-z][a-z0-9_]*\.[a-z0-9_]+)\s*(<=|>=|==|!=|<|>)\s*(\S.*?)\s*$")
 
 #: What every run must meet unless ``--no-default-checks``.
-DEFAULT_CHECKS = ("arm.status==ok", "pitch.tipover==false", "roll.tipover==false",
-                  "arm.tipover==false", "arm.voltage_limit_exceeded==false")
+DEFAULT_CHECKS = ("arm.status==ok", "pitch.status==ok", "roll.status==ok",
+                  "pitch.tipover==false", "roll.tipover==false", "arm.tipover==false",
+                  "arm.voltage_limit_exceeded==false")
 
 
 @dataclass(frozen=True)
