@@ -142,3 +142,21 @@ def test_a_given_gain_over_rest_reports_it(api: httpx.Client, nominal: dict) -> 
     np.testing.assert_array_equal(gains["axes"]["pitch"]["K_discrete"], K)
     header = api.get(f"/api/v1/runs/{body['id']}/gains.h").text
     assert "pitch: a given gain K" in header
+
+
+def test_the_design_tab_shows_the_given_gains_loop(nominal: dict) -> None:
+    """The Design tab's insight of a given gain on the default plant is that gain's (its poles:
+    python-control's feedback), not the LQR design's it would share a plant and weights with."""
+    from web.design_data import run_insight
+
+    lqr = run_insight(run_of({}))
+    K = np.array(nominal["pitch"]) * 1.5
+    given = run_of({"pitch": {"K": K.tolist()}})
+    shown = run_insight(given).pitch
+    A, B = linear_model(given.scenario.plant, "pitch")
+    expected = np.sort_complex(ct.feedback(ct.ss(A, B, np.eye(3), np.zeros((3, 2))),
+                                           K).poles())
+    got = np.sort_complex(np.array([complex(p.re, p.im) for p in shown.poles]))
+    np.testing.assert_allclose(got, expected, rtol=1e-9)
+    assert [m.phase_margin_deg for m in shown.margins] != [
+        m.phase_margin_deg for m in lqr.pitch.margins]

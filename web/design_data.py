@@ -37,8 +37,9 @@ class RunInsight:
         return self.pitch if axis == "pitch" else self.roll
 
 
-#: Insight of recent designs by (plant, axis, Q, R, control period): while a slider moves one
-#: axis, the other axis' design is the same and costs nothing.
+#: Insight of recent designs by (plant, axis, Q, R, control period, K): while a slider moves
+#: one axis, the other axis' design is the same and costs nothing. K is in the key because a
+#: given gain (``<axis>.K``) is not the one the plant and weights design.
 _RECENT: OrderedDict[tuple[Any, ...], AxisInsight] = OrderedDict()
 _RECENT_MAX = 16
 _RECENT_LOCK = threading.Lock()
@@ -47,7 +48,8 @@ _RECENT_LOCK = threading.Lock()
 def _axis(run: RunResult, axis: str) -> AxisInsight:
     spec = getattr(run.scenario, axis)
     plant = run.axis(axis).plant  # the axis model's (an inertia-equivalent pendulum's), as K's
-    key = (plant, axis, json.dumps(spec.Q), json.dumps(spec.R), spec.control_period_s)
+    key = (plant, axis, json.dumps(spec.Q), json.dumps(spec.R), spec.control_period_s,
+           np.asarray(run.axis(axis).design.K).tobytes())
     with _RECENT_LOCK:
         if key in _RECENT:
             _RECENT.move_to_end(key)
