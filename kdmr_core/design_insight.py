@@ -20,8 +20,11 @@ dashboard's Design tab both read these, so they cannot disagree (docs/model.md, 
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,6 +37,9 @@ from kdmr_core.metrics import step_metrics
 from kdmr_core.plant import Axis, Plant, linear_model
 from kdmr_core.simulate import simulate_axis
 from kdmr_core.step_info import SETTLING_BAND, velocity_step_info
+
+if TYPE_CHECKING:
+    from kdmr_core.run import RunResult
 
 #: Points of each loop's Bode data (log-spaced; the margins' markers come on top).
 BODE_POINTS = 200
@@ -117,7 +123,8 @@ def axis_insight(plant: Plant, axis: Axis, design: LqrDesign, Q: object, R: obje
     Args:
         plant: the plant parameters.
         axis: ``"pitch"`` or ``"roll"``.
-        design: the continuous design of ``Q``, ``R`` on this plant and axis.
+        design: the continuous design of ``Q``, ``R`` on this plant and axis, or a given
+            gain's report (:func:`kdmr_core.lqr.given_gain_design`).
         Q: its state weight (for the discrete design).
         R: its input weight.
         control_period_s: the controller's period for the lqrd gain [s].
@@ -141,6 +148,51 @@ def axis_insight(plant: Plant, axis: Axis, design: LqrDesign, Q: object, R: obje
         margins=tuple(m for m, _ in loops),
         loop_responses=tuple(r for _, r in loops if r is not None),
         discrete=discrete, discrete_poles=discrete_pole_table(discrete))
+
+
+#: Most insights :func:`kept_axis_insight` keeps by value (each ~30 kB of Bode data).
+INSIGHTS_KEPT = 64
+_kept_lock = threading.Lock()
+_kept: OrderedDict[tuple[Any, ...], AxisInsight] = OrderedDict()
+
+
+def kept_axis_insight(plant: Plant, axis: Axis, design: LqrDesign, Q: object, R: object,
+                      control_period_s: float, prefix: str | None = None) -> AxisInsight:
+    """:func:`axis_insight`, kept by value (most of a design body's and the Design tab's cost).
+
+    Keyed by everything it depends on: the plant, the axis, the gain K (a given gain is not
+    the one the plant and weights design), Q, R, the period and how errors name fields. While
+    a slider moves one axis, the other's insight costs nothing; a refusal is not kept.
+    """
+    try:
+        key = (plant, axis, np.asarray(design.K, dtype=float).tobytes(),
+               np.asarray(Q, dtype=float).tobytes(), np.asarray(R, dtype=float).tobytes(),
+               float(control_period_s), prefix)
+    except (TypeError, ValueError):  # not numbers: refused by name in axis_insight
+        return axis_insight(plant, axis, design, Q, R, control_period_s, prefix=prefix)
+    with _kept_lock:
+        found = _kept.get(key)
+        if found is not None:
+            _kept.move_to_end(key)
+            return found
+    found = axis_insight(plant, axis, design, Q, R, control_period_s, prefix=prefix)
+    with _kept_lock:
+        _kept[key] = found
+        while len(_kept) > INSIGHTS_KEPT:
+            _kept.popitem(last=False)
+    return found
+
+
+def run_axis_insight(run: RunResult, axis: Axis) -> AxisInsight:
+    """The insight of a run's axis: the gain it ran, on the plant its axis model designed on.
+
+    The axis model's plant (an inertia-equivalent pendulum's when chosen), not the scenario's;
+    the REST API's ``lqr`` block and the dashboard's Design tab both come from here.
+    """
+    spec = getattr(run.scenario, axis)
+    part = run.axis(axis)
+    return kept_axis_insight(part.plant, axis, part.design, spec.Q, spec.R,
+                             spec.control_period_s)
 
 
 @dataclass(frozen=True)

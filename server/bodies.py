@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from kdmr_core import limits
-from kdmr_core.design_insight import axis_insight, design_step
+from kdmr_core.design_insight import design_step, kept_axis_insight
 from kdmr_core.errors import ParameterError
 from kdmr_core.lqr import LqrDesign
 from kdmr_core.metric_catalog import METRIC_GROUPS, flat_metrics
@@ -72,7 +72,7 @@ def lqr_body(axis: Axis, design: LqrDesign, plant: Plant, spec: AxisScenario,
         ParameterError: no stabilizing discrete gain at the rate (also NumericalError).
     """
     A, B = linear_model(plant, axis)
-    insight = axis_insight(plant, axis, design, spec.Q, spec.R, spec.control_period_s,
+    insight = kept_axis_insight(plant, axis, design, spec.Q, spec.R, spec.control_period_s,
                            prefix=prefix)
     step = design_step(plant, axis, design, spec.settling_band)
     return LqrResponse(

@@ -9,16 +9,12 @@ functions are pure: the tests check them without a browser.
 
 from __future__ import annotations
 
-import json
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from kdmr_core import AXES, RunResult
-from kdmr_core.design_insight import AxisInsight, axis_insight
+from kdmr_core.design_insight import AxisInsight, run_axis_insight
 from kdmr_core.margins import INPUTS, LoopMargins, LoopResponse
 
 #: The loops the Bode plot can show: (axis, input index) by label.
@@ -37,35 +33,9 @@ class RunInsight:
         return self.pitch if axis == "pitch" else self.roll
 
 
-#: Insight of recent designs by (plant, axis, Q, R, control period, K): while a slider moves
-#: one axis, the other axis' design is the same and costs nothing. K is in the key because a
-#: given gain (``<axis>.K``) is not the one the plant and weights design.
-_RECENT: OrderedDict[tuple[Any, ...], AxisInsight] = OrderedDict()
-_RECENT_MAX = 16
-_RECENT_LOCK = threading.Lock()
-
-
-def _axis(run: RunResult, axis: str) -> AxisInsight:
-    spec = getattr(run.scenario, axis)
-    plant = run.axis(axis).plant  # the axis model's (an inertia-equivalent pendulum's), as K's
-    key = (plant, axis, json.dumps(spec.Q), json.dumps(spec.R), spec.control_period_s,
-           np.asarray(run.axis(axis).design.K).tobytes())
-    with _RECENT_LOCK:
-        if key in _RECENT:
-            _RECENT.move_to_end(key)
-            return _RECENT[key]
-    found = axis_insight(plant, axis, run.axis(axis).design,  # type: ignore[arg-type]
-                         spec.Q, spec.R, spec.control_period_s)
-    with _RECENT_LOCK:
-        _RECENT[key] = found
-        while len(_RECENT) > _RECENT_MAX:
-            _RECENT.popitem(last=False)
-    return found
-
-
 def run_insight(run: RunResult) -> RunInsight:
-    """:func:`kdmr_core.design_insight.axis_insight` of both axes, at their control rates."""
-    return RunInsight(_axis(run, "pitch"), _axis(run, "roll"))
+    """Both axes' insight (:func:`kdmr_core.design_insight.run_axis_insight`, as REST's)."""
+    return RunInsight(run_axis_insight(run, "pitch"), run_axis_insight(run, "roll"))
 
 
 @dataclass(frozen=True)
