@@ -15,7 +15,9 @@ as for a slider move that leaves an axis' weights alone), two figures of what is
   is cached;
 * ``member_ms``: one member of a robustness study (payload and m_c drawn), as a Dask worker
   runs it (:func:`kdmr_core.study.members.evaluate_member`: request, resolve, run, metrics
-  only).
+  only), with the nominal gains (the default); ``member_redesigned_over_nominal`` the same
+  member designing its gain again on its own plant (``gains: redesigned``) over it,
+  alternated member by member.
 
 Ours and the member alternate run by run, so both see the same machine. The machine is shared:
 the 1-minute load average is printed before and after.
@@ -147,24 +149,31 @@ def main() -> None:
     checked, tasks = member_tasks(2 * args.repeat + 1)
     evaluate_member(checked.base_request, checked.base, checked.paths, tasks[-1],
                     checked.nominal_from)  # warm
-    fresh_ms, member_ms = [], []
+    fresh_ms, member_ms, redesigned_ms = [], [], []
     for i in range(2 * args.repeat):
         fresh_ms += timed(lambda i=i: result_metrics(run_scenario(fresh[i])), 1)
         member_ms += timed(lambda i=i: evaluate_member(checked.base_request, checked.base,
                                                        checked.paths, tasks[i],
                                                        checked.nominal_from), 1)
+        # the same member designing its gain again on its own plant (gains: redesigned)
+        redesigned_ms += timed(lambda i=i: evaluate_member(checked.base_request, checked.base,
+                                                           checked.paths, tasks[i]), 1)
     print(f"ours_ms before / after the baseline: {statistics.median(ours_before):.2f} / "
           f"{statistics.median(ours_after):.2f} (medians)")
     base, ours = statistics.median(base_ms), statistics.median(ours_ms)
     print(f"baseline_ms: {base:.1f} (median of {len(base_ms)})")
     print(f"ours_ms: median {ours:.2f}, min {min(ours_ms):.2f}, max {max(ours_ms):.2f} "
           f"({len(ours_ms)} runs in all, {len(first.t_s)} samples, 1 kHz CCT)")
-    for name, values in (("fresh design (m_c changed)", fresh_ms), ("study member", member_ms)):
+    for name, values in (("fresh design (m_c changed)", fresh_ms),
+                         ("study member (nominal gains)", member_ms),
+                         ("study member (gains redesigned)", redesigned_ms)):
         print(f"{name}: median {statistics.median(values):.2f}, min {min(values):.2f} ms")
     print(f"load average (1 min) at the end: {load_average()}")
     print(f"resimulate_ms: {ours:.2f}")
     print(f"fresh_design_ms: {statistics.median(fresh_ms):.2f}")
     print(f"member_ms: {statistics.median(member_ms):.2f}")
+    print(f"member_redesigned_over_nominal: "
+          f"{statistics.median(redesigned_ms) / statistics.median(member_ms):.2f}x")
     print(f"speedup_vs_baseline: {base / ours:.0f}x")
 
 
