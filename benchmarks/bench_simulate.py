@@ -15,9 +15,9 @@ as for a slider move that leaves an axis' weights alone), two figures of what is
   is cached;
 * ``member_ms``: one member of a robustness study (payload and m_c drawn), as a Dask worker
   runs it (:func:`kdmr_core.study.members.evaluate_member`: request, resolve, run, metrics
-  only), with the nominal gains (the default); ``member_redesigned_over_nominal`` the same
-  member designing its gain again on its own plant (``gains: redesigned``) over it,
-  alternated member by member.
+  only), with the nominal gains (the default); ``member_redesigned_over_nominal`` members
+  designing their gain again on their own plant (``gains: redesigned``) over it, alternated
+  member by member (each a member of its own, so neither finds the other's payload cached).
 
 Ours and the member alternate run by run, so both see the same machine. The machine is shared:
 the 1-minute load average is printed before and after.
@@ -146,18 +146,20 @@ def main() -> None:
     # what is new every time: fresh designs (m_c changes), and study members, alternating
     fresh = [scenario.model_copy(update={"plant": scenario.plant.model_copy(
         update={"m_c_kg": 80.0 + 1e-3 * i})}) for i in range(2 * args.repeat)]
-    checked, tasks = member_tasks(2 * args.repeat + 1)
+    checked, tasks = member_tasks(4 * args.repeat + 1)
     evaluate_member(checked.base_request, checked.base, checked.paths, tasks[-1],
                     checked.nominal_from)  # warm
     fresh_ms, member_ms, redesigned_ms = [], [], []
     for i in range(2 * args.repeat):
         fresh_ms += timed(lambda i=i: result_metrics(run_scenario(fresh[i])), 1)
         member_ms += timed(lambda i=i: evaluate_member(checked.base_request, checked.base,
-                                                       checked.paths, tasks[i],
+                                                       checked.paths, tasks[2 * i],
                                                        checked.nominal_from), 1)
-        # the same member designing its gain again on its own plant (gains: redesigned)
+        # another member (its own payload: nothing cached by the one before) designing its
+        # gain again on its own plant (gains: redesigned)
         redesigned_ms += timed(lambda i=i: evaluate_member(checked.base_request, checked.base,
-                                                           checked.paths, tasks[i]), 1)
+                                                           checked.paths, tasks[2 * i + 1]),
+                               1)
     print(f"ours_ms before / after the baseline: {statistics.median(ours_before):.2f} / "
           f"{statistics.median(ours_after):.2f} (medians)")
     base, ours = statistics.median(base_ms), statistics.median(ours_ms)
