@@ -94,6 +94,21 @@ class Authenticator:
         """Whether the server wants a token."""
         return bool(self.tokens)
 
+    @property
+    def dashboard_gate(self) -> str | None:
+        """The word the dashboard's pages hand their websocket session; None without tokens.
+
+        viser listens on a loopback port of its own, which any user of this machine could
+        open without a token. The pages (served behind the token) leave this word in the
+        browser's localStorage and a session without it gets no dashboard. It follows from
+        the tokens (a keyed hash: a page open across a restart still carries the right one)
+        and tells nothing of them.
+        """
+        if not self.tokens:
+            return None
+        key = b"\0".join(sorted(self.tokens))
+        return hmac.new(key, b"kdmr dashboard gate", hashlib.sha256).hexdigest()
+
     def valid(self, token: str | None) -> bool:
         """Whether ``token`` is one of the tokens (constant time: every one is compared)."""
         given = (token or "").encode()

@@ -16,7 +16,7 @@ from functools import cache
 from importlib.resources import files
 
 import websockets
-from fastapi import APIRouter, WebSocket
+from fastapi import APIRouter, Request, WebSocket
 from fastapi.responses import HTMLResponse
 from starlette.websockets import WebSocketDisconnect
 
@@ -97,23 +97,38 @@ def client_html() -> str:
     return page.replace("<head>", f"<head><script>{first}</script>", 1)
 
 
-def page_for_run(rid: str, view: str | None = None) -> str:
+def page_for_run(rid: str, view: str | None = None, gate: str | None = None) -> str:
     """The client page, with a first script that names the run (and view) to open.
 
-    ``rid`` and ``view`` must already be validated (run id pattern, ``VIEW_PATTERN``).
+    ``rid`` and ``view`` must already be validated (run id pattern, ``VIEW_PATTERN``);
+    ``gate`` is :attr:`server.auth.Authenticator.dashboard_gate` (None without tokens).
     """
-    return _page_with({"run": rid, **({"view": view} if view else {})})
+    return _page_with({"run": rid, **({"view": view} if view else {})}, gate)
 
 
-def page_for_study(study_id: str) -> str:
+def page_for_study(study_id: str, gate: str | None = None) -> str:
     """The client page, with a first script that names the study to open (a valid id)."""
-    return _page_with({"study": study_id})
+    return _page_with({"study": study_id}, gate)
 
 
-def _page_with(items: dict[str, str]) -> str:
+def index_page(gate: str | None = None) -> str:
+    """The client page at ``/`` (with the gate's word when tokens are on)."""
+    return _page_with({}, gate)
+
+
+def _page_with(items: dict[str, str], gate: str | None = None) -> str:
+    items = {**items, **({"gate": gate} if gate else {})}
+    if not items:
+        return client_html()
     sets = "".join(f"localStorage.setItem({json.dumps('viser-user:' + k)}, {json.dumps(v)});"
                    for k, v in items.items())
     return client_html().replace("<head>", f"<head><script>{sets}</script>", 1)
+
+
+def page_gate(app_state: object) -> str | None:
+    """The gate's word of the app whose ``state`` this is (None without tokens)."""
+    auth = getattr(app_state, "auth", None)
+    return None if auth is None else auth.dashboard_gate
 
 
 def dashboard_router() -> APIRouter:
@@ -127,8 +142,8 @@ def dashboard_router() -> APIRouter:
     router = APIRouter(include_in_schema=False)
 
     @router.get("/")
-    def index() -> HTMLResponse:
-        return HTMLResponse(client_html())
+    def index(request: Request) -> HTMLResponse:
+        return HTMLResponse(index_page(page_gate(request.app.state)))
 
     @router.websocket("/")
     async def relay_root(ws: WebSocket) -> None:

@@ -84,7 +84,8 @@ def create_app(settings: Settings | None = None, dashboard: bool = True) -> Fast
 
             viser_server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
             app.state.viser_port = viser_server.get_port()
-            app.state.dashboard = Dashboard(viser_server, service, DashboardStudies(studies))
+            app.state.dashboard = Dashboard(viser_server, service, DashboardStudies(studies),
+                                            gate=auth.dashboard_gate)
         try:
             yield
         finally:

@@ -178,3 +178,46 @@ def test_short_tokens_and_unreadable_token_files_are_refused_by_name(tmp_path: P
     with pytest.raises(ValueError, match=str(tmp_path / "missing")):
         read_tokens([], tmp_path / "missing")
     assert Settings(auth_token="single-token-0123456789").tokens == ["single-token-0123456789"]
+
+
+def _gate_word(page: str) -> str | None:
+    found = re.search(r'"viser-user:gate", "([0-9a-f]{64})"', page)
+    return found.group(1) if found else None
+
+
+def test_visers_own_port_gives_no_dashboard_without_the_pages_word(
+        guarded: TestClient, stored: tuple[str, str]) -> None:
+    """viser listens on a loopback port of its own that any local user can open: a client
+    there without the word the token-guarded pages leave gets the refusal, no session; with
+    the word from the page it gets the dashboard. The word is not a token."""
+    from viser_protocol import ViserTestClient
+
+    page = guarded.get("/", headers=BEARER).text
+    word = _gate_word(page)
+    assert word is not None and TOKEN not in page and OTHER not in page
+    assert _gate_word(guarded.get(f"/r/{stored[0]}", headers=BEARER).text) == word
+    direct = f"ws://127.0.0.1:{guarded.app.state.viser_port}/"  # type: ignore[attr-defined]
+    stranger = ViserTestClient(direct)
+    try:
+        stranger.pump(1.0)
+        assert stranger.markdown_with("opens at the server's address") is not None
+        assert stranger.markdown_with("**ready**") is None
+        assert not any(e.get("label") == "Preset" for e in stranger.gui.values())
+    finally:
+        stranger.close()
+    wrong = ViserTestClient(direct, local_storage={"gate": "0" * 64})
+    try:
+        wrong.pump(1.0)
+        assert wrong.markdown_with("opens at the server's address") is not None
+    finally:
+        wrong.close()
+    member = ViserTestClient(direct, local_storage={"gate": word})
+    try:
+        member.wait_for(lambda: member.markdown_with("**ready**") is not None, timeout_s=60)
+        assert member.markdown_with("opens at the server's address") is None
+    finally:
+        member.close()
+
+
+def test_without_tokens_the_pages_carry_no_gate(api: TestClient) -> None:
+    assert _gate_word(api.get("/").text) is None

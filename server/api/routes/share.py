@@ -15,7 +15,7 @@ from server.api.caching import attachment, immutable
 from server.api.deps import LinkBaseDep, ServiceDep
 from server.api.params import RunIdPath
 from server.api.responses import BAD_INPUT, NOT_FOUND, UNAVAILABLE
-from server.dashboard import VIEW_PATTERN, page_for_run
+from server.dashboard import VIEW_PATTERN, page_for_run, page_gate
 from server.gone_page import render_gone_page
 from server.service import TunerService
 from server.share_page import render_share_page
@@ -52,7 +52,7 @@ def open_run_page(run_id: RunIdPath, service: ServiceDep, request: Request, base
         if _keyed(request):
             return HTMLResponse(service.offline_copy(run.id))
         if getattr(request.app.state, "dashboard_enabled", False):
-            return HTMLResponse(page_for_run(run.id, view))
+            return HTMLResponse(page_for_run(run.id, view, page_gate(request.app.state)))
         return HTMLResponse(render_share_page(run, service.link_base(base)))
 
     return _unless_gone(service, base, page)

@@ -14,7 +14,7 @@ from server.api.deps import LinkBaseDep
 from server.api.encoding import ModelResponse
 from server.api.params import LimitQuery
 from server.api.responses import BAD_INPUT, NOT_FOUND, UNAVAILABLE
-from server.dashboard import page_for_study
+from server.dashboard import page_for_study, page_gate
 from server.studies.page import render_study_page
 from server.studies.schemas import STUDY_ID_DESCRIPTION, StudyPage, StudyResponse
 from server.studies.service import StudyService
@@ -100,7 +100,7 @@ def study_page(study_id: StudyIdPath, studies: StudiesDep, base: LinkBaseDep,
     """
     body = studies.get(study_id, base)  # 404 before any page is served
     if getattr(request.app.state, "dashboard_enabled", False):
-        return HTMLResponse(page_for_study(body.id))
+        return HTMLResponse(page_for_study(body.id, page_gate(request.app.state)))
     return HTMLResponse(render_study_page(body))
 
 
