@@ -162,3 +162,31 @@ def test_a_shared_run_with_a_given_gain_says_so_and_a_weight_designs_again(
         assert "K given" not in design_html(client)
     finally:
         client.close()
+
+
+def test_a_gain_typed_in_runs_as_rest_runs_it_and_empty_designs_again(
+        dash: ViserTestClient, live_api: httpx.Client) -> None:
+    """'K given' + 'Run this K' runs that gain (the REST run with pitch.K); a 2x2 is refused
+    naming pitch.K; an empty field runs the LQR design of Q, R again."""
+    first = ready_id(dash)
+    K = [[-250.0, -3000.0, -500.0], [0.001, 0.01, 0.002]]
+    dash.set_value(dash.find("K given", 0), "-250, -3000, -500; 0.001, 0.01, 0.002")
+    dash.pump(0.2)
+    dash.set_value(dash.find("Run this K", 0), True)
+    given = new_run(dash, first)
+    body = live_api.post("/api/v1/runs", params={"output_hz": 1},
+                         json={"preset": "paper-fig5", "pitch": {"K": K}}).json()
+    assert given == body["id"]
+    assert "runs a given gain K = [-250, -3000, -500" in (
+        dash.markdown_with("runs a given gain") or "")
+    dash.set_value(dash.find("K given", 0), "1, 2; 3, 4")
+    dash.pump(0.2)
+    dash.set_value(dash.find("Run this K", 0), True)
+    dash.wait_for(lambda: "pitch.K" in (dash.markdown_with("⚠") or ""))
+    dash.set_value(dash.find("K given", 0), "")
+    dash.pump(0.2)
+    dash.set_value(dash.find("Run this K", 0), True)
+    plain = new_run(dash, given)
+    assert plain == live_api.post("/api/v1/runs", params={"output_hz": 1},
+                                  json={"preset": "paper-fig5"}).json()["id"]
+    assert dash.markdown_with("runs a given gain") is None

@@ -188,8 +188,9 @@ class Controls:
         out["gain"] = gui.add_markdown("")
         out["rate"].on_update(self._edit(
             lambda v, a=axis: self._set((a, "control_rate_hz"), float(v))))
-        with gui.add_folder("exact Q, R", expand_by_default=False):
-            out["exact"] = ExactWeights(gui, axis, self.set_weights, self._on_error)
+        with gui.add_folder("exact Q, R; given K", expand_by_default=False):
+            out["exact"] = ExactWeights(gui, axis, self.set_weights, self._on_error,
+                                        self.set_gain)
         out["target"] = gui.add_slider("v target [m/s]", -5.0, 5.0, 0.05, 0.0)
         out["start"] = gui.add_slider("step at [s]", 0.0, 20.0, 0.05, 1.0)
         out["stop"] = gui.add_slider("stop at [s]", 0.0, 20.0, 0.05, 6.0)
@@ -222,7 +223,16 @@ class Controls:
 
     def _show_exact(self) -> None:
         for axis in AXES:
-            self.axes[axis]["exact"].show(self._state[axis]["Q"], self._state[axis]["R"])
+            state = self._state[axis]
+            self.axes[axis]["exact"].show(state["Q"], state["R"], state.get("K"))
+
+    def set_gain(self, axis: str, K: Matrix | None) -> None:  # noqa: N803
+        """Run the given gain ``K`` on ``axis`` (None: design it from Q, R again)."""
+        self._state[axis]["K"] = K
+        self._show_gain(axis)
+        self._mark_custom()
+        self._show_exact()
+        self._on_change()
 
     def set_weights(self, axis: str, Q: Matrix, R: Matrix) -> None:  # noqa: N803
         """Make ``Q``, ``R`` (exact) the weights of ``axis``, show them and run."""

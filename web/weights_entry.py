@@ -23,6 +23,8 @@ from kdmr_core.lqr import validate_weights
 Matrix = list[list[float]]
 #: Called with the axis and the new (Q, R).
 OnWeights = Callable[[str, Matrix, Matrix], None]
+#: Called with the axis and a given gain K (None: design K from Q, R again).
+OnGain = Callable[[str, Matrix | None], None]
 
 
 def format_matrix(m: Any) -> str:
@@ -34,12 +36,13 @@ def format_matrix(m: Any) -> str:
     return "; ".join(", ".join(num(v) for v in row) for row in m)
 
 
-def parse_matrix(text: str, n: int, field: str) -> Matrix:
-    """An n x n matrix from ``a, b, c; d, e, f; ...`` (or spaces) or a JSON ``[[...]]``.
+def parse_matrix(text: str, n: int, field: str, cols: int | None = None) -> Matrix:
+    """An n x cols (default n x n) matrix from ``a, b, c; d, e, f; ...`` (or spaces) or JSON.
 
     Raises:
-        ParameterError: naming ``field``: not numbers, or not n x n.
+        ParameterError: naming ``field``: not numbers, or not n x cols.
     """
+    cols = n if cols is None else cols
     try:
         if text.strip().startswith("["):
             rows = [[float(v) for v in row] for row in json.loads(text)]
@@ -48,26 +51,42 @@ def parse_matrix(text: str, n: int, field: str) -> Matrix:
                     for row in text.split(";") if row.strip()]
     except (ValueError, TypeError) as exc:
         raise ParameterError(field, f"must be numbers, rows separated by ';' ({exc})") from None
-    if len(rows) != n or any(len(r) != n for r in rows):
-        raise ParameterError(field, f"must be {n}x{n}: {n} rows of {n} numbers separated by "
-                                    "';'")
+    if len(rows) != n or any(len(r) != cols for r in rows):
+        raise ParameterError(field, f"must be {n}x{cols}: {n} rows of {cols} numbers "
+                                    "separated by ';'")
     return rows
 
 
 class ExactWeights:
-    """One axis' Q and R as text, and the button that applies them."""
+    """One axis' Q and R as text, and the button that applies them; a given gain K too."""
 
     def __init__(self, gui: viser.GuiApi, axis: str, on_weights: OnWeights,
-                 on_error: Callable[[Exception], None]) -> None:
+                 on_error: Callable[[Exception], None], on_gain: OnGain | None = None) -> None:
         self.axis = axis
         self.q = gui.add_text("Q exact", "", hint="3x3 on [v, φ, φ̇]: rows separated by ';'")
         self.r = gui.add_text("R exact", "", hint="2x2 on [f, τ]: rows separated by ';'")
         self.apply = gui.add_button("Apply exact Q, R", hint="replace the weights by these")
         self.apply.on_click(lambda _: self._apply(on_weights, on_error))
+        self.k = gui.add_text("K given", "", hint="2x3 gain, [f, τ] from [v, φ, φ̇], run "
+                                                 "instead of the LQR design; empty: the design")
+        self.apply_k = gui.add_button("Run this K", hint="run the gain above (empty: design "
+                                                         "K from Q, R again)")
+        if on_gain is not None:
+            self.apply_k.on_click(lambda _: self._apply_gain(on_gain, on_error))
 
-    def show(self, Q: Any, R: Any) -> None:  # noqa: N803
-        """Show the weights in effect."""
+    def show(self, Q: Any, R: Any, K: Any = None) -> None:  # noqa: N803
+        """Show the weights in effect (and the given gain, if any)."""
         self.q.value, self.r.value = format_matrix(Q), format_matrix(R)
+        self.k.value = "" if K is None else format_matrix(K)
+
+    def _apply_gain(self, on_gain: OnGain, on_error: Callable[[Exception], None]) -> None:
+        text = self.k.value.strip()
+        try:
+            K = None if not text else parse_matrix(text, 2, f"{self.axis}.K", cols=3)  # noqa: N806
+        except ParameterError as exc:
+            on_error(exc)
+            return
+        on_gain(self.axis, K)
 
     def _apply(self, on_weights: OnWeights, on_error: Callable[[Exception], None]) -> None:
         try:
