@@ -160,3 +160,16 @@ def test_the_design_tab_shows_the_given_gains_loop(nominal: dict) -> None:
     np.testing.assert_allclose(got, expected, rtol=1e-9)
     assert [m.phase_margin_deg for m in shown.margins] != [
         m.phase_margin_deg for m in lqr.pitch.margins]
+
+
+def test_the_lqr_gain_given_with_limits_and_the_nonlinear_pendulum(nominal: dict) -> None:
+    """The time-stepped loops (clipped force, the nonlinear pendulum beside) run the given
+    gain: given its own LQR gain, a limited nonlinear run is the LQR run's, series by series."""
+    limits = {"f_max_n": 500.0, "nonlinear": True}
+    base = run_of({"pitch": limits})
+    given = run_of({"pitch": {**limits, "K": nominal["pitch"]}})
+    assert base.pitch.loop is not None and given.pitch.loop is not None
+    for name in ("pitch.v_mps", "pitch.f_n", "pitch.nonlinear.phi_rad"):
+        np.testing.assert_allclose(given.series()[name], base.series()[name], rtol=1e-7,
+                                   atol=1e-9, err_msg=name)
+    assert given.pitch.metrics.saturated_time_s == base.pitch.metrics.saturated_time_s > 0
