@@ -185,7 +185,7 @@ def set_values(request: dict[str, Any], base: dict[str, Any],
 def _entry(arr: Any, i: int, fp: FieldPath) -> Any:
     if arr is None:
         raise ParameterError(fp.path, f"the base scenario's {'.'.join(fp.names)} is null: "
-                                      "give it in base to vary its entries")
+                                      "give the whole matrix there to set its entries")
     if not isinstance(arr, list) or i >= len(arr):
         raise ParameterError(fp.path, f"index {i} is past the end of the base scenario's "
                                       "array")
