@@ -5,10 +5,11 @@
 Runs the Fig. 5 (left) stop — Model 1, 3.5 m/s at 1 s — under payloads drawn uniformly from
 0 to 10 kg (``arm.payload_kg``; the pendulum's mass and length follow the payload), every
 member running the Model 1 gain designed for the nominal 6 kg (the study's default
-``gains: nominal``: the controller is not told the payload), as one robustness study on the server's Dask cluster (the Python client's ``study`` with a progress
-line), then prints per metric the mean, p5, p50, p95 and worst case, the probability of each
-violation, and which way the payload drives each metric (the standardized regression
-coefficient). Exits 1 if any member tipped over or exceeded the supply voltage.
+``gains: nominal``: the controller is not told the payload), as one robustness study on the
+server's Dask cluster (the Python client's ``study`` with a progress line), then prints per
+metric the mean, p5, p50, p95 and worst case, the probability of each violation, and which
+way the payload drives each metric (the standardized regression coefficient). Exits 1 if any
+member tipped over or exceeded the supply voltage.
 """
 
 from __future__ import annotations
