@@ -83,8 +83,11 @@ def test_share_link_opens_the_same_run_with_its_gains_in_another_browser(
         page.goto(live_server.url + "/")
         first = ready_run(page)
         set_slider(page, "log10 R τ", 1.5, nth=0)  # pitch torque weight 100 -> 31.6
+        # each change's run in turn: the first may finish before the second is sent, and
+        # its "ready" would then be taken for the tuned run (seen once on a clean clone)
+        weighted = ready_run(page, not_id=first)
         set_slider(page, "v target [m/s]", 2.5, nth=0)
-        tuned = ready_run(page, not_id=first)
+        tuned = ready_run(page, not_id=weighted)
         link = share(page)
         assert f"/r/{tuned}?view=" in link
         teammate.goto(link)
