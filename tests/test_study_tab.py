@@ -206,3 +206,27 @@ def test_a_cancelled_study_shows_what_it_has_and_resumes(
     dash.set_value(resume, True)
     dash.wait_for(lambda: header(dash) == (sid, "done"), timeout_s=180)
     assert live_api.get(f"/api/v1/studies/{sid}").json()["progress"]["done"] == 600
+
+
+def test_gains_redesigned_runs_each_member_with_its_own_design(
+        dash: ViserTestClient, live_api: httpx.Client) -> None:
+    """With gains 'redesigned' a picked member is the REST run of its fields without K (the
+    LQR designed on its own robot), and the panel names no given gain."""
+    dash.set_value(dash.find("gains"), "redesigned")
+    dash.pump(0.3)
+    sid = start_study(dash, 16)
+    dash.wait_for(lambda: header(dash) == (sid, "done"), timeout_s=120)
+    rows = list(csv.DictReader(io.StringIO(live_api.get(
+        f"/api/v1/studies/{sid}/members.csv").text)))
+    member = next(r for r in rows if r["index"] == "3")
+    before = ready_id(dash)
+    dash.set_value(dash.find("pick member"), "3")
+    dash.wait_for(lambda: ready_id(dash) not in (None, before), timeout_s=60)
+    body = live_api.post("/api/v1/runs", params={"output_hz": 1}, json={
+        "preset": "paper-fig5", "arm": {"payload_kg": float(member["arm.payload_kg"]),
+                                        "mismatch_m": float(member["arm.mismatch_m"])},
+        "plant": {"m_c_kg": float(member["plant.m_c_kg"])}}).json()
+    assert ready_id(dash) == body["id"]
+    assert body["metrics"]["arm"]["zmp_margin_min_norm"] == pytest.approx(
+        float(member["arm.zmp_margin_min_norm"]), rel=1e-12)
+    assert dash.markdown_with("runs a given gain K") is None
