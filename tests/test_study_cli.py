@@ -14,6 +14,7 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 from cli_runner import kdmr
 
@@ -66,3 +67,20 @@ def test_with_a_public_url_the_links_name_it(tmp_path: Path) -> None:
     assert re.search(r"https://tools\.example\.org/kdmr/s/[a-z2-7]{16}", done.stdout)
     assert re.search(r"https://tools\.example\.org/kdmr/r/[a-z2-7]{16}", done.stdout)
     assert "kdmr serve --data-dir" not in done.stdout
+
+
+def test_a_robustness_study_prints_every_metric_by_its_whole_name(tmp_path: Path) -> None:
+    """The statistics table names each metric whole (the registry's names, as the member
+    table's columns) with the gains the members ran, and its p50 is numpy's of the table."""
+    spec = {"kind": "robustness", "base": {"duration_s": 1.0}, "samples": 8, "seed": 3,
+            "uncertain": [{"path": "plant.m_c_kg", "dist": "uniform", "low": 80, "high": 110}]}
+    done = study(tmp_path, spec, "-o", str(tmp_path / "members.csv"))
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "robustness · gains nominal" in done.stdout
+    rows = list(csv.DictReader((tmp_path / "members.csv").open(encoding="utf-8")))
+    name = "pitch.zmp_floor_margin_min_norm"
+    line = re.search(rf"│ {re.escape(name)}\s+│(.+)│", done.stdout)
+    assert line is not None, done.stdout
+    p50 = float(line.group(1).split("│")[2])
+    assert p50 == pytest.approx(float(np.percentile([float(r[name]) for r in rows], 50)),
+                                rel=1e-3)

@@ -59,9 +59,13 @@ def _print_answer(body: Any) -> None:
         console.print(table)
         print(f"run {c['run_id']}  {c['share_url']}")  # whole on one line, to copy
     if body.kind == "robustness" and body.summary:
-        table = Table(title="robustness")
-        for col in ("metric", "mean", "p5", "p50", "p95", "worst"):
-            table.add_column(col, justify="left" if col == "metric" else "right")
+        if not sys.stdout.isatty():  # a file or a pipe: wide enough for whole names
+            longest = max(len(k) for k in body.summary)
+            console = Console(width=max(console.width, longest + 5 * 13 + 4))
+        table = Table(title=f"robustness · gains {body.spec.get('gains', 'nominal')}")
+        table.add_column("metric", overflow="fold")  # whole names, wrapped if need be
+        for col in ("mean", "p5", "p50", "p95", "worst"):
+            table.add_column(col, justify="right")
         for k, v in body.summary.items():
             if v.get("count"):
                 table.add_row(k, *(f"{v[c]:.4g}" for c in ("mean", "p5", "p50", "p95", "worst")))
