@@ -230,3 +230,5 @@ def test_gains_redesigned_runs_each_member_with_its_own_design(
     assert body["metrics"]["arm"]["zmp_margin_min_norm"] == pytest.approx(
         float(member["arm.zmp_margin_min_norm"]), rel=1e-12)
     assert dash.markdown_with("runs a given gain K") is None
+    assert "robustness · gains redesigned · 16 / 16 members" in (
+        dash.markdown_with("16 / 16 members") or "")

@@ -211,9 +211,12 @@ class StudyTab:
                    "workers: a few seconds)*"
         if status in ("cancelled", "interrupted", "failed"):
             why += f"\n\n*{status}: showing the {p['done']} members it has; Resume runs the rest*"
+        spec = state.get("spec") or {}
+        kind = state["kind"] + (f" · gains {spec.get('gains', 'nominal')}"
+                                if spec.get("uncertain") else "")
         with self.session.client.atomic():
             self.header.content = f"study `{state['id']}` · {status}"
-            self.counts.content = (f"{state['kind']} · {p['done']} / {p['total']} members"
+            self.counts.content = (f"{kind} · {p['done']} / {p['total']} members"
                                    f"{failed} · {state['elapsed_s']:.1f} s{eta}{why}")
             self.progress.visible = True
             self.progress.value = 100.0 * p["done"] / max(1, p["total"])
