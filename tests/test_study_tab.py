@@ -232,3 +232,30 @@ def test_gains_redesigned_runs_each_member_with_its_own_design(
     assert dash.markdown_with("runs a given gain K") is None
     assert "robustness · gains redesigned · 16 / 16 members" in (
         dash.markdown_with("16 / 16 members") or "")
+
+
+def test_a_member_whose_nominal_design_failed_says_so_when_picked(
+        live_server: LiveServer, live_api: httpx.Client) -> None:
+    """A robust tune whose every candidate's weights are refused (R f / R tau < 1e-12: not
+    positive definite enough): its members are failed rows, and picking one in the tab says
+    why instead of loading nothing."""
+    spec = {"kind": "tune", "base": {"duration_s": 1.0}, "samples": 2, "batch": 2,
+            "parameters": [{"path": "pitch.R[0][0]", "low": 1e-13, "high": 5e-13}],
+            "uncertain": [{"path": "plant.m_c_kg", "dist": "uniform", "low": 80, "high": 100}],
+            "robust": {"samples": 2},
+            "objective": {"metric": "pitch.settling_time_s", "goal": "minimize"}}
+    sid = live_api.post("/api/v1/studies", json=spec).json()["id"]
+    deadline = time.monotonic() + 120
+    while live_api.get(f"/api/v1/studies/{sid}").json()["status"] not in ("done", "failed"):
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+    rows = list(csv.DictReader(io.StringIO(live_api.get(
+        f"/api/v1/studies/{sid}/members.csv").text)))
+    assert rows and all(r["status"] == "failed" and "pitch.R" in r["reason"] for r in rows)
+    url = f"ws{live_server.url.removeprefix('http')}/"
+    with closing(ViserTestClient(url, local_storage={"study": sid})) as client:
+        client.wait_for(lambda: header(client) is not None, timeout_s=60)
+        client.set_value(client.find("pick member"), "0")
+        client.wait_for(lambda: client.markdown_with("cannot be loaded") is not None,
+                        timeout_s=30)
+        assert "pitch.R" in (client.markdown_with("cannot be loaded") or "")

@@ -297,7 +297,12 @@ class StudyTab:
         if row is None:
             self.panels.note(f"⚠ no member {which!r} in this study")
             return
-        self.session.controls.load(resolve(self._request(row["values"])))
+        try:  # a failed member's nominal design may itself be what failed
+            scenario = resolve(self._request(row["values"]))
+        except (KdmrError, ValueError) as exc:
+            self.panels.note(f"⚠ member {index} cannot be loaded: {exc}")
+            return
+        self.session.controls.load(scenario)
         self.session.request_run()
         self.panels.note(f"loaded member {index} ({row['status']})")
 
