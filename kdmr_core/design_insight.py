@@ -20,17 +20,16 @@ dashboard's Design tab both read these, so they cannot disagree (docs/model.md, 
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from kdmr_core.command import VelocityCommand
 from kdmr_core.discrete import DiscreteLqr, design_discrete
 from kdmr_core.insight import ChannelZeros, Pole, channel_zeros, pole_table
+from kdmr_core.kept import KeptByValue
 from kdmr_core.lqr import LqrDesign
 from kdmr_core.margins import LoopMargins, LoopResponse, input_loops
 from kdmr_core.metrics import step_metrics
@@ -152,8 +151,7 @@ def axis_insight(plant: Plant, axis: Axis, design: LqrDesign, Q: object, R: obje
 
 #: Most insights :func:`kept_axis_insight` keeps by value (each ~30 kB of Bode data).
 INSIGHTS_KEPT = 64
-_kept_lock = threading.Lock()
-_kept: OrderedDict[tuple[Any, ...], AxisInsight] = OrderedDict()
+_kept: KeptByValue[AxisInsight] = KeptByValue(INSIGHTS_KEPT)
 
 
 def kept_axis_insight(plant: Plant, axis: Axis, design: LqrDesign, Q: object, R: object,
@@ -170,17 +168,8 @@ def kept_axis_insight(plant: Plant, axis: Axis, design: LqrDesign, Q: object, R:
                float(control_period_s), prefix)
     except (TypeError, ValueError):  # not numbers: refused by name in axis_insight
         return axis_insight(plant, axis, design, Q, R, control_period_s, prefix=prefix)
-    with _kept_lock:
-        found = _kept.get(key)
-        if found is not None:
-            _kept.move_to_end(key)
-            return found
-    found = axis_insight(plant, axis, design, Q, R, control_period_s, prefix=prefix)
-    with _kept_lock:
-        _kept[key] = found
-        while len(_kept) > INSIGHTS_KEPT:
-            _kept.popitem(last=False)
-    return found
+    return _kept.get(key, lambda: axis_insight(plant, axis, design, Q, R, control_period_s,
+                                               prefix=prefix))
 
 
 def run_axis_insight(run: RunResult, axis: Axis) -> AxisInsight:

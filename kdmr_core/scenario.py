@@ -87,7 +87,7 @@ class AxisScenario(CoreModel):
                     "a gain from the robot's controller, or a study's nominal design run on a "
                     "changed robot; the lqr block then reports this gain (its poles on this "
                     "plant, its cost S for Q, R); continuous controller only; null: the LQR "
-                    "design (docs/model.md, section 20)")
+                    "design (docs/model.md, section 21)")
     v_des: Command = Field(description="velocity command as breakpoints [[t_s, v_mps], ...]; "
                                        "see the array's own description")
     f_max_n: float | None = quantity(

@@ -13,8 +13,6 @@ import io
 import itertools
 import math
 import pickle
-import threading
-from collections import OrderedDict
 from collections.abc import Iterator, Mapping
 from typing import Any
 
@@ -23,6 +21,7 @@ import numpy as np
 from kdmr_core import limits
 from kdmr_core.design_insight import design_step, kept_axis_insight
 from kdmr_core.errors import ParameterError
+from kdmr_core.kept import KeptByValue
 from kdmr_core.lqr import LqrDesign
 from kdmr_core.metric_catalog import METRIC_GROUPS, flat_metrics
 from kdmr_core.plant import AXES, Axis, Plant, linear_model
@@ -85,8 +84,7 @@ def lqr_body(axis: Axis, design: LqrDesign, plant: Plant, spec: AxisScenario,
 
 #: Most design bodies kept by value (:func:`lqr_json`), each a few kB.
 LQR_BODIES_KEPT = 256
-_lqr_lock = threading.Lock()
-_lqr_kept: OrderedDict[tuple[Any, ...], bytes] = OrderedDict()
+_lqr_kept: KeptByValue[bytes] = KeptByValue(LQR_BODIES_KEPT)
 
 
 def lqr_json(axis: Axis, design: LqrDesign, plant: Plant, spec: AxisScenario) -> dict[str, Any]:
@@ -100,16 +98,8 @@ def lqr_json(axis: Axis, design: LqrDesign, plant: Plant, spec: AxisScenario) ->
     key = (axis, plant, np.asarray(spec.Q, dtype=float).tobytes(),
            np.asarray(spec.R, dtype=float).tobytes(), spec.control_period_s,
            spec.settling_band, None if spec.K is None else design.K.tobytes())
-    with _lqr_lock:
-        kept = _lqr_kept.get(key)
-        if kept is not None:
-            _lqr_kept.move_to_end(key)
-    if kept is None:
-        kept = pickle.dumps(lqr_body(axis, design, plant, spec).model_dump(mode="json"))
-        with _lqr_lock:
-            _lqr_kept[key] = kept
-            while len(_lqr_kept) > LQR_BODIES_KEPT:
-                _lqr_kept.popitem(last=False)
+    kept = _lqr_kept.get(key, lambda: pickle.dumps(
+        lqr_body(axis, design, plant, spec).model_dump(mode="json")))
     body: dict[str, Any] = pickle.loads(kept)  # noqa: S301 - our own bytes, never input
     return body
 

@@ -122,9 +122,8 @@ def test_a_robustness_study_from_the_gui_fills_in_and_ends_with_its_scatter(
         dash.markdown_with("most influential") or "")
 
 
-def test_picking_a_member_loads_its_scenario_and_runs_it(
-        dash: ViserTestClient, live_api: httpx.Client) -> None:
-    """Member 3's run in the sliders is the run REST computes for its member request."""
+def study_and_pick_member_3(dash: ViserTestClient, live_api: httpx.Client) -> dict[str, str]:
+    """Run the form's study (16 members), pick member 3; its row of the member table."""
     sid = start_study(dash, 16)
     dash.wait_for(lambda: header(dash) == (sid, "done"), timeout_s=120)
     rows = list(csv.DictReader(io.StringIO(live_api.get(
@@ -133,6 +132,13 @@ def test_picking_a_member_loads_its_scenario_and_runs_it(
     before = ready_id(dash)
     dash.set_value(dash.find("pick member"), "3")
     dash.wait_for(lambda: ready_id(dash) not in (None, before), timeout_s=60)
+    return member
+
+
+def test_picking_a_member_loads_its_scenario_and_runs_it(
+        dash: ViserTestClient, live_api: httpx.Client) -> None:
+    """Member 3's run in the sliders is the run REST computes for its member request."""
+    member = study_and_pick_member_3(dash, live_api)
     # the member runs the nominal gains: the base run's own LQR gains (gains: nominal)
     nominal = live_api.post("/api/v1/runs", json={"preset": "paper-fig5"}).json()["lqr"]
     body = live_api.post("/api/v1/runs", json={
@@ -214,14 +220,7 @@ def test_gains_redesigned_runs_each_member_with_its_own_design(
     LQR designed on its own robot), and the panel names no given gain."""
     dash.set_value(dash.find("gains"), "redesigned")
     dash.pump(0.3)
-    sid = start_study(dash, 16)
-    dash.wait_for(lambda: header(dash) == (sid, "done"), timeout_s=120)
-    rows = list(csv.DictReader(io.StringIO(live_api.get(
-        f"/api/v1/studies/{sid}/members.csv").text)))
-    member = next(r for r in rows if r["index"] == "3")
-    before = ready_id(dash)
-    dash.set_value(dash.find("pick member"), "3")
-    dash.wait_for(lambda: ready_id(dash) not in (None, before), timeout_s=60)
+    member = study_and_pick_member_3(dash, live_api)
     body = live_api.post("/api/v1/runs", params={"output_hz": 1}, json={
         "preset": "paper-fig5", "arm": {"payload_kg": float(member["arm.payload_kg"]),
                                         "mismatch_m": float(member["arm.mismatch_m"])},

@@ -15,7 +15,7 @@ from typing import Any
 import viser
 
 from kdmr_core import AXES, PRESETS, Scenario, ScenarioIn, resolve
-from web.weights_entry import BrysonPanel, ExactWeights, Matrix
+from web.weights_entry import BrysonPanel, ExactWeights, Matrix, format_matrix
 
 #: log10 slider ranges; the leftmost position of a Q slider means "0" (state not weighted).
 Q_LOG_RANGE = (-6.0, 6.0)
@@ -55,11 +55,6 @@ def log_slider_value(value: float, low: float, high: float) -> float:
     if value <= 0:
         return low
     return min(max(math.log10(value), low), high)
-
-
-def _matrix(rows: Any) -> str:
-    """A small matrix as text, rows joined by ``;`` (4 significant digits)."""
-    return "[" + "; ".join(", ".join(f"{float(v):.4g}" for v in row) for row in rows) + "]"
 
 
 def weight_from_slider(position: float, low: float, zero_at_low: bool) -> float:
@@ -277,9 +272,9 @@ class Controls:
     def _show_gain(self, axis: str) -> None:
         gain = self._state[axis].get("K")
         self.axes[axis]["gain"].content = "" if gain is None else (
-            f"*runs a given gain K = {_matrix(gain)} instead of the design of Q, R (a study "
-            "member's nominal gain, or one set by hand): moving a weight or the controller "
-            "designs from the weights again*")
+            f"*runs a given gain K = [{format_matrix(gain, digits=4)}] instead of the design "
+            "of Q, R (a study member's nominal gain, or one set by hand): moving a weight or "
+            "the controller designs from the weights again*")
 
     def _set_command(self, axis: str) -> None:
         c = self.axes[axis]

@@ -27,9 +27,14 @@ OnWeights = Callable[[str, Matrix, Matrix], None]
 OnGain = Callable[[str, Matrix | None], None]
 
 
-def format_matrix(m: Any) -> str:
-    """Rows joined by ``;``, entries by ``,``, each number its shortest exact decimal."""
+def format_matrix(m: Any, digits: int | None = None) -> str:
+    """Rows joined by ``;``, entries by ``,``: each number's shortest exact decimal.
+
+    With ``digits``, each to that many significant digits (for reading, not to type back).
+    """
     def num(v: float) -> str:
+        if digits is not None:
+            return f"{float(v):.{digits}g}"
         text = repr(float(v))
         return text[:-2] if text.endswith(".0") else text
 

@@ -5,7 +5,7 @@ a batch of members, metrics only, no series. A member goes through the same requ
 as ``POST /api/v1/runs`` (the request form, :func:`~kdmr_core.scenario.resolve`,
 :func:`~kdmr_core.run.run_scenario`, the registry's JSON form of the metrics), so its
 metrics equal that run's exactly. A member with uncertain values runs the nominal robot's
-gains by default (``gains: nominal``: each axis' ``K`` in its request, docs/model.md, 20).
+gains by default (``gains: nominal``: each axis' ``K`` in its request, docs/model.md, 21).
 A member whose run fails physically (bad weights, an
 unstabilizable plant, an overflow) is a row with ``status`` ``failed`` and its reason; a
 member whose arm loop diverged, or whose axis loop stopped early (the pendulum fell under
