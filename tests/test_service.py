@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import sqlite3
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -11,7 +14,8 @@ from hypothesis import strategies as st
 
 from kdmr_core import limits
 from kdmr_core.errors import ParameterError
-from kdmr_core.scenario import ScenarioIn
+from kdmr_core.run import MODEL_VERSION
+from kdmr_core.scenario import ScenarioIn, resolve, run_id
 from server.bodies import OUTPUT_HZ_MAX, OUTPUT_HZ_MIN, decimation_stride
 from server.service import TunerService
 from server.store import RunNotFoundError, RunStore
@@ -60,3 +64,54 @@ def test_rates_outside_the_bounds_name_the_field(hz: float) -> None:
     with pytest.raises(ParameterError, match="output_hz") as info:
         decimation_stride(1e-3, hz)
     assert info.value.field == "output_hz"
+
+
+def test_a_new_run_posted_at_once_by_several_clients_is_stored_once(tmp_path: Path) -> None:
+    """Four threads post the same new scenario at the same moment: each simulates it, one
+    stores it (created), and the others answer with that stored run as stored (not created,
+    its ``created_at``), as a later POST of it would."""
+    store = RunStore(tmp_path / "runs.sqlite3")
+    try:
+        service = TunerService(store, "http://example.org/")
+        request = ScenarioIn(duration_s=0.5)
+        start = threading.Barrier(4)
+
+        def post(_: int) -> tuple[dict, bool]:
+            start.wait()
+            body, created = service.post_body(request)
+            return body.model_dump(mode="json"), created
+
+        with ThreadPoolExecutor(4) as pool:
+            answers = list(pool.map(post, range(4)))
+        assert sorted(created for _, created in answers) == [False, False, False, True]
+        stored = service.get_body(answers[0][0]["id"]).model_dump(mode="json")
+        for body, _ in answers:
+            assert body == stored
+    finally:
+        store.close()
+
+
+def test_a_post_answers_once_its_run_is_on_disk_even_if_its_body_fails(
+        tmp_path: Path) -> None:
+    """The body is built while the run's write commits, but the answer waits for the
+    commit: when post_run returns, another connection reads the row; when building the
+    body raises, the error comes only after the run is stored whole."""
+    path = tmp_path / "runs.sqlite3"
+    store = RunStore(path)
+    try:
+        service = TunerService(store, "http://example.org/")
+        body, created = service.post_body(ScenarioIn(duration_s=0.5))
+        other = sqlite3.connect(path)
+        assert created and other.execute("SELECT count(*) FROM runs WHERE id = ?",
+                                         (body.id,)).fetchone()[0] == 1
+
+        def broken(run: object, created: bool) -> None:
+            raise RuntimeError("the body cannot be built")
+
+        with pytest.raises(RuntimeError, match="cannot be built"):
+            service.post_run(ScenarioIn(duration_s=0.6), broken, broken)
+        assert other.execute("SELECT count(*) FROM runs").fetchone()[0] == 2
+        other.close()
+        assert store.get(run_id(resolve(ScenarioIn(duration_s=0.6)), MODEL_VERSION))
+    finally:
+        store.close()

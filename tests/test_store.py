@@ -4,16 +4,19 @@ concurrent writers and writers killed mid-write."""
 from __future__ import annotations
 
 import hashlib
+import json
 import signal
 import sqlite3
 import subprocess
 import sys
 import threading
+import time
 import zlib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import zstandard
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -30,6 +33,8 @@ from server.store import (
     decode_series,
     encode_series,
 )
+from server.store.checkpoint import CHECKPOINT_BYTES
+from server.store.codec import dumps, loads
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -109,6 +114,46 @@ def test_runs_stored_with_the_first_codec_still_read() -> None:
         decode_series('["s"]', "[500]", "f8le-other", b"")
 
 
+def test_new_codec_keeps_the_documented_byte_layout() -> None:
+    """The compiled shuffle writes what numpy's transpose of the float bytes is (the layout
+    every stored run has), and a blob made that way decodes bit for bit."""
+    values = np.random.default_rng(3).normal(size=777)
+    planes = values.astype("<f8").view(np.uint8).reshape(-1, 8).T.tobytes()
+    _, _, blob = encode_series({"s": values})
+    assert zstandard.ZstdDecompressor().decompress(blob) == planes
+    made = zstandard.ZstdCompressor().compress(planes)
+    back = decode_series('["s"]', "[777]", SERIES_CODEC, made)
+    assert np.array_equal(bits(back["s"]), bits(values))
+
+
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers(-2**53, 2**53) | st.text(max_size=8)
+    | st.floats(allow_nan=False, allow_infinity=False),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner,
+                                                                 max_size=4),
+    max_leaves=20)
+
+
+@settings(max_examples=60, deadline=None)
+@given(JSON_VALUES)
+def test_stored_json_reads_back_as_the_standard_library_reads_it(value: object) -> None:
+    """The store's JSON text is JSON: the standard library reads it as the value written,
+    and the store reads what the standard library writes (the rows of older versions)."""
+    assert json.loads(dumps(value)) == value
+    assert loads(json.dumps(value)) == value
+
+
+@pytest.mark.parametrize("value", [float("nan"), {"K": [[1.0, float("inf")]]},
+                                   [{"a": (0.0, -float("inf"))}], np.float64("nan")])
+def test_stored_json_refuses_non_finite_floats(value: object) -> None:
+    """NaN and infinities are refused, as ``json.dumps(allow_nan=False)`` refuses them
+    (orjson alone would store them as null)."""
+    with pytest.raises(ValueError, match="not JSON compliant"):
+        dumps(value)
+    with pytest.raises(ValueError):
+        json.dumps(value, allow_nan=False, default=float)
+
+
 def test_codec_is_compact_on_smooth_series() -> None:
     """Shuffled and compressed, smooth series take well under 8 bytes a float (not JSON)."""
     t = np.arange(6001) * 1e-3
@@ -168,6 +213,31 @@ def test_new_store_is_wal_full_sync_and_versioned(tmp_path: Path) -> None:
     reopened = RunStore(path)
     assert_same(reopened, synthetic(0, 0))
     reopened.close()
+
+
+def test_the_wal_is_checkpointed_by_its_own_thread_not_inside_a_write(tmp_path: Path) -> None:
+    """Writes leave the WAL to the checkpoint thread (no automatic checkpoint in a commit);
+    once it has grown past CHECKPOINT_BYTES the thread copies it into the database file,
+    every run reads back, and closing the store stops the thread."""
+    path = tmp_path / "runs.sqlite3"
+    store = RunStore(path)
+    db = store.database.connection()
+    assert db.execute("PRAGMA wal_autocheckpoint").fetchone()[0] == 0
+    runs = []
+    for i in range(4):  # 4 x 1.6 MB of noise: the WAL passes 4 MiB
+        parts = synthetic(7, i, n=200_000)
+        store.save(**parts)
+        runs.append(parts)
+    checkpointer = store.database.checkpointer
+    deadline = time.monotonic() + 30
+    while checkpointer.count == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert checkpointer.count >= 1
+    assert path.stat().st_size > CHECKPOINT_BYTES  # the runs are in the database file now
+    for parts in runs:
+        assert_same(store, parts)
+    store.close()
+    assert checkpointer._thread is not None and not checkpointer._thread.is_alive()
 
 
 @pytest.mark.parametrize("make,message", UNUSABLE)

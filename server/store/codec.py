@@ -10,14 +10,19 @@ POST's store write. Runs stored with zlib (the first codec) are read as they are
 
 from __future__ import annotations
 
-import json
 import zlib
 from collections.abc import Mapping
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
+import orjson
 import zstandard
 
+from server.store.shuffle import shuffle_bytes, unshuffle_bytes
+
+#: numpy scalars as their values and int keys as strings, as ``json.dumps`` writes them.
+_DUMPS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
 #: Encoding of ``series_blob`` for new runs.
 SERIES_CODEC = "f8le-shuffle-zstd"
 #: Every codec this version reads, and how it decompresses.
@@ -28,8 +33,43 @@ _DECOMPRESS = {
 
 
 def dumps(value: object) -> str:
-    """Compact JSON that refuses NaN and infinities."""
-    return json.dumps(value, allow_nan=False, separators=(",", ":"))
+    """Compact JSON that refuses NaN and infinities.
+
+    orjson (over ten times faster than the standard library on a run's design block, which
+    was a tenth of a POST) writes a non-finite float as ``null``, which would store a value
+    that was not there: :func:`check_finite` refuses them first, as ``json.dumps`` with
+    ``allow_nan=False`` did.
+
+    Raises:
+        ValueError: a float is NaN or infinite.
+        TypeError: a value JSON cannot hold.
+    """
+    check_finite(value)
+    return orjson.dumps(value, option=_DUMPS).decode()
+
+
+def loads(text: str | bytes) -> Any:  # noqa: ANN401 - any JSON value
+    """The value of JSON ``text`` (orjson: several times faster than the standard library)."""
+    return orjson.loads(text)
+
+
+def check_finite(value: object) -> None:
+    """Raise ValueError if a float anywhere in ``value`` (dicts, lists, tuples) is not finite."""
+    stack = [value]
+    while stack:
+        item = stack.pop()
+        kind = type(item)
+        if kind is dict:
+            stack.extend(item.values())
+        elif kind is list or kind is tuple:
+            stack.extend(item)
+        elif kind is float or isinstance(item, float):
+            if item - item != 0.0:  # NaN - NaN and inf - inf are NaN
+                raise ValueError(f"out of range float value {item!r} is not JSON compliant")
+        elif isinstance(item, dict):
+            stack.extend(item.values())
+        elif isinstance(item, list | tuple):
+            stack.extend(item)
 
 
 def encode_series(series: Mapping[str, np.ndarray]) -> tuple[str, str, bytes]:
@@ -46,7 +86,7 @@ def encode_series(series: Mapping[str, np.ndarray]) -> tuple[str, str, bytes]:
                              f"{array.shape}")
         arrays.append(array)
     flat = np.concatenate(arrays) if arrays else np.empty(0, dtype="<f8")
-    shuffled = flat.view(np.uint8).reshape(-1, 8).T.tobytes()
+    shuffled = shuffle_bytes(flat.view(np.uint8))
     return (dumps(list(series)), dumps([int(a.size) for a in arrays]),
             zstandard.ZstdCompressor(level=1).compress(shuffled))
 
@@ -60,7 +100,7 @@ def decode_series(names_json: str, lengths_json: str, codec: str,
     """
     if codec not in _DECOMPRESS:
         raise ValueError(f"unknown series codec {codec!r}")
-    names, lengths = json.loads(names_json), json.loads(lengths_json)
+    names, lengths = loads(names_json), loads(lengths_json)
     total = sum(lengths)
     try:
         data = _DECOMPRESS[codec](blob)
@@ -68,8 +108,8 @@ def decode_series(names_json: str, lengths_json: str, codec: str,
         raise ValueError(f"series blob cannot be decompressed: {exc}") from exc
     if len(names) != len(lengths) or len(data) != 8 * total:
         raise ValueError(f"series blob of {len(data)} bytes does not hold {total} floats")
-    shuffled = np.frombuffer(data, dtype=np.uint8).reshape(8, total)
-    flat = shuffled.T.copy().view("<f8").reshape(total).astype(np.float64, copy=False)
+    flat = unshuffle_bytes(np.frombuffer(data, dtype=np.uint8)).view("<f8").astype(
+        np.float64, copy=False)
     flat.setflags(write=False)
     arrays = np.split(flat, np.cumsum(lengths)[:-1]) if names else []
     return MappingProxyType(dict(zip(names, arrays, strict=True)))

@@ -12,8 +12,8 @@ failure modes are :mod:`server.store.database`'s.
 from __future__ import annotations
 
 import enum
-import json
 import sqlite3
+import threading
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from kdmr_core.arrays import frozen
-from server.store.codec import SERIES_CODEC, decode_series, dumps, encode_series
+from server.store.codec import SERIES_CODEC, decode_series, dumps, encode_series, loads
 from server.store.database import Database, transaction
 from server.store.errors import RunConflictError, RunGoneError, RunNotFoundError, StoreError
 from server.store.listing import COLUMNS, RunFilter, page_query, position_query
@@ -61,7 +61,7 @@ class RunMeta:
     def from_row(cls, name: str | None, notes: str | None, tags_json: str,
                  updated_at: str | None) -> RunMeta:
         """The metadata from its columns (``name, notes, tags_json, updated_at``)."""
-        return cls(name, notes, tuple(json.loads(tags_json)),
+        return cls(name, notes, tuple(loads(tags_json)),
                    None if updated_at is None else datetime.fromisoformat(updated_at))
 
 
@@ -110,7 +110,7 @@ class RunSummary:
     @classmethod
     def from_row(cls, row: Sequence[Any]) -> RunSummary:
         """The summary from a row of :data:`server.store.listing.COLUMNS`."""
-        return cls(row[0], row[1], datetime.fromisoformat(row[2]), row[3], json.loads(row[4]),
+        return cls(row[0], row[1], datetime.fromisoformat(row[2]), row[3], loads(row[4]),
                    RunMeta.from_row(*row[5:9]))
 
 
@@ -154,10 +154,13 @@ class RunStore:
 
     def insert(self, run_id: str, model_version: str, scenario: dict[str, Any],
                designs: dict[str, Any], metrics: dict[str, Any],
-               series: Mapping[str, np.ndarray]) -> tuple[StoredRun, bool]:
+               series: Mapping[str, np.ndarray], created_at: datetime | None = None,
+               committing: threading.Event | None = None) -> tuple[StoredRun, bool]:
         """Store a run once; the stored run, and True if this call stored it.
 
-        The commit is durable (on disk) when this returns.
+        The commit is durable (on disk) when this returns. ``created_at`` is now unless
+        given; ``committing`` is set when only the commit (the sync to disk) is left, for a
+        caller that builds the run's response meanwhile (``TunerService.post_run``).
 
         Returns:
             The stored run: the new one, or the one already stored under ``run_id``.
@@ -167,7 +170,7 @@ class RunStore:
             StoreError: the database failed (e.g. disk full, lock wait timed out) or the
                 store is read-only.
         """
-        created_at = datetime.now(UTC)
+        created_at = created_at or datetime.now(UTC)
         names, lengths, blob = encode_series(series)
         row = (run_id, created_at.isoformat(), model_version, scenario.get("preset"),
                dumps(scenario), dumps(designs), dumps(metrics), names, lengths,
@@ -184,9 +187,12 @@ class RunStore:
                         "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", row).rowcount == 1
                     if inserted:  # stored again after a deletion: no longer gone
                         db.execute("DELETE FROM deleted_runs WHERE id = ?", (run_id,))
+                    if committing is not None:
+                        committing.set()
             if inserted:
-                return StoredRun(run_id, model_version, created_at, json.loads(row[4]),
-                                 json.loads(row[5]), json.loads(row[6]),
+                self.database.wrote()
+                return StoredRun(run_id, model_version, created_at, loads(row[4]),
+                                 loads(row[5]), loads(row[6]),
                                  _read_only_copies(series)), True
             stored = self.get(run_id)
             if stored is not None:
@@ -224,8 +230,8 @@ class RunStore:
             series = decode_series(*row[5:9])
         except (ValueError, zlib.error) as exc:
             raise StoreError(self.path, f"run {run_id!r} has unreadable series: {exc}") from exc
-        return StoredRun(run_id, row[0], datetime.fromisoformat(row[1]), json.loads(row[2]),
-                         json.loads(row[3]), json.loads(row[4]), series,
+        return StoredRun(run_id, row[0], datetime.fromisoformat(row[1]), loads(row[2]),
+                         loads(row[3]), loads(row[4]), series,
                          RunMeta.from_row(*row[9:13]))
 
     def recent(self, limit: int, before: str | None = None,
@@ -303,7 +309,7 @@ class RunStore:
                              (run_id,)).fetchone()
             if row is None:
                 raise _missing(db, run_id)
-            old = (row[0], row[1], tuple(json.loads(row[2])))
+            old = (row[0], row[1], tuple(loads(row[2])))
             new = (old[0] if isinstance(name, Keep) else name or None,  # "" clears too
                    old[1] if isinstance(notes, Keep) else notes or None,
                    old[2] if isinstance(tags, Keep) else tuple(dict.fromkeys(tags)))

@@ -9,14 +9,13 @@ marked ``interrupted`` when a server opens the store again (:meth:`StudyStore.in
 from __future__ import annotations
 
 import base64
-import json
 import secrets
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 
-from server.store.codec import dumps
+from server.store.codec import dumps, loads
 from server.store.database import Database, cursor_seq
 from server.store.errors import StoreError
 
@@ -72,8 +71,8 @@ _RECOUNT = ("UPDATE studies SET done = (SELECT count(*) FROM study_members WHERE
 
 def _study(row: Sequence[Any]) -> StoredStudy:
     return StoredStudy(row[0], datetime.fromisoformat(row[1]), datetime.fromisoformat(row[2]),
-                       row[3], json.loads(row[4]), row[5], row[6], row[7], row[8], row[9],
-                       json.loads(row[10]), row[11])
+                       row[3], loads(row[4]), row[5], row[6], row[7], row[8], row[9],
+                       loads(row[10]), row[11])
 
 
 class StudyStore:
@@ -168,7 +167,7 @@ class StudyStore:
                 return
             for r in rows:
                 yield {"index": r[0], "trial": r[1], "status": r[2], "reason": r[3],
-                       "values": json.loads(r[4]), "metrics": json.loads(r[5])}
+                       "values": loads(r[4]), "metrics": loads(r[5])}
             last = rows[-1][0]
 
     def recent(self, limit: int, before: str | None = None) -> list[StoredStudy]:
