@@ -26,7 +26,7 @@ import numpy as np
 
 from kdmr_core.arrays import frozen
 from server.store.codec import SERIES_CODEC, decode_series, dumps, encode_series, loads
-from server.store.database import Database, transaction
+from server.store.database import Database
 from server.store.errors import RunConflictError, RunGoneError, RunNotFoundError, StoreError
 from server.store.listing import COLUMNS, RunFilter, page_query, position_query
 
@@ -159,8 +159,9 @@ class RunStore:
         """Store a run once; the stored run, and True if this call stored it.
 
         The commit is durable (on disk) when this returns. ``created_at`` is now unless
-        given; ``committing`` is set when only the commit (the sync to disk) is left, for a
-        caller that builds the run's response meanwhile (``TunerService.post_run``).
+        given; ``committing`` is set when only the insert and its commit (the sync to disk)
+        are left, for a caller that builds the run's response meanwhile
+        (``TunerService.post_run``).
 
         Returns:
             The stored run: the new one, or the one already stored under ``run_id``.
@@ -179,16 +180,18 @@ class RunStore:
         while True:
             with self.database.errors(writing="the run"):
                 db = self.database.connection()
-                with transaction(db):
-                    inserted = db.execute(
-                        "INSERT OR IGNORE INTO runs (id, created_at, model_version, preset, "
-                        "scenario_json, designs_json, metrics_json, series_names, "
-                        "series_lengths, series_codec, series_blob) "
-                        "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", row).rowcount == 1
-                    if inserted:  # stored again after a deletion: no longer gone
-                        db.execute("DELETE FROM deleted_runs WHERE id = ?", (run_id,))
-                    if committing is not None:
-                        committing.set()
+                if committing is not None:
+                    committing.set()
+                # one statement in autocommit mode: the insert and its synced commit are one
+                # call, which releases the GIL throughout
+                inserted = db.execute(
+                    "INSERT OR IGNORE INTO runs (id, created_at, model_version, preset, "
+                    "scenario_json, designs_json, metrics_json, series_names, "
+                    "series_lengths, series_codec, series_blob) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", row).rowcount == 1
+                if inserted:  # stored again after a deletion: no longer gone (a tombstone
+                    # left by a crash right here is harmless: it is read only when no run is)
+                    db.execute("DELETE FROM deleted_runs WHERE id = ?", (run_id,))
             if inserted:
                 self.database.wrote()
                 return StoredRun(run_id, model_version, created_at, loads(row[4]),
