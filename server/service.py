@@ -10,11 +10,8 @@ answers gone), ``recent_runs`` lists them filtered and sorted.
 from __future__ import annotations
 
 import re
-import threading
 from collections.abc import Callable, Iterator, Mapping
-from concurrent.futures import ThreadPoolExecutor, wait
 from datetime import UTC, datetime
-from typing import Any, TypeVar
 
 import numpy as np
 
@@ -65,13 +62,6 @@ from server.store import RunStore, StoredRun
 #: Renders a run's 3D playback (its series, its plant) as a standalone HTML page.
 PlaybackRenderer = Callable[[Mapping[str, np.ndarray], Plant], str]
 
-#: What :meth:`TunerService.post_run` shapes a run as (a body), and encodes that as.
-B = TypeVar("B")
-R = TypeVar("R")
-
-#: Store writes of new runs at once (they queue for SQLite's write lock beyond one).
-STORE_WRITERS = 4
-
 #: The creation time of a result that is not stored (its body still has the field).
 _NOT_STORED = datetime.fromtimestamp(0, UTC)
 
@@ -107,7 +97,6 @@ class TunerService(RunRecords):
         self.share_secret = share_secret
         self.admission = admission or Admission(cores(), 16)
         self.playback = playback
-        self._writes = ThreadPoolExecutor(STORE_WRITERS, thread_name_prefix="kdmr-store")
 
     @property
     def runs(self) -> RunStore:
@@ -142,52 +131,15 @@ class TunerService(RunRecords):
             ServerBusyError: ``bounded`` and every slot and queue place is taken.
             StoreError: the store cannot be written (read-only, disk full) or read.
         """
-        return self.post_run(request, _as_is, _as_is, bounded)
-
-    def post_run(self, request: ScenarioIn, shape: Callable[[StoredRun, bool], B],
-                 encode: Callable[[B, bool], R], bounded: bool = True) -> tuple[R, bool]:
-        """:meth:`store_run` as a response: ``encode(shape(run, created), created)``.
-
-        A new run's store write runs in a thread of its own: ``shape`` (the body's model)
-        runs while it compresses and inserts the run, and ``encode`` (the bytes) while it
-        commits (the sync to disk); both steps of the write release the GIL. The response
-        comes back only once the run is on disk: a write that failed raises here, and if
-        another request stored the same run first, that run is the response as stored
-        (``created`` False).
-
-        Raises:
-            the errors of :meth:`store_run`, and whatever ``shape`` or ``encode`` raise
-            (after the write is done).
-        """
         scenario = resolve(request)
         rid = run_id(scenario, MODEL_VERSION)
         stored = self.runs.get(rid)
         if stored is not None:
-            return encode(shape(stored, False), False), False
+            return stored, False
         self.runs.check_writable()  # before spending a slot on a run it cannot keep
         with self.admission.slot(bounded):
             parts = result_parts(run_scenario(scenario))
-        created_at, committing = datetime.now(UTC), threading.Event()
-        saving = self._writes.submit(self._insert, committing, rid, parts, created_at)
-        try:
-            body = shape(StoredRun(rid, MODEL_VERSION, created_at, *parts), True)
-            committing.wait()
-            response = encode(body, True)
-        except BaseException:
-            wait([saving])  # never answer (even with an error) before the write is done
-            raise
-        stored, created = saving.result()
-        if not created:
-            return encode(shape(stored, False), False), False
-        return response, True
-
-    def _insert(self, committing: threading.Event, rid: str, parts: tuple[Any, ...],
-                created_at: datetime) -> tuple[StoredRun, bool]:
-        try:
-            return self.runs.insert(rid, MODEL_VERSION, *parts, created_at=created_at,
-                                    committing=committing)
-        finally:
-            committing.set()  # also when it failed: post_run then reads its error
+        return self.runs.insert(rid, MODEL_VERSION, *parts)
 
     def run_body(self, request: ScenarioIn, output_hz: float | None = None,
                  base: str | None = None) -> RunResponse:
@@ -197,8 +149,9 @@ class TunerService(RunRecords):
     def post_body(self, request: ScenarioIn, output_hz: float | None = None,
                   base: str | None = None) -> tuple[RunResponse, bool]:
         """:meth:`store_run` as a body, and whether the run is new (201) or was stored (200)."""
-        return self.post_run(request, lambda run, _: self.stored_body(run, output_hz, base),
-                             _as_is)
+        stored, created = self.store_run(request)
+        return self.stored_body(stored, output_hz, base), created
+
 
     def get_run(self, rid: str) -> StoredRun:
         """The stored run ``rid``.
@@ -386,7 +339,3 @@ class TunerService(RunRecords):
     def defaults() -> Scenario:
         """The full default scenario."""
         return default_scenario()
-
-
-def _as_is(value: B, _: bool) -> B:
-    return value

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sqlite3
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -14,8 +13,7 @@ from hypothesis import strategies as st
 
 from kdmr_core import limits
 from kdmr_core.errors import ParameterError
-from kdmr_core.run import MODEL_VERSION
-from kdmr_core.scenario import ScenarioIn, resolve, run_id
+from kdmr_core.scenario import ScenarioIn
 from server.bodies import OUTPUT_HZ_MAX, OUTPUT_HZ_MIN, decimation_stride
 from server.service import TunerService
 from server.store import RunNotFoundError, RunStore
@@ -87,31 +85,5 @@ def test_a_new_run_posted_at_once_by_several_clients_is_stored_once(tmp_path: Pa
         stored = service.get_body(answers[0][0]["id"]).model_dump(mode="json")
         for body, _ in answers:
             assert body == stored
-    finally:
-        store.close()
-
-
-def test_a_post_answers_once_its_run_is_on_disk_even_if_its_body_fails(
-        tmp_path: Path) -> None:
-    """The body is built while the run's write commits, but the answer waits for the
-    commit: when post_run returns, another connection reads the row; when building the
-    body raises, the error comes only after the run is stored whole."""
-    path = tmp_path / "runs.sqlite3"
-    store = RunStore(path)
-    try:
-        service = TunerService(store, "http://example.org/")
-        body, created = service.post_body(ScenarioIn(duration_s=0.5))
-        other = sqlite3.connect(path)
-        assert created and other.execute("SELECT count(*) FROM runs WHERE id = ?",
-                                         (body.id,)).fetchone()[0] == 1
-
-        def broken(run: object, created: bool) -> None:
-            raise RuntimeError("the body cannot be built")
-
-        with pytest.raises(RuntimeError, match="cannot be built"):
-            service.post_run(ScenarioIn(duration_s=0.6), broken, broken)
-        assert other.execute("SELECT count(*) FROM runs").fetchone()[0] == 2
-        other.close()
-        assert store.get(run_id(resolve(ScenarioIn(duration_s=0.6)), MODEL_VERSION))
     finally:
         store.close()

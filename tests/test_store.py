@@ -10,7 +10,6 @@ import sqlite3
 import subprocess
 import sys
 import threading
-import time
 import zlib
 from pathlib import Path
 
@@ -33,7 +32,6 @@ from server.store import (
     decode_series,
     encode_series,
 )
-from server.store.checkpoint import CHECKPOINT_BYTES
 from server.store.codec import dumps, loads
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -213,31 +211,6 @@ def test_new_store_is_wal_full_sync_and_versioned(tmp_path: Path) -> None:
     reopened = RunStore(path)
     assert_same(reopened, synthetic(0, 0))
     reopened.close()
-
-
-def test_the_wal_is_checkpointed_by_its_own_thread_not_inside_a_write(tmp_path: Path) -> None:
-    """Writes leave the WAL to the checkpoint thread (no automatic checkpoint in a commit);
-    once it has grown past CHECKPOINT_BYTES the thread copies it into the database file,
-    every run reads back, and closing the store stops the thread."""
-    path = tmp_path / "runs.sqlite3"
-    store = RunStore(path)
-    db = store.database.connection()
-    assert db.execute("PRAGMA wal_autocheckpoint").fetchone()[0] == 0
-    runs = []
-    for i in range(4):  # 4 x 1.6 MB of noise: the WAL passes 4 MiB
-        parts = synthetic(7, i, n=200_000)
-        store.save(**parts)
-        runs.append(parts)
-    checkpointer = store.database.checkpointer
-    deadline = time.monotonic() + 30
-    while checkpointer.count == 0 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert checkpointer.count >= 1
-    assert path.stat().st_size > CHECKPOINT_BYTES  # the runs are in the database file now
-    for parts in runs:
-        assert_same(store, parts)
-    store.close()
-    assert checkpointer._thread is not None and not checkpointer._thread.is_alive()
 
 
 @pytest.mark.parametrize("make,message", UNUSABLE)

@@ -2,8 +2,6 @@
 
 Durability and concurrency: WAL journal with ``synchronous=FULL``, so a commit is on disk
 before a write returns; a process killed at any instant leaves every committed row intact.
-The WAL is checkpointed by a thread of its own, not inside the commit that fills it
-(:mod:`server.store.checkpoint`).
 Each thread uses its own connection; writes run in ``BEGIN IMMEDIATE`` transactions and wait
 up to a busy timeout for other writers (threads or processes).
 
@@ -24,7 +22,6 @@ from contextlib import contextmanager
 from pathlib import Path
 from urllib.parse import quote
 
-from server.store.checkpoint import Checkpointer
 from server.store.errors import StoreError
 from server.store.schema import APPLICATION_ID, MIGRATIONS, SCHEMA_VERSION, TABLES
 
@@ -51,8 +48,6 @@ class Database:
         self._connections: list[sqlite3.Connection] = []
         #: True when the data folder or the file cannot be written: reads only.
         self.read_only = not _writable(self.path)
-        #: Checkpoints the WAL after writes (server/store/checkpoint.py).
-        self.checkpointer = Checkpointer(self.path, busy_timeout_s)
         _check_header(self.path)
         if self.read_only and not _nonempty(self.path):
             raise StoreError(self.path, "does not exist and its folder cannot be written "
@@ -125,7 +120,6 @@ class Database:
                 db = sqlite3.connect(self.path, timeout=self._busy_timeout_s,
                                      isolation_level=None, check_same_thread=False)
                 db.execute("PRAGMA synchronous = FULL")
-                db.execute("PRAGMA wal_autocheckpoint = 0")  # self.checkpointer's work
             # the listing's case-insensitive search (server.store.listing): Unicode folding
             db.create_function("casefold", 1, _casefold, deterministic=True)
             self._local.db = db
@@ -135,7 +129,6 @@ class Database:
 
     def close(self) -> None:
         """Close every connection (call when no other thread uses the store any more)."""
-        self.checkpointer.close()
         with self._lock:
             for db in self._connections:
                 db.close()
@@ -178,11 +171,6 @@ class Database:
             db = self.connection()
             with transaction(db):
                 yield db
-        self.wrote()
-
-    def wrote(self) -> None:
-        """Call after a write committed: the WAL is checkpointed once it has grown enough."""
-        self.checkpointer.wrote()
 
     def check_writable(self, refused: str = "new ones cannot be stored") -> None:
         """Raise at once if writes cannot work (a read-only store), before work is done.

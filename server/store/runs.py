@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import enum
 import sqlite3
-import threading
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -26,7 +25,7 @@ import numpy as np
 
 from kdmr_core.arrays import frozen
 from server.store.codec import SERIES_CODEC, decode_series, dumps, encode_series, loads
-from server.store.database import Database
+from server.store.database import Database, transaction
 from server.store.errors import RunConflictError, RunGoneError, RunNotFoundError, StoreError
 from server.store.listing import COLUMNS, RunFilter, page_query, position_query
 
@@ -154,14 +153,10 @@ class RunStore:
 
     def insert(self, run_id: str, model_version: str, scenario: dict[str, Any],
                designs: dict[str, Any], metrics: dict[str, Any],
-               series: Mapping[str, np.ndarray], created_at: datetime | None = None,
-               committing: threading.Event | None = None) -> tuple[StoredRun, bool]:
+               series: Mapping[str, np.ndarray]) -> tuple[StoredRun, bool]:
         """Store a run once; the stored run, and True if this call stored it.
 
-        The commit is durable (on disk) when this returns. ``created_at`` is now unless
-        given; ``committing`` is set when only the insert and its commit (the sync to disk)
-        are left, for a caller that builds the run's response meanwhile
-        (``TunerService.post_run``).
+        The commit is durable (on disk) when this returns.
 
         Returns:
             The stored run: the new one, or the one already stored under ``run_id``.
@@ -171,7 +166,7 @@ class RunStore:
             StoreError: the database failed (e.g. disk full, lock wait timed out) or the
                 store is read-only.
         """
-        created_at = created_at or datetime.now(UTC)
+        created_at = datetime.now(UTC)
         names, lengths, blob = encode_series(series)
         row = (run_id, created_at.isoformat(), model_version, scenario.get("preset"),
                dumps(scenario), dumps(designs), dumps(metrics), names, lengths,
@@ -180,20 +175,15 @@ class RunStore:
         while True:
             with self.database.errors(writing="the run"):
                 db = self.database.connection()
-                if committing is not None:
-                    committing.set()
-                # one statement in autocommit mode: the insert and its synced commit are one
-                # call, which releases the GIL throughout
-                inserted = db.execute(
-                    "INSERT OR IGNORE INTO runs (id, created_at, model_version, preset, "
-                    "scenario_json, designs_json, metrics_json, series_names, "
-                    "series_lengths, series_codec, series_blob) "
-                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", row).rowcount == 1
-                if inserted:  # stored again after a deletion: no longer gone (a tombstone
-                    # left by a crash right here is harmless: it is read only when no run is)
-                    db.execute("DELETE FROM deleted_runs WHERE id = ?", (run_id,))
+                with transaction(db):
+                    inserted = db.execute(
+                        "INSERT OR IGNORE INTO runs (id, created_at, model_version, preset, "
+                        "scenario_json, designs_json, metrics_json, series_names, "
+                        "series_lengths, series_codec, series_blob) "
+                        "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", row).rowcount == 1
+                    if inserted:  # stored again after a deletion: no longer gone
+                        db.execute("DELETE FROM deleted_runs WHERE id = ?", (run_id,))
             if inserted:
-                self.database.wrote()
                 return StoredRun(run_id, model_version, created_at, loads(row[4]),
                                  loads(row[5]), loads(row[6]),
                                  _read_only_copies(series)), True

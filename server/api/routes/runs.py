@@ -51,7 +51,7 @@ from server.api.run_json import run_json
 from server.gains_export import EXPORT_FORMATS, FORMAT_VERSION, GAINS_DESCRIPTIONS
 from server.schemas import RunPage, RunPatch, RunResponse, RunSummary
 from server.service import TunerService
-from server.store import SORT_DEFAULT, StoredRun
+from server.store import SORT_DEFAULT
 
 #: A stored run's routes: unknown id 404, deleted run 410.
 STORED = {**NOT_FOUND, **GONE}
@@ -77,14 +77,9 @@ def create_run(service: ServiceDep, base: LinkBaseDep, scenario: ScenarioIn | No
     A new run is 201 Created with its ``Location``; posting the same scenario again returns
     the stored run (200, same id, same ``created_at``).
     """
-    def shape(run: StoredRun, _: bool) -> RunResponse:
-        return service.stored_body(run, output_hz, base)
-
-    def encode(body: RunResponse, created: bool) -> Response:
-        return _body(body, format, keep=not created, status_code=201 if created else 200,
-                     headers={"Location": f"/api/v1/runs/{body.id}"})
-
-    return service.post_run(scenario or ScenarioIn(), shape, encode)[0]
+    body, created = service.post_body(scenario or ScenarioIn(), output_hz, base)
+    return _body(body, format, keep=not created, status_code=201 if created else 200,
+                 headers={"Location": f"/api/v1/runs/{body.id}"})
 
 
 @router.get("/runs", response_model=RunPage, responses=NOT_FOUND)
