@@ -6,8 +6,9 @@ and the rule it broke, not as a failure deep inside the Riccati solver.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import lru_cache
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property, lru_cache, partial
 
 import control as ct
 import numpy as np
@@ -26,26 +27,58 @@ _R_COND_MIN = 1e-12
 
 @dataclass(frozen=True)
 class LqrDesign:
-    """Result of an LQR design.
+    """Result of an LQR design (or the report of a given gain).
 
     Attributes:
         K: feedback gain, ``u = K (x_d - x)`` (m x n).
-        S: stabilizing solution of the Riccati equation (20) (n x n).
         closed_loop_poles: eigenvalues of A - B K.
-        zeros: zeros of v(s)/f(s), the cart velocity from the cart force; for the cart +
-            pendulum these are +-sqrt(g/l), and the right-half-plane one is why a design that
-            leaves the torque unused must reverse first.
+        report: computes (S, zeros) when first asked for (see :attr:`S`, :attr:`zeros`):
+            a run needs only K and the poles, and a study member with a given gain never
+            reads the rest (its Lyapunov solve and zeros were ~8 % of the member).
     """
 
     K: np.ndarray
-    S: np.ndarray
     closed_loop_poles: np.ndarray
-    zeros: np.ndarray
+    report: Callable[[], tuple[np.ndarray, np.ndarray]] = field(repr=False, compare=False)
+
+    @cached_property
+    def _reported(self) -> tuple[np.ndarray, np.ndarray]:
+        S, zeros = self.report()
+        return frozen(S), frozen(zeros)
+
+    @property
+    def S(self) -> np.ndarray:
+        """The gain's LQ cost matrix (n x n).
+
+        The stabilizing solution of the Riccati equation (20) for an LQR gain, of the
+        Lyapunov equation for a given one.
+        """
+        return self._reported[0]
+
+    @property
+    def zeros(self) -> np.ndarray:
+        """Zeros of v(s)/f(s), the cart velocity from the cart force.
+
+        For the cart + pendulum these are +-sqrt(g/l), and the right-half-plane one is why
+        a design that leaves the torque unused must reverse first.
+        """
+        return self._reported[1]
 
     @property
     def is_stable(self) -> bool:
         """True when every closed-loop pole lies in the open left half plane."""
         return bool(np.all(self.closed_loop_poles.real < 0))
+
+
+def _known(S: np.ndarray, zeros: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return S, zeros
+
+
+def _given_gain_report(A: np.ndarray, B: np.ndarray, K: np.ndarray, Q: np.ndarray,
+                       R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(S, zeros) of a given gain K: the Lyapunov cost matrix and the zeros of v/f."""
+    S = solve_continuous_lyapunov((A - B @ K).T, -(Q + K.T @ R @ K))
+    return (S + S.T) / 2, _siso_zeros(A, B[:, 0], np.eye(1, A.shape[0])[0])
 
 
 def _as_matrix(value: object, field: str, shape: tuple[int, int]) -> np.ndarray:
@@ -290,7 +323,7 @@ def _design(A: np.ndarray, B: np.ndarray, Q: object, R: object, field_q: str,
                      f"{np.sort_complex(poles[np.real(poles) >= 0]).tolist()} in the right "
                      f"half plane; {advice}")
     zeros = _siso_zeros(A, B[:, 0], np.eye(1, n)[0])
-    return LqrDesign(frozen(K), frozen(S), frozen(poles), frozen(zeros))
+    return LqrDesign(frozen(K), frozen(poles), partial(_known, S, zeros))
 
 
 def given_gain_design(plant: Plant, axis: Axis, K: object, Q: object, R: object,
@@ -318,9 +351,7 @@ def given_gain_design(plant: Plant, axis: Axis, K: object, Q: object, R: object,
         worst = poles[np.argmax(poles.real)]
         raise ParameterError(field, "the closed loop A - B K is unstable on this plant (pole "
                                     f"{complex(worst):.4g}): the robot falls")
-    S = solve_continuous_lyapunov(Acl.T, -(Qm + Km.T @ Rm @ Km))
-    zeros = _siso_zeros(A, B[:, 0], np.eye(1, n)[0])
-    return LqrDesign(frozen(Km), frozen((S + S.T) / 2), frozen(poles), frozen(zeros))
+    return LqrDesign(frozen(Km), frozen(poles), partial(_given_gain_report, A, B, Km, Qm, Rm))
 
 
 def design_axis(plant: Plant, axis: Axis, Q: object, R: object,
