@@ -29,6 +29,7 @@ Drive inertias Jm and damping Bm (Table 1, output side) are *not* in M: the plan
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -180,13 +181,21 @@ class ArmModel:
 
     def point_jacobian(self, theta: np.ndarray, body: int, point_local: np.ndarray) -> np.ndarray:
         """3x5 Jacobian of a point fixed in body ``body`` (0-based) w.r.t. all joints."""
+        return self.point_jacobians(theta, ((body, point_local),))[0]
+
+    def point_jacobians(self, theta: np.ndarray,
+                        points: Sequence[tuple[int, np.ndarray]]) -> list[np.ndarray]:
+        """:meth:`point_jacobian` of each (body, point) at ``theta``, the frames built once."""
         R, o = self.frames(np.asarray(theta, dtype=float))
         z = self.joint_axes(R)
-        p = o[body] + R[body] @ point_local
-        J = np.zeros((3, N_JOINTS))
-        for j in range(body + 1):
-            J[:, j] = cross3(z[j], p - o[j])
-        return J
+        out = []
+        for body, point_local in points:
+            p = o[body] + R[body] @ point_local
+            J = np.zeros((3, N_JOINTS))
+            for j in range(body + 1):
+                J[:, j] = cross3(z[j], p - o[j])
+            out.append(J)
+        return out
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
         """3x5 Jacobian of the end-effector position, eq. (6), over all five joints."""

@@ -66,8 +66,8 @@ class NominalMap:
 def com_jacobian(model: ArmModel, theta: np.ndarray) -> np.ndarray:
     """3x5 Jacobian of the CoM of links 2..5 + payload (the pendulum's mass)."""
     masses = model.body_masses_kg[1:]
-    J = sum(m * model.point_jacobian(theta, i, model.body_coms_m[i])
-            for m, i in zip(masses, range(1, 5), strict=True))
+    jacobians = model.point_jacobians(theta, [(i, model.body_coms_m[i]) for i in range(1, 5)])
+    J = sum(m * Ji for m, Ji in zip(masses, jacobians, strict=True))
     return J / masses.sum()
 
 
