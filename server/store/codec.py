@@ -55,7 +55,7 @@ def loads(text: str | bytes) -> Any:  # noqa: ANN401 - any JSON value
 
 def check_finite(value: object) -> None:
     """Raise ValueError if a float anywhere in ``value`` (dicts, lists, tuples) is not finite."""
-    stack = [value]
+    stack: list[Any] = [value]
     while stack:
         item = stack.pop()
         kind = type(item)
