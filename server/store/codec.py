@@ -3,9 +3,13 @@
 Every array as little-endian float64, concatenated in name order, byte-shuffled (all first
 bytes, then all second bytes, ...) and compressed. The shuffle groups the slowly varying sign
 and exponent bytes, which halves smooth series; decoding gives the stored floats back bit for
-bit. New runs are compressed by Zstandard at level 1 (``zstandard``, which viser already
-needs): as small as zlib at level 6 and over ten times faster both ways, which is most of a
-POST's store write. Runs stored with zlib (the first codec) are read as they are.
+bit. New runs are compressed by Zstandard (``zstandard``, which viser already needs) at its
+fast level -1 (:data:`ZSTD_LEVEL`): as small as zlib at level 6 and over ten times faster
+both ways. On a full-rate run's shuffled bytes level -1 is 1.8x as fast as level 1 for 0.3 %
+more bytes (1.25 against 2.24 ms): the floats' low bytes are noise that no level finds
+structure in. The level is not part of the codec: every level decodes the same way, so
+runs written at level 1 read as before. Runs stored with zlib (the first codec) are read as
+they are.
 """
 
 from __future__ import annotations
@@ -23,6 +27,8 @@ from server.store.shuffle import shuffle_bytes, unshuffle_bytes
 
 #: numpy scalars as their values and int keys as strings, as ``json.dumps`` writes them.
 _DUMPS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
+#: Zstandard's level for new runs' series (see the module docstring).
+ZSTD_LEVEL = -1
 #: Encoding of ``series_blob`` for new runs.
 SERIES_CODEC = "f8le-shuffle-zstd"
 #: Every codec this version reads, and how it decompresses.
@@ -88,7 +94,7 @@ def encode_series(series: Mapping[str, np.ndarray]) -> tuple[str, str, bytes]:
     flat = np.concatenate(arrays) if arrays else np.empty(0, dtype="<f8")
     shuffled = shuffle_bytes(flat.view(np.uint8))
     return (dumps(list(series)), dumps([int(a.size) for a in arrays]),
-            zstandard.ZstdCompressor(level=1).compress(shuffled))
+            zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(shuffled))
 
 
 def decode_series(names_json: str, lengths_json: str, codec: str,
