@@ -64,8 +64,8 @@ def test_frames_and_world_inertias(theta: np.ndarray) -> None:
 @given(theta=angles)
 def test_mass_matrix(theta: np.ndarray) -> None:
     R, o, z, Iw = kernel_frames(theta)
-    M, Jv = np.empty((5, 5)), np.empty((5, 5, 3))
-    kernel_math.mass_matrix(MASS, COM, R, o, z, Iw, M, Jv)
+    M = np.empty((5, 5))
+    kernel_math.mass_matrix(MASS, COM, R, o, z, Iw, M)
     np.testing.assert_allclose(M, MODEL.mass_matrix(theta), atol=1e-11)
 
 

@@ -111,7 +111,7 @@ def _loop(fingerprint: str):  # noqa: ANN202
         o, z = np.empty((5, 3)), np.empty((5, 3))
         w, wd, ao, c, cdd = (np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3)),
                              np.empty((5, 3)), np.empty((5, 3)))
-        M, D, L, Jv = np.empty((5, 5)), np.empty((5, 5)), np.zeros((6, 5)), np.empty((5, 5, 3))
+        M, D, L = np.empty((5, 5)), np.empty((5, 5)), np.zeros((6, 5))
         G, h, zero, tau, volt, rhs, bias_hat = (np.empty(5), np.empty(5), np.zeros(5), np.empty(5),
                                                 np.empty(5), np.empty(5), np.empty(5))
         theta, qd, qdd = theta0.copy(), qd0.copy(), np.empty(5)
@@ -128,7 +128,7 @@ def _loop(fingerprint: str):  # noqa: ANN202
         s_v, s_g = ctl[MISMATCH_V], ctl[MISMATCH_G]
         for k in range(n + 1):
             frames(axes, off, inert, theta, R, o, z, Iw)
-            mass_matrix(mass, com, R, o, z, Iw, M, Jv)
+            mass_matrix(mass, com, R, o, z, Iw, M)
             a0[0], a0[1], a0[2] = a_base[k, 0], a_base[k, 1], a_base[k, 2] + g
             if s_v != s_g:  # G alone, before the bias pass whose workspace the ZMP reuses
                 rnea(mass, com, R, o, z, Iw, zero, zero, a0, G, w, wd, ao, c, cdd)
@@ -178,16 +178,20 @@ def _loop(fingerprint: str):  # noqa: ANN202
                 for r in range(3):
                     out_x[r, sample] = o[4, r] + rt[r]
                 # the bodies' motion with the actual qdd, by linearity from the bias pass (qdd = 0,
-                # a0 = a_base + g): c'' += Jv qdd - g e_z, w' += sum_j<=i z_j qdd_j
+                # a0 = a_base + g): w' += W_i and c'' += Jv qdd - g e_z = W_i x c_i - P_i - g e_z
+                # with W_i = sum_j<=i qdd_j z_j, P_i = sum_j<=i qdd_j z_j x o_j (Jv's columns are
+                # z_j x (c_i - o_j))
+                W = (0.0, 0.0, 0.0)
+                P = (0.0, 0.0, 0.0)
                 for i in range(5):
+                    q = qdd[i]
+                    u = cross(row(z, i), row(o, i))
+                    W = (W[0] + q * z[i, 0], W[1] + q * z[i, 1], W[2] + q * z[i, 2])
+                    P = (P[0] + q * u[0], P[1] + q * u[1], P[2] + q * u[2])
+                    t = cross(W, row(c, i))
                     for r in range(3):
-                        acc = cdd[i, r] - (g if r == 2 else 0.0)
-                        spin = wd[i, r]
-                        for j in range(i + 1):
-                            acc += Jv[i, j, r] * qdd[j]
-                            spin += z[j, r] * qdd[j]
-                        cdd[i, r] = acc
-                        wd[i, r] = spin
+                        cdd[i, r] += t[r] - P[r] - (g if r == 2 else 0.0)
+                        wd[i, r] += W[r]
                 zmp_floor(mass, R, Iw, w, wd, c, cdd, g, m_c, a_base[k, 0], a_base[k, 1], h_p,
                           h_c, out_zmp, out_zmp_floor, sample)
             # semi-implicit Euler over the control period, torque held

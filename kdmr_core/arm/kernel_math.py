@@ -138,34 +138,44 @@ def rnea(mass, com, R, o, z, Iw, qd, qdd, a0, tau, w, wd, ao, c, cdd):  # noqa: 
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def mass_matrix(mass, com, R, o, z, Iw, M, Jv):  # noqa: ANN001, ANN201
-    """M of eq. (4) from the body Jacobians: sum m Jv^T Jv + Jw^T I Jw (frames computed).
+def mass_matrix(mass, com, R, o, z, Iw, M):  # noqa: ANN001, ANN201
+    """M of eq. (4) by composite rigid bodies (frames computed), O(n^2) against O(n^3).
 
-    Leaves the CoM Jacobians in ``Jv`` (5 bodies, 5 joints, 3): column j of body i.
+    Bodies i..4 accumulated from the tool back: mass m, first moment h = sum m_k c_k and
+    rotational inertia about B's origin J = sum Iw_k + m_k (|c_k|^2 1 - c_k c_k^T). Turning
+    them at unit rate about joint i's axis (w = z_i through o_i) gives the momentum
+    F = w x (h - m o_i) and the angular momentum about the origin N = J w - h x (w x o_i);
+    about o_j it is N - o_j x F, so M[j, i] = z_j . N - (z_j x o_j) . F for j <= i.
     """
-    for j in range(5):
-        for k in range(5):
-            M[j, k] = 0.0
-    for i in range(5):
+    m_c = 0.0
+    h0 = h1 = h2 = 0.0
+    j00 = j01 = j02 = j11 = j12 = j22 = 0.0
+    for i in range(4, -1, -1):
+        m = mass[i]
         rc = rot(R, i, row(com, i))
-        ci = (o[i, 0] + rc[0], o[i, 1] + rc[1], o[i, 2] + rc[2])
-        for j in range(5):
-            if j <= i:
-                jv = cross(row(z, j), (ci[0] - o[j, 0], ci[1] - o[j, 1], ci[2] - o[j, 2]))
-            else:
-                jv = (0.0, 0.0, 0.0)
-            Jv[i, j, 0], Jv[i, j, 1], Jv[i, j, 2] = jv
-        for k in range(i + 1):
-            Iz = (Iw[i, 0, 0] * z[k, 0] + Iw[i, 0, 1] * z[k, 1] + Iw[i, 0, 2] * z[k, 2],
-                  Iw[i, 1, 0] * z[k, 0] + Iw[i, 1, 1] * z[k, 1] + Iw[i, 1, 2] * z[k, 2],
-                  Iw[i, 2, 0] * z[k, 0] + Iw[i, 2, 1] * z[k, 1] + Iw[i, 2, 2] * z[k, 2])
-            for j in range(k + 1):
-                M[j, k] += (mass[i] * (Jv[i, j, 0] * Jv[i, k, 0] + Jv[i, j, 1] * Jv[i, k, 1]
-                                       + Jv[i, j, 2] * Jv[i, k, 2])
-                            + z[j, 0] * Iz[0] + z[j, 1] * Iz[1] + z[j, 2] * Iz[2])
-    for j in range(5):
-        for k in range(j):
-            M[j, k] = M[k, j]
+        c0, c1, c2 = o[i, 0] + rc[0], o[i, 1] + rc[1], o[i, 2] + rc[2]
+        m_c += m
+        h0 += m * c0
+        h1 += m * c1
+        h2 += m * c2
+        j00 += Iw[i, 0, 0] + m * (c1 * c1 + c2 * c2)
+        j11 += Iw[i, 1, 1] + m * (c0 * c0 + c2 * c2)
+        j22 += Iw[i, 2, 2] + m * (c0 * c0 + c1 * c1)
+        j01 += Iw[i, 0, 1] - m * c0 * c1
+        j02 += Iw[i, 0, 2] - m * c0 * c2
+        j12 += Iw[i, 1, 2] - m * c1 * c2
+        zi = row(z, i)
+        F = cross(zi, (h0 - m_c * o[i, 0], h1 - m_c * o[i, 1], h2 - m_c * o[i, 2]))
+        t = cross((h0, h1, h2), cross(zi, row(o, i)))
+        N = (j00 * zi[0] + j01 * zi[1] + j02 * zi[2] - t[0],
+             j01 * zi[0] + j11 * zi[1] + j12 * zi[2] - t[1],
+             j02 * zi[0] + j12 * zi[1] + j22 * zi[2] - t[2])
+        for j in range(i + 1):
+            u = cross(row(z, j), row(o, j))
+            v = (z[j, 0] * N[0] + z[j, 1] * N[1] + z[j, 2] * N[2]
+                 - u[0] * F[0] - u[1] * F[1] - u[2] * F[2])
+            M[j, i] = v
+            M[i, j] = v
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
