@@ -127,12 +127,12 @@ def _loop(fingerprint: str):  # noqa: ANN202
             k_volt[a] = ctl[RESISTANCE] / (gear[a] * ctl[TORQUE_CONSTANT])
         s_v, s_g = ctl[MISMATCH_V], ctl[MISMATCH_G]
         for k in range(n + 1):
-            frames(axes, off, inert, theta, R, o, z, Iw)
-            mass_matrix(mass, com, R, o, z, Iw, M)
+            frames(axes, off, com, inert, theta, R, o, z, c, Iw)
+            mass_matrix(mass, o, z, c, Iw, M)
             a0[0], a0[1], a0[2] = a_base[k, 0], a_base[k, 1], a_base[k, 2] + g
             if s_v != s_g:  # G alone, before the bias pass whose workspace the ZMP reuses
-                rnea(mass, com, R, o, z, Iw, zero, zero, a0, G, w, wd, ao, c, cdd)
-            rnea(mass, com, R, o, z, Iw, qd, zero, a0, h, w, wd, ao, c, cdd)  # V + G
+                rnea(mass, o, z, c, Iw, zero, zero, a0, G, w, wd, ao, cdd)
+            rnea(mass, o, z, c, Iw, qd, zero, a0, h, w, wd, ao, cdd)  # V + G
             # J' theta' is the end-effector's acceleration in that pass less the uniform a0
             rt = rot(R, 4, (tool[0], tool[1], tool[2]))
             t1 = cross(row(wd, 4), rt)

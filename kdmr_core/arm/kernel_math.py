@@ -43,43 +43,61 @@ def rot(R, i, v):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def frames(axes, off, inert, theta, R, o, z, Iw):  # noqa: ANN001, ANN201
-    """Joint frames in B: rotations R, origins o, axes z, and world inertias Iw = R I R^T.
+def frames(axes, off, com, inert, theta, R, o, z, c, Iw):  # noqa: ANN001, ANN201
+    """Joint frames in B: rotations R, origins o, axes z, CoMs c and inertias Iw = R I R^T.
 
     ``inert`` holds each body's principal inertias (5, 3): the tensors are diagonal in the
-    joint frames (checked by :func:`model_arrays`).
+    joint frames (checked by :func:`model_arrays`). The previous frame is carried in
+    scalars (row-major ``P``), not read back from ``R``.
     """
+    P = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    op = (0.0, 0.0, 0.0)
     for i in range(5):
-        c, s = math.cos(theta[i]), math.sin(theta[i])
-        for r in range(3):
-            if i == 0:
-                o[i, r] = off[i, r]
-                p0 = 1.0 if r == 0 else 0.0
-                p1 = 1.0 if r == 1 else 0.0
-                p2 = 1.0 if r == 2 else 0.0
-            else:
-                p0, p1, p2 = R[i - 1, r, 0], R[i - 1, r, 1], R[i - 1, r, 2]
-                o[i, r] = o[i - 1, r] + p0 * off[i, 0] + p1 * off[i, 1] + p2 * off[i, 2]
-            if axes[i] == 0:
-                R[i, r, 0], R[i, r, 1], R[i, r, 2] = p0, c * p1 + s * p2, -s * p1 + c * p2
-            else:
-                R[i, r, 0], R[i, r, 1], R[i, r, 2] = c * p0 - s * p2, p1, s * p0 + c * p2
-            z[i, r] = R[i, r, axes[i]]
-        isotropic = inert[i, 0] == inert[i, 1] and inert[i, 1] == inert[i, 2]
-        for a in range(3):
-            for b in range(a, 3):
-                if isotropic:  # R I R^T = I for I = I_i 1
-                    acc = inert[i, 0] if a == b else 0.0
-                else:
-                    acc = (R[i, a, 0] * inert[i, 0] * R[i, b, 0]
-                           + R[i, a, 1] * inert[i, 1] * R[i, b, 1]
-                           + R[i, a, 2] * inert[i, 2] * R[i, b, 2])
-                Iw[i, a, b] = acc
-                Iw[i, b, a] = acc
+        cq, sq = math.cos(theta[i]), math.sin(theta[i])
+        f0, f1, f2 = off[i, 0], off[i, 1], off[i, 2]
+        oi = (op[0] + P[0] * f0 + P[1] * f1 + P[2] * f2,
+              op[1] + P[3] * f0 + P[4] * f1 + P[5] * f2,
+              op[2] + P[6] * f0 + P[7] * f1 + P[8] * f2)
+        if axes[i] == 0:  # about x: columns 1, 2 turn
+            Ri = (P[0], cq * P[1] + sq * P[2], cq * P[2] - sq * P[1],
+                  P[3], cq * P[4] + sq * P[5], cq * P[5] - sq * P[4],
+                  P[6], cq * P[7] + sq * P[8], cq * P[8] - sq * P[7])
+        else:  # about y: columns 0, 2 turn
+            Ri = (cq * P[0] - sq * P[2], P[1], cq * P[2] + sq * P[0],
+                  cq * P[3] - sq * P[5], P[4], cq * P[5] + sq * P[3],
+                  cq * P[6] - sq * P[8], P[7], cq * P[8] + sq * P[6])
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = Ri
+        R[i, 0, 0], R[i, 0, 1], R[i, 0, 2] = r00, r01, r02
+        R[i, 1, 0], R[i, 1, 1], R[i, 1, 2] = r10, r11, r12
+        R[i, 2, 0], R[i, 2, 1], R[i, 2, 2] = r20, r21, r22
+        o[i, 0], o[i, 1], o[i, 2] = oi
+        if axes[i] == 0:
+            z[i, 0], z[i, 1], z[i, 2] = r00, r10, r20
+        else:
+            z[i, 0], z[i, 1], z[i, 2] = r01, r11, r21
+        k0, k1, k2 = com[i, 0], com[i, 1], com[i, 2]
+        c[i, 0] = oi[0] + r00 * k0 + r01 * k1 + r02 * k2
+        c[i, 1] = oi[1] + r10 * k0 + r11 * k1 + r12 * k2
+        c[i, 2] = oi[2] + r20 * k0 + r21 * k1 + r22 * k2
+        d0, d1, d2 = inert[i, 0], inert[i, 1], inert[i, 2]
+        if d0 == d1 and d1 == d2:  # R I R^T = I for I = I_i 1
+            e00 = e11 = e22 = d0
+            e01 = e02 = e12 = 0.0
+        else:
+            e00 = r00 * d0 * r00 + r01 * d1 * r01 + r02 * d2 * r02
+            e11 = r10 * d0 * r10 + r11 * d1 * r11 + r12 * d2 * r12
+            e22 = r20 * d0 * r20 + r21 * d1 * r21 + r22 * d2 * r22
+            e01 = r00 * d0 * r10 + r01 * d1 * r11 + r02 * d2 * r12
+            e02 = r00 * d0 * r20 + r01 * d1 * r21 + r02 * d2 * r22
+            e12 = r10 * d0 * r20 + r11 * d1 * r21 + r12 * d2 * r22
+        Iw[i, 0, 0], Iw[i, 1, 1], Iw[i, 2, 2] = e00, e11, e22
+        Iw[i, 0, 1], Iw[i, 0, 2], Iw[i, 1, 2] = e01, e02, e12
+        Iw[i, 1, 0], Iw[i, 2, 0], Iw[i, 2, 1] = e01, e02, e12
+        P, op = Ri, oi
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd):  # noqa: ANN001, ANN201
+def forward_pass(o, z, c, qd, qdd, a0, w, wd, ao, cdd):  # noqa: ANN001, ANN201
     """Angular velocity/acceleration, origin and CoM accelerations of every body in B."""
     wp = (0.0, 0.0, 0.0)
     wdp = (0.0, 0.0, 0.0)
@@ -96,20 +114,19 @@ def forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd):  # noqa: ANN001,
         wi = (wp[0] + zq[0], wp[1] + zq[1], wp[2] + zq[2])
         wdi = (wdp[0] + z[i, 0] * qdd[i] + t3[0], wdp[1] + z[i, 1] * qdd[i] + t3[1],
                wdp[2] + z[i, 2] * qdd[i] + t3[2])
-        rc = rot(R, i, row(com, i))
+        rc = (c[i, 0] - oi[0], c[i, 1] - oi[1], c[i, 2] - oi[2])
         t4 = cross(wdi, rc)
         t5 = cross(wi, cross(wi, rc))
         for k in range(3):
             w[i, k], wd[i, k], ao[i, k] = wi[k], wdi[k], a_o[k]
-            c[i, k] = oi[k] + rc[k]
             cdd[i, k] = a_o[k] + t4[k] + t5[k]
         wp, wdp, ap, op = wi, wdi, a_o, oi
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def rnea(mass, com, R, o, z, Iw, qd, qdd, a0, tau, w, wd, ao, c, cdd):  # noqa: ANN001, ANN201
+def rnea(mass, o, z, c, Iw, qd, qdd, a0, tau, w, wd, ao, cdd):  # noqa: ANN001, ANN201
     """Recursive Newton-Euler: tau = M qdd + V + G for base-origin acceleration a0."""
-    forward_pass(com, R, o, z, qd, qdd, a0, w, wd, ao, c, cdd)
+    forward_pass(o, z, c, qd, qdd, a0, w, wd, ao, cdd)
     F = (0.0, 0.0, 0.0)
     N = (0.0, 0.0, 0.0)
     for i in range(4, -1, -1):
@@ -138,7 +155,7 @@ def rnea(mass, com, R, o, z, Iw, qd, qdd, a0, tau, w, wd, ao, c, cdd):  # noqa: 
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def mass_matrix(mass, com, R, o, z, Iw, M):  # noqa: ANN001, ANN201
+def mass_matrix(mass, o, z, c, Iw, M):  # noqa: ANN001, ANN201
     """M of eq. (4) by composite rigid bodies (frames computed), O(n^2) against O(n^3).
 
     Bodies i..4 accumulated from the tool back: mass m, first moment h = sum m_k c_k and
@@ -152,8 +169,7 @@ def mass_matrix(mass, com, R, o, z, Iw, M):  # noqa: ANN001, ANN201
     j00 = j01 = j02 = j11 = j12 = j22 = 0.0
     for i in range(4, -1, -1):
         m = mass[i]
-        rc = rot(R, i, row(com, i))
-        c0, c1, c2 = o[i, 0] + rc[0], o[i, 1] + rc[1], o[i, 2] + rc[2]
+        c0, c1, c2 = c[i, 0], c[i, 1], c[i, 2]
         m_c += m
         h0 += m * c0
         h1 += m * c1
