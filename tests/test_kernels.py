@@ -38,46 +38,73 @@ accel3 = arrays(float, 3, elements=st.floats(-5.0, 5.0))
 
 def kernel_frames(theta: np.ndarray) -> tuple[np.ndarray, ...]:
     R, Iw = np.empty((5, 3, 3)), np.empty((5, 3, 3))
-    o, z = np.empty((5, 3)), np.empty((5, 3))
-    kernel_math.frames(AXES, OFF, INERT, theta, R, o, z, Iw)
-    return R, o, z, Iw
+    o, z, u, c = np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3))
+    kernel_math.frames(AXES, OFF, COM, INERT, theta, R, o, z, u, c, Iw)
+    return R, o, z, u, c, Iw
 
 
 def work() -> tuple[np.ndarray, ...]:
-    return tuple(np.empty((5, 3)) for _ in range(5))
+    return tuple(np.empty((5, 3)) for _ in range(4))
+
+
+def reference_wrench(theta: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                     a0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sum m c'' and the moment about B's origin of every body's m c'' and I w' + w x I w."""
+    b = MODEL.body_motion(theta, qd, qdd, a0)
+    F, N = np.zeros(3), np.zeros(3)
+    for i in range(5):
+        I_world = b["R"][i] @ MODEL.body_inertias_kgm2[i] @ b["R"][i].T
+        f = MODEL.body_masses_kg[i] * b["c_ddot"][i]
+        F += f
+        N += (I_world @ b["w_dot"][i] + np.cross(b["w"][i], I_world @ b["w"][i])
+              + np.cross(b["c"][i], f))
+    return F, N
 
 
 @settings(max_examples=25, deadline=None)
 @given(theta=angles)
 def test_frames_and_world_inertias(theta: np.ndarray) -> None:
-    R, o, z, Iw = kernel_frames(theta)
+    R, o, z, u, c, Iw = kernel_frames(theta)
     R_ref, o_ref = MODEL.frames(theta)
+    z_ref = MODEL.joint_axes(R_ref)
     np.testing.assert_allclose(R, R_ref, atol=1e-12)
     np.testing.assert_allclose(o, o_ref, atol=1e-12)
-    np.testing.assert_allclose(z, MODEL.joint_axes(R_ref), atol=1e-12)
+    np.testing.assert_allclose(z, z_ref, atol=1e-12)
+    np.testing.assert_allclose(u, np.cross(z_ref, o_ref), atol=1e-12)
     for i in range(5):
+        np.testing.assert_allclose(c[i], o_ref[i] + R_ref[i] @ MODEL.body_coms_m[i],
+                                   atol=1e-12)
         np.testing.assert_allclose(Iw[i], R_ref[i] @ MODEL.body_inertias_kgm2[i] @ R_ref[i].T,
                                    atol=1e-12)
 
 
 @settings(max_examples=25, deadline=None)
 @given(theta=angles)
-def test_mass_matrix(theta: np.ndarray) -> None:
-    R, o, z, Iw = kernel_frames(theta)
-    M = np.empty((5, 5))
-    kernel_math.mass_matrix(MASS, COM, R, o, z, Iw, M)
-    np.testing.assert_allclose(M, MODEL.mass_matrix(theta), atol=1e-11)
+def test_mass_matrix_by_composite_bodies_is_the_jacobian_one(theta: np.ndarray) -> None:
+    """M to 1e-12 of its largest entry, and S's rows the base wrench of a unit qdd_i."""
+    R, o, z, u, c, Iw = kernel_frames(theta)
+    M, S = np.empty((5, 5)), np.empty((5, 6))
+    kernel_math.mass_matrix(MASS, o, z, u, c, Iw, M, S)
+    M_ref = MODEL.mass_matrix(theta)
+    np.testing.assert_allclose(M, M_ref, rtol=0, atol=1e-12 * np.abs(M_ref).max())
+    for i in range(5):
+        F, N = reference_wrench(theta, np.zeros(5), np.eye(5)[i], np.zeros(3))
+        np.testing.assert_allclose(S[i], np.concatenate([F, N]), atol=1e-12)
 
 
 @settings(max_examples=25, deadline=None)
 @given(theta=angles, qd=rates, qdd=rates, a_base=accel3)
 def test_rnea_is_the_references_inverse_dynamics(theta: np.ndarray, qd: np.ndarray,
                                                  qdd: np.ndarray, a_base: np.ndarray) -> None:
-    R, o, z, Iw = kernel_frames(theta)
+    """Joint torques and the base wrench (the ZMP's sums) of the numpy reference."""
+    R, o, z, u, c, Iw = kernel_frames(theta)
     tau = np.empty(5)
     a0 = a_base + np.array([0.0, 0.0, G])
-    kernel_math.rnea(MASS, COM, R, o, z, Iw, qd, qdd, a0, tau, *work())
+    F, N = kernel_math.rnea(MASS, o, z, u, c, Iw, qd, qdd, a0, tau, *work())
     np.testing.assert_allclose(tau, MODEL.inverse_dynamics(theta, qd, qdd, a0), atol=1e-10)
+    F_ref, N_ref = reference_wrench(theta, qd, qdd, a0)
+    np.testing.assert_allclose(F, F_ref, atol=1e-10)
+    np.testing.assert_allclose(N, N_ref, atol=1e-10)
 
 
 @settings(max_examples=25, deadline=None)
@@ -94,13 +121,20 @@ def test_ldlt_solve(A: np.ndarray, b: np.ndarray) -> None:
 @given(theta=angles, qd=rates, qdd=rates, a_base=accel3)
 def test_whole_system_zmp(theta: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                           a_base: np.ndarray) -> None:
-    R, o, z, Iw = kernel_frames(theta)
-    w, wd, ao, c, cdd = work()
-    kernel_math.forward_pass(COM, R, o, z, qd, qdd, a_base, w, wd, ao, c, cdd)
-    out = np.empty((2, 1))
-    kernel_control.zmp(MASS, R, Iw, w, wd, c, cdd, G, 93.05, out, 0)
-    np.testing.assert_allclose(out[:, 0], zmp_m(MODEL, G, 93.05, theta, qd, qdd, a_base),
-                               atol=1e-12)
+    """The loop's ZMP: the bias pass's wrench plus S qdd, link 1's mass off, = zmp_m."""
+    R, o, z, u, c, Iw = kernel_frames(theta)
+    w, wd, ao, cdd = work()
+    M, S, tau = np.empty((5, 5)), np.empty((5, 6)), np.empty(5)
+    kernel_math.mass_matrix(MASS, o, z, u, c, Iw, M, S)
+    F, N = kernel_math.rnea(MASS, o, z, u, c, Iw, qd, np.zeros(5), a_base + [0.0, 0.0, G], tau,
+                            w, wd, ao, cdd)
+    force, moment = kernel_control.arm_wrench(MASS, o, z, c, cdd, S, F, N, qdd)
+    out, out_floor = np.empty((2, 1)), np.empty((2, 1))
+    kernel_control.zmp_floor(force, moment, G, 93.05, a_base[0], a_base[1], 0.0, 0.0, out,
+                             out_floor, 0)
+    ref = zmp_m(MODEL, G, 93.05, theta, qd, qdd, a_base)
+    np.testing.assert_allclose(out[:, 0], ref, atol=1e-12)
+    np.testing.assert_allclose(out_floor[:, 0], ref, atol=1e-12)
 
 
 def distinct_settings(seed: int) -> ArmScenario:

@@ -18,6 +18,7 @@ from hypothesis.extra.numpy import arrays
 from scipy.integrate import solve_ivp
 
 from kdmr_core.arm import kernel_math
+from kdmr_core.arm.kernel_control import arm_wrench
 from kdmr_core.arm.kernel_control import zmp_floor as kernel_zmp
 from kdmr_core.arm.kernel_loop import model_arrays
 from kdmr_core.arm.model import ArmModel
@@ -146,21 +147,20 @@ def test_the_driven_axle_sits_on_the_polygons_rear_edge() -> None:
 
 def test_whole_system_floor_zmp_of_a_frozen_arm_on_an_accelerating_base() -> None:
     """The kernel's ZMP twin with the arm frozen (no joint motion) on a base accelerating at
-    a: every body accelerates at a, so p = (sum m x g - sum m z a) / (M g) with heights from
-    the floor: the arm's bodies h_p above their pivot-frame z, the cart (m_c, link 1's mass
-    included) at h_c straight below S."""
+    a, from the arm's wrench: every body accelerates at a, so p = (sum m x g - sum m z a) /
+    (M g) with heights from the floor: the arm's bodies h_p above their pivot-frame z, the
+    cart (m_c, link 1's mass included) at h_c straight below S."""
     model = arm_model()
     q = np.asarray(model.theta_nominal_rad) + np.array([0.1, 0.2, -0.3, 0.1, -0.1])
     a = np.array([2.5, -1.5, 0.0])
     b = model.body_motion(q, np.zeros(5), np.zeros(5), a)
-    inertias = np.array([R @ i @ R.T for R, i in zip(b["R"], model.body_inertias_kgm2,
-                                                     strict=True)])
     g, m_c, h_p, h_c = 9.81, 93.05, 0.28, 0.13
-    pivot, floor = np.zeros((2, 1)), np.zeros((2, 1))
-    kernel_zmp(np.asarray(model.body_masses_kg), b["R"], inertias, b["w"], b["w_dot"], b["c"],
-               b["c_ddot"], g, m_c, a[0], a[1], h_p, h_c, pivot, floor, 0)
     m = np.asarray(model.body_masses_kg)[1:]
     c = b["c"][1:]
+    f = m[:, None] * (b["c_ddot"][1:] + [0.0, 0.0, g])  # links 2..5: no spin
+    pivot, floor = np.zeros((2, 1)), np.zeros((2, 1))
+    kernel_zmp(tuple(f.sum(0)), tuple(np.cross(c, f).sum(0)), g, m_c, a[0], a[1], h_p, h_c,
+               pivot, floor, 0)
     M = m_c + m.sum()
     for i in range(2):
         hand = (m @ c[:, i] * g - (m @ (c[:, 2] + h_p) + m_c * h_c) * a[i]) / (M * g)
@@ -176,19 +176,24 @@ def test_whole_system_floor_zmp_of_a_frozen_arm_on_an_accelerating_base() -> Non
        a=arrays(float, 2, elements=st.floats(-5.0, 5.0)),
        heights=st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 1.0)))
 def test_the_kernels_floor_zmp_is_its_numpy_twin(theta, qd, qdd, a, heights) -> None:  # noqa: ANN001
-    """kernel_control.zmp_floor on the bodies' motion = floor.whole_system_zmp_m, any
-    posture, rates, base acceleration and heights (anisotropic inertias)."""
+    """kernel_control.zmp_floor on the bias pass's wrench plus S qdd = floor.whole_system_zmp_m,
+    any posture, rates, base acceleration and heights (anisotropic inertias)."""
     model = ArmModel.from_params(inertia_diagonals_kgm2=np.array(
         [[0.02, 0.03, 0.04], [0.05, 0.02, 0.03], [0.024, 0.03, 0.01], [0.06, 0.02, 0.05],
          [0.06, 0.07, 0.02]]))
     axes, off, mass, com, inert, *_ = model_arrays(model)
-    R, Iw, o, z = np.empty((5, 3, 3)), np.empty((5, 3, 3)), np.empty((5, 3)), np.empty((5, 3))
-    kernel_math.frames(axes, off, inert, theta, R, o, z, Iw)
-    w, wd, ao, c, cdd = (np.empty((5, 3)) for _ in range(5))
+    R, Iw = np.empty((5, 3, 3)), np.empty((5, 3, 3))
+    o, z, u, c = (np.empty((5, 3)) for _ in range(4))
+    kernel_math.frames(axes, off, com, inert, theta, R, o, z, u, c, Iw)
+    M, S, tau = np.empty((5, 5)), np.empty((5, 6)), np.empty(5)
+    kernel_math.mass_matrix(mass, o, z, u, c, Iw, M, S)
+    w, wd, ao, cdd = (np.empty((5, 3)) for _ in range(4))
     a_base = np.array([a[0], a[1], 0.0])
-    kernel_math.forward_pass(com, R, o, z, qd, qdd, a_base, w, wd, ao, c, cdd)
+    F, N = kernel_math.rnea(mass, o, z, u, c, Iw, qd, np.zeros(5), a_base + [0.0, 0.0, 9.81],
+                            tau, w, wd, ao, cdd)
+    force, moment = arm_wrench(mass, o, z, c, cdd, S, F, N, qdd)
     pivot, floor = np.empty((2, 1)), np.empty((2, 1))
-    kernel_zmp(mass, R, Iw, w, wd, c, cdd, 9.81, 93.05, a[0], a[1], *heights, pivot, floor, 0)
+    kernel_zmp(force, moment, 9.81, 93.05, a[0], a[1], *heights, pivot, floor, 0)
     ref = whole_system_zmp_m(model, 9.81, 93.05, theta, qd, qdd, a_base,
                              FloorGeometry(*heights))
     np.testing.assert_allclose(floor[:, 0], ref, atol=1e-12)

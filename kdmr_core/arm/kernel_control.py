@@ -43,58 +43,52 @@ def controller_array(arm: ArmScenario) -> np.ndarray:
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def _zmp_sums(mass, R, Iw, w, wd, c, cdd, g, m_c):  # noqa: ANN001, ANN202
-    """(num_x, num_y, sum_arm m x'', sum_arm m y'', den) of the whole-system ZMP."""
-    num_x = 0.0
-    num_y = 0.0
-    sx = 0.0
-    sy = 0.0
-    den = m_c * g
-    for i in range(5):
-        wi = row(w, i)
-        Iw_w = (Iw[i, 0, 0] * wi[0] + Iw[i, 0, 1] * wi[1] + Iw[i, 0, 2] * wi[2],
-                Iw[i, 1, 0] * wi[0] + Iw[i, 1, 1] * wi[1] + Iw[i, 1, 2] * wi[2],
-                Iw[i, 2, 0] * wi[0] + Iw[i, 2, 1] * wi[1] + Iw[i, 2, 2] * wi[2])
-        gyro = cross(wi, Iw_w)
-        hx = Iw[i, 0, 0] * wd[i, 0] + Iw[i, 0, 1] * wd[i, 1] + Iw[i, 0, 2] * wd[i, 2] + gyro[0]
-        hy = Iw[i, 1, 0] * wd[i, 0] + Iw[i, 1, 1] * wd[i, 1] + Iw[i, 1, 2] * wd[i, 2] + gyro[1]
-        num_x -= hy
-        num_y += hx
-        if i == 0:  # link 1's mass is part of the cart
-            continue
-        m = mass[i]
-        gz = g + cdd[i, 2]
-        num_x += m * (c[i, 0] * gz - c[i, 2] * cdd[i, 0])
-        num_y += m * (c[i, 1] * gz - c[i, 2] * cdd[i, 1])
-        sx += m * cdd[i, 0]
-        sy += m * cdd[i, 1]
-        den += m * gz
-    return num_x, num_y, sx, sy, den
+def arm_wrench(mass, o, z, c, cdd, S, F, N, qdd):  # noqa: ANN001, ANN201
+    """The ZMP's sums: force and moment about B's origin of the bodies less link 1's mass.
 
+    (F, N) is :func:`~kdmr_core.arm.kernel_math.rnea`'s wrench of the bias pass (qdd = 0,
+    a0 = a_base + g e_z, so F = sum m (c'' + g e_z)) and ``S`` the mass matrix's wrench per
+    unit qdd (:func:`~kdmr_core.arm.kernel_math.mass_matrix`): the wrench with the actual qdd
+    is F + S qdd, by linearity. Link 1's mass is part of the cart, so its m_1 (c_1'' + g e_z)
+    and that force's moment come off (its spin stays): with ``cdd`` the bias pass's,
+    c_1'' + g e_z = cdd_1 + qdd_1 z_1 x (c_1 - o_1).
 
-@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def zmp(mass, R, Iw, w, wd, c, cdd, g, m_c, out, k):  # noqa: ANN001, ANN201
-    """Whole-system ZMP (p_x, p_y) into out[:, k] from the bodies' motion (a0 = a_base)."""
-    num_x, num_y, _, _, den = _zmp_sums(mass, R, Iw, w, wd, c, cdd, g, m_c)
-    out[0, k] = num_x / den
-    out[1, k] = num_y / den
-
-
-@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def zmp_floor(mass, R, Iw, w, wd, c, cdd, g, m_c, a_x, a_y, h_p, h_c, out,  # noqa: ANN001, ANN201
-              out_floor, k):
-    """:func:`zmp` into out[:, k], and the same on the floor into out_floor[:, k].
-
-    The floor lies h_p below the pivot and the cart's CoM h_c above it; (a_x, a_y) is the
-    base's acceleration (:func:`kdmr_core.floor.whole_system_zmp_m` is the numpy twin): the
-    floor's numerator is the pivot plane's less :func:`~kdmr_core.floor.floor_shift`, the
-    denominator the same.
+    Returns:
+        (force, moment): each a 3-tuple [N], [N m].
     """
-    num_x, num_y, sx, sy, den = _zmp_sums(mass, R, Iw, w, wd, c, cdd, g, m_c)
+    f0, f1, f2, n0, n1, n2 = F[0], F[1], F[2], N[0], N[1], N[2]
+    for j in range(5):
+        q = qdd[j]
+        f0 += q * S[j, 0]
+        f1 += q * S[j, 1]
+        f2 += q * S[j, 2]
+        n0 += q * S[j, 3]
+        n1 += q * S[j, 4]
+        n2 += q * S[j, 5]
+    t = cross(row(z, 0), (c[0, 0] - o[0, 0], c[0, 1] - o[0, 1], c[0, 2] - o[0, 2]))
+    m, q = mass[0], qdd[0]
+    f = (m * (cdd[0, 0] + q * t[0]), m * (cdd[0, 1] + q * t[1]), m * (cdd[0, 2] + q * t[2]))
+    r = cross(row(c, 0), f)
+    return (f0 - f[0], f1 - f[1], f2 - f[2]), (n0 - r[0], n1 - r[1], n2 - r[2])
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
+def zmp_floor(force, moment, g, m_c, a_x, a_y, h_p, h_c, out, out_floor, k):  # noqa: ANN001, ANN201
+    """Whole-system ZMP into out[:, k] (pivot plane) and out_floor[:, k] (on the floor).
+
+    ``force`` and ``moment`` are :func:`arm_wrench`'s: with the cart m_c at S, the numerators
+    of :func:`kdmr_core.arm.zmp.zmp_m` are -moment_y and moment_x and the denominator
+    m_c g + force_z. The floor lies h_p below the pivot and the cart's CoM h_c above it;
+    (a_x, a_y) is the base's acceleration (:func:`kdmr_core.floor.whole_system_zmp_m` is the
+    numpy twin): the floor's numerator is the pivot plane's less
+    :func:`~kdmr_core.floor.floor_shift`, the denominator the same.
+    """
+    num_x, num_y = -moment[1], moment[0]
+    den = m_c * g + force[2]
     out[0, k] = num_x / den
     out[1, k] = num_y / den
-    out_floor[0, k] = (num_x - floor_shift(sx, m_c, a_x, h_p, h_c)) / den
-    out_floor[1, k] = (num_y - floor_shift(sy, m_c, a_y, h_p, h_c)) / den
+    out_floor[0, k] = (num_x - floor_shift(force[0], m_c, a_x, h_p, h_c)) / den
+    out_floor[1, k] = (num_y - floor_shift(force[1], m_c, a_y, h_p, h_c)) / den
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")

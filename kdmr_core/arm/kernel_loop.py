@@ -23,6 +23,7 @@ from kdmr_core.arm.kernel_control import (
     RESISTANCE,
     SUPPLY_V,
     TORQUE_CONSTANT,
+    arm_wrench,
     cct_control,
     controller_array,
     zmp_floor,
@@ -108,10 +109,10 @@ def _loop(fingerprint: str):  # noqa: ANN202
         fingerprint  # noqa: B018 - a closure variable: part of numba's cache key
         n = a_base.shape[0] - 1
         R, Iw = np.empty((5, 3, 3)), np.empty((5, 3, 3))
-        o, z = np.empty((5, 3)), np.empty((5, 3))
+        o, z, u = np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3))
         w, wd, ao, c, cdd = (np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3)),
                              np.empty((5, 3)), np.empty((5, 3)))
-        M, D, L = np.empty((5, 5)), np.empty((5, 5)), np.zeros((6, 5))
+        M, D, L, S = np.empty((5, 5)), np.empty((5, 5)), np.zeros((6, 5)), np.empty((5, 6))
         G, h, zero, tau, volt, rhs, bias_hat = (np.empty(5), np.empty(5), np.zeros(5), np.empty(5),
                                                 np.empty(5), np.empty(5), np.empty(5))
         theta, qd, qdd = theta0.copy(), qd0.copy(), np.empty(5)
@@ -127,12 +128,12 @@ def _loop(fingerprint: str):  # noqa: ANN202
             k_volt[a] = ctl[RESISTANCE] / (gear[a] * ctl[TORQUE_CONSTANT])
         s_v, s_g = ctl[MISMATCH_V], ctl[MISMATCH_G]
         for k in range(n + 1):
-            frames(axes, off, com, inert, theta, R, o, z, c, Iw)
-            mass_matrix(mass, o, z, c, Iw, M)
+            frames(axes, off, com, inert, theta, R, o, z, u, c, Iw)
+            mass_matrix(mass, o, z, u, c, Iw, M, S)
             a0[0], a0[1], a0[2] = a_base[k, 0], a_base[k, 1], a_base[k, 2] + g
             if s_v != s_g:  # G alone, before the bias pass whose workspace the ZMP reuses
-                rnea(mass, o, z, c, Iw, zero, zero, a0, G, w, wd, ao, cdd)
-            rnea(mass, o, z, c, Iw, qd, zero, a0, h, w, wd, ao, cdd)  # V + G
+                rnea(mass, o, z, u, c, Iw, zero, zero, a0, G, w, wd, ao, cdd)
+            F, N = rnea(mass, o, z, u, c, Iw, qd, zero, a0, h, w, wd, ao, cdd)  # V + G
             # J' theta' is the end-effector's acceleration in that pass less the uniform a0
             rt = rot(R, 4, (tool[0], tool[1], tool[2]))
             t1 = cross(row(wd, 4), rt)
@@ -177,23 +178,10 @@ def _loop(fingerprint: str):  # noqa: ANN202
                     out_volt[a, sample] = volt[a]
                 for r in range(3):
                     out_x[r, sample] = o[4, r] + rt[r]
-                # the bodies' motion with the actual qdd, by linearity from the bias pass (qdd = 0,
-                # a0 = a_base + g): w' += W_i and c'' += Jv qdd - g e_z = W_i x c_i - P_i - g e_z
-                # with W_i = sum_j<=i qdd_j z_j, P_i = sum_j<=i qdd_j z_j x o_j (Jv's columns are
-                # z_j x (c_i - o_j))
-                W = (0.0, 0.0, 0.0)
-                P = (0.0, 0.0, 0.0)
-                for i in range(5):
-                    q = qdd[i]
-                    u = cross(row(z, i), row(o, i))
-                    W = (W[0] + q * z[i, 0], W[1] + q * z[i, 1], W[2] + q * z[i, 2])
-                    P = (P[0] + q * u[0], P[1] + q * u[1], P[2] + q * u[2])
-                    t = cross(W, row(c, i))
-                    for r in range(3):
-                        cdd[i, r] += t[r] - P[r] - (g if r == 2 else 0.0)
-                        wd[i, r] += W[r]
-                zmp_floor(mass, R, Iw, w, wd, c, cdd, g, m_c, a_base[k, 0], a_base[k, 1], h_p,
-                          h_c, out_zmp, out_zmp_floor, sample)
+                # the ZMP from the bias pass's base wrench plus the mass matrix's S qdd
+                force, moment = arm_wrench(mass, o, z, c, cdd, S, F, N, qdd)
+                zmp_floor(force, moment, g, m_c, a_base[k, 0], a_base[k, 1], h_p, h_c, out_zmp,
+                          out_zmp_floor, sample)
             # semi-implicit Euler over the control period, torque held
             for a in range(5):
                 qd[a] += dt * qdd[a]

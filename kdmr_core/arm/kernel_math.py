@@ -43,8 +43,10 @@ def rot(R, i, v):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def frames(axes, off, com, inert, theta, R, o, z, c, Iw):  # noqa: ANN001, ANN201
+def frames(axes, off, com, inert, theta, R, o, z, u, c, Iw):  # noqa: ANN001, ANN201
     """Joint frames in B: rotations R, origins o, axes z, CoMs c and inertias Iw = R I R^T.
+
+    Also each axis' moment about B's origin, u = z x o (the mass matrix and the ZMP use it).
 
     ``inert`` holds each body's principal inertias (5, 3): the tensors are diagonal in the
     joint frames (checked by :func:`model_arrays`). The previous frame is carried in
@@ -71,10 +73,9 @@ def frames(axes, off, com, inert, theta, R, o, z, c, Iw):  # noqa: ANN001, ANN20
         R[i, 1, 0], R[i, 1, 1], R[i, 1, 2] = r10, r11, r12
         R[i, 2, 0], R[i, 2, 1], R[i, 2, 2] = r20, r21, r22
         o[i, 0], o[i, 1], o[i, 2] = oi
-        if axes[i] == 0:
-            z[i, 0], z[i, 1], z[i, 2] = r00, r10, r20
-        else:
-            z[i, 0], z[i, 1], z[i, 2] = r01, r11, r21
+        zi = (r00, r10, r20) if axes[i] == 0 else (r01, r11, r21)
+        z[i, 0], z[i, 1], z[i, 2] = zi
+        u[i, 0], u[i, 1], u[i, 2] = cross(zi, oi)
         k0, k1, k2 = com[i, 0], com[i, 1], com[i, 2]
         c[i, 0] = oi[0] + r00 * k0 + r01 * k1 + r02 * k2
         c[i, 1] = oi[1] + r10 * k0 + r11 * k1 + r12 * k2
@@ -98,34 +99,44 @@ def frames(axes, off, com, inert, theta, R, o, z, c, Iw):  # noqa: ANN001, ANN20
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
 def forward_pass(o, z, c, qd, qdd, a0, w, wd, ao, cdd):  # noqa: ANN001, ANN201
-    """Angular velocity/acceleration, origin and CoM accelerations of every body in B."""
+    """Angular velocity/acceleration, origin and CoM accelerations of every body in B.
+
+    B does not rotate, so body 1's origin moves with a0 and its w' is z_1 qdd_1.
+    """
     wp = (0.0, 0.0, 0.0)
     wdp = (0.0, 0.0, 0.0)
-    ap = (a0[0], a0[1], a0[2])
-    op = (0.0, 0.0, 0.0)
+    a_o = (a0[0], a0[1], a0[2])
     for i in range(5):
-        oi = row(o, i)
-        r = (oi[0] - op[0], oi[1] - op[1], oi[2] - op[2])
-        t1 = cross(wdp, r)
-        t2 = cross(wp, cross(wp, r))
-        a_o = (ap[0] + t1[0] + t2[0], ap[1] + t1[1] + t2[1], ap[2] + t1[2] + t2[2])
         zq = (z[i, 0] * qd[i], z[i, 1] * qd[i], z[i, 2] * qd[i])
-        t3 = cross(wp, zq)
+        if i > 0:
+            r = (o[i, 0] - o[i - 1, 0], o[i, 1] - o[i - 1, 1], o[i, 2] - o[i - 1, 2])
+            t1 = cross(wdp, r)
+            t2 = cross(wp, cross(wp, r))
+            a_o = (a_o[0] + t1[0] + t2[0], a_o[1] + t1[1] + t2[1], a_o[2] + t1[2] + t2[2])
+            t3 = cross(wp, zq)
+            wdp = (wdp[0] + t3[0], wdp[1] + t3[1], wdp[2] + t3[2])
         wi = (wp[0] + zq[0], wp[1] + zq[1], wp[2] + zq[2])
-        wdi = (wdp[0] + z[i, 0] * qdd[i] + t3[0], wdp[1] + z[i, 1] * qdd[i] + t3[1],
-               wdp[2] + z[i, 2] * qdd[i] + t3[2])
-        rc = (c[i, 0] - oi[0], c[i, 1] - oi[1], c[i, 2] - oi[2])
+        wdi = (wdp[0] + z[i, 0] * qdd[i], wdp[1] + z[i, 1] * qdd[i], wdp[2] + z[i, 2] * qdd[i])
+        rc = (c[i, 0] - o[i, 0], c[i, 1] - o[i, 1], c[i, 2] - o[i, 2])
         t4 = cross(wdi, rc)
         t5 = cross(wi, cross(wi, rc))
         for k in range(3):
             w[i, k], wd[i, k], ao[i, k] = wi[k], wdi[k], a_o[k]
             cdd[i, k] = a_o[k] + t4[k] + t5[k]
-        wp, wdp, ap, op = wi, wdi, a_o, oi
+        wp, wdp = wi, wdi
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def rnea(mass, o, z, c, Iw, qd, qdd, a0, tau, w, wd, ao, cdd):  # noqa: ANN001, ANN201
-    """Recursive Newton-Euler: tau = M qdd + V + G for base-origin acceleration a0."""
+def rnea(mass, o, z, u, c, Iw, qd, qdd, a0, tau, w, wd, ao, cdd):  # noqa: ANN001, ANN201
+    """Recursive Newton-Euler: tau = M qdd + V + G for base-origin acceleration a0.
+
+    The backward pass sums moments about B's origin, N; about o_i it is N - o_i x F, so
+    tau_i = z_i . N - u_i . F with u = z x o (:func:`frames`).
+
+    Returns:
+        (F, N): the bodies' total m c'' and their moment about B's origin (with I w' +
+        w x I w), the wrench they need from the base.
+    """
     forward_pass(o, z, c, qd, qdd, a0, w, wd, ao, cdd)
     F = (0.0, 0.0, 0.0)
     N = (0.0, 0.0, 0.0)
@@ -138,24 +149,21 @@ def rnea(mass, o, z, c, Iw, qd, qdd, a0, tau, w, wd, ao, cdd):  # noqa: ANN001, 
                 Iw[i, 1, 0] * wi[0] + Iw[i, 1, 1] * wi[1] + Iw[i, 1, 2] * wi[2],
                 Iw[i, 2, 0] * wi[0] + Iw[i, 2, 1] * wi[1] + Iw[i, 2, 2] * wi[2])
         gyro = cross(wi, Iw_w)
-        rc = (c[i, 0] - o[i, 0], c[i, 1] - o[i, 1], c[i, 2] - o[i, 2])
-        t1 = cross(rc, f)
-        if i < 4:
-            t2 = cross((o[i + 1, 0] - o[i, 0], o[i + 1, 1] - o[i, 1], o[i + 1, 2] - o[i, 2]), F)
-        else:
-            t2 = (0.0, 0.0, 0.0)
+        t = cross(row(c, i), f)
         N = (Iw[i, 0, 0] * wdi[0] + Iw[i, 0, 1] * wdi[1] + Iw[i, 0, 2] * wdi[2]
-             + gyro[0] + t1[0] + N[0] + t2[0],
+             + gyro[0] + t[0] + N[0],
              Iw[i, 1, 0] * wdi[0] + Iw[i, 1, 1] * wdi[1] + Iw[i, 1, 2] * wdi[2]
-             + gyro[1] + t1[1] + N[1] + t2[1],
+             + gyro[1] + t[1] + N[1],
              Iw[i, 2, 0] * wdi[0] + Iw[i, 2, 1] * wdi[1] + Iw[i, 2, 2] * wdi[2]
-             + gyro[2] + t1[2] + N[2] + t2[2])
+             + gyro[2] + t[2] + N[2])
         F = (f[0] + F[0], f[1] + F[1], f[2] + F[2])
-        tau[i] = z[i, 0] * N[0] + z[i, 1] * N[1] + z[i, 2] * N[2]
+        tau[i] = (z[i, 0] * N[0] + z[i, 1] * N[1] + z[i, 2] * N[2]
+                  - u[i, 0] * F[0] - u[i, 1] * F[1] - u[i, 2] * F[2])
+    return F, N
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def mass_matrix(mass, o, z, c, Iw, M):  # noqa: ANN001, ANN201
+def mass_matrix(mass, o, z, u, c, Iw, M, S):  # noqa: ANN001, ANN201
     """M of eq. (4) by composite rigid bodies (frames computed), O(n^2) against O(n^3).
 
     Bodies i..4 accumulated from the tool back: mass m, first moment h = sum m_k c_k and
@@ -163,6 +171,8 @@ def mass_matrix(mass, o, z, c, Iw, M):  # noqa: ANN001, ANN201
     them at unit rate about joint i's axis (w = z_i through o_i) gives the momentum
     F = w x (h - m o_i) and the angular momentum about the origin N = J w - h x (w x o_i);
     about o_j it is N - o_j x F, so M[j, i] = z_j . N - (z_j x o_j) . F for j <= i.
+    ``S`` (5, 6) receives (F, N) of each joint i: the wrench about B's origin that a unit
+    acceleration of joint i needs from the base, at rest.
     """
     m_c = 0.0
     h0 = h1 = h2 = 0.0
@@ -182,14 +192,15 @@ def mass_matrix(mass, o, z, c, Iw, M):  # noqa: ANN001, ANN201
         j12 += Iw[i, 1, 2] - m * c1 * c2
         zi = row(z, i)
         F = cross(zi, (h0 - m_c * o[i, 0], h1 - m_c * o[i, 1], h2 - m_c * o[i, 2]))
-        t = cross((h0, h1, h2), cross(zi, row(o, i)))
+        t = cross((h0, h1, h2), row(u, i))
         N = (j00 * zi[0] + j01 * zi[1] + j02 * zi[2] - t[0],
              j01 * zi[0] + j11 * zi[1] + j12 * zi[2] - t[1],
              j02 * zi[0] + j12 * zi[1] + j22 * zi[2] - t[2])
+        S[i, 0], S[i, 1], S[i, 2] = F
+        S[i, 3], S[i, 4], S[i, 5] = N
         for j in range(i + 1):
-            u = cross(row(z, j), row(o, j))
             v = (z[j, 0] * N[0] + z[j, 1] * N[1] + z[j, 2] * N[2]
-                 - u[0] * F[0] - u[1] * F[1] - u[2] * F[2])
+                 - u[j, 0] * F[0] - u[j, 1] * F[1] - u[j, 2] * F[2])
             M[j, i] = v
             M[i, j] = v
 
