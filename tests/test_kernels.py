@@ -108,13 +108,13 @@ def test_rnea_is_the_references_inverse_dynamics(theta: np.ndarray, qd: np.ndarr
 
 
 @settings(max_examples=25, deadline=None)
-@given(A=arrays(float, (5, 5), elements=st.floats(-1, 1)), b=arrays(float, 5,
-                                                                     elements=st.floats(-5, 5)))
-def test_ldlt_solve(A: np.ndarray, b: np.ndarray) -> None:
+@given(A=arrays(float, (5, 5), elements=st.floats(-1, 1)),
+       b=arrays(float, 5, elements=st.floats(-5, 5)), d=arrays(float, 5, elements=st.floats(0, 2)))
+def test_ldlt_solve(A: np.ndarray, b: np.ndarray, d: np.ndarray) -> None:
     spd = A @ A.T + 0.5 * np.eye(5)
     x, L = np.empty(5), np.zeros((6, 5))
-    kernel_math.solve_spd(spd, b, x, L)
-    np.testing.assert_allclose(x, np.linalg.solve(spd, b), rtol=1e-9, atol=1e-10)
+    kernel_math.solve_spd(spd, d, b, x, L)
+    np.testing.assert_allclose(x, np.linalg.solve(spd + np.diag(d), b), rtol=1e-9, atol=1e-10)
 
 
 @settings(max_examples=25, deadline=None)
@@ -192,8 +192,9 @@ def test_controller_equals_the_reference(seed: int) -> None:
     jdqd = MODEL.jacobian_dot(theta, qd) @ qd
     qdd, tau, volt = np.empty(5), np.empty(5), np.empty(5)
     det, peak = kernel_control.cct_control(
-        TOOL, JM, BM, volts_per_nm(MODEL, arm), controller_array(arm), theta, qd,
-        MODEL.mass_matrix(theta), bias, jdqd, R, o, z, xd, xd_dot, xd_ddot, qdd, tau, volt)
+        tuple(MODEL.forward_kinematics(theta)), JM, BM, volts_per_nm(MODEL, arm),
+        controller_array(arm), theta, qd, MODEL.mass_matrix(theta), bias, jdqd, o, z, xd, xd_dot,
+        xd_ddot, qdd, tau, volt)
     assert not ref.singular and abs(det) > 1e-9
     np.testing.assert_allclose(qdd, ref.theta_ddot_cp, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(tau, ref.tau_motor_nm, rtol=1e-9, atol=1e-9)

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from kdmr_core.arm.cct import SINGULAR_DET
-from kdmr_core.arm.kernel_math import FAST, cross, rot, row
+from kdmr_core.arm.kernel_math import FAST, cross, row
 from kdmr_core.arm.settings import ArmScenario
 from kdmr_core.floor import floor_shift
 
@@ -101,15 +101,14 @@ def _cartesian_rhs(r, c0, c1, c2, c3, c4, qd, ctl, xd, xd_dot, xd_ddot, X, jdqd,
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def cct_control(tool, jm, bm, volts_per_nm, ctl, theta, qd, M, bias_hat, jdqd, R, o, z, xd,
+def cct_control(X, jm, bm, volts_per_nm, ctl, theta, qd, M, bias_hat, jdqd, o, z, xd,
                 xd_dot, xd_ddot, qdd_des, tau, volt):  # noqa: ANN001, ANN201
     """CCT (joints 1..3) + tool-level PD (4, 5), as :func:`kdmr_core.arm.cct.control`.
 
-    Needs the frames, M, the model's bias ``s_V V + s_G G`` and J' theta'. Writes the motor
-    torques and voltages; returns (det J_c, peak |demanded voltage|).
+    Needs the end-effector X (3-tuple), the frames, M, the model's bias ``s_V V + s_G G`` and
+    J' theta'. Writes the motor torques and voltages; returns (det J_c, peak |demanded
+    voltage|).
     """
-    rt = rot(R, 4, (tool[0], tool[1], tool[2]))
-    X = (o[4, 0] + rt[0], o[4, 1] + rt[1], o[4, 2] + rt[2])
     # the columns of J (3x5) as tuples: scalars the compiler can keep in registers
     c0 = cross(row(z, 0), (X[0] - o[0, 0], X[1] - o[0, 1], X[2] - o[0, 2]))
     c1 = cross(row(z, 1), (X[0] - o[1, 0], X[1] - o[1, 1], X[2] - o[1, 2]))

@@ -112,7 +112,7 @@ def _loop(fingerprint: str):  # noqa: ANN202
         o, z, u = np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3))
         w, wd, ao, c, cdd = (np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3)),
                              np.empty((5, 3)), np.empty((5, 3)))
-        M, D, L, S = np.empty((5, 5)), np.empty((5, 5)), np.zeros((6, 5)), np.empty((5, 6))
+        M, L, S = np.empty((5, 5)), np.zeros((6, 5)), np.empty((5, 6))
         G, h, zero, tau, volt, rhs, bias_hat = (np.empty(5), np.empty(5), np.zeros(5), np.empty(5),
                                                 np.empty(5), np.empty(5), np.empty(5))
         theta, qd, qdd = theta0.copy(), qd0.copy(), np.empty(5)
@@ -136,6 +136,7 @@ def _loop(fingerprint: str):  # noqa: ANN202
             F, N = rnea(mass, o, z, u, c, Iw, qd, zero, a0, h, w, wd, ao, cdd)  # V + G
             # J' theta' is the end-effector's acceleration in that pass less the uniform a0
             rt = rot(R, 4, (tool[0], tool[1], tool[2]))
+            X = (o[4, 0] + rt[0], o[4, 1] + rt[1], o[4, 2] + rt[2])
             t1 = cross(row(wd, 4), rt)
             t2 = cross(row(w, 4), cross(row(w, 4), rt))
             jdqd = (ao[4, 0] + t1[0] + t2[0] - a0[0], ao[4, 1] + t1[1] + t2[1] - a0[1],
@@ -148,16 +149,13 @@ def _loop(fingerprint: str):  # noqa: ANN202
                     bias_hat[a] = s_v * (h[a] - G[a]) + s_g * G[a]
             control_now = k % hold == 0  # else the last command is held (zero-order hold)
             if control_now:
-                det, peak = cct_control(tool, jm, bm, k_volt, ctl, theta, qd, M, bias_hat, jdqd, R,
-                                        o, z, xd[k], xd_dot[k], xd_ddot[k], qdd_des, tau, volt)
+                det, peak = cct_control(X, jm, bm, k_volt, ctl, theta, qd, M, bias_hat, jdqd, o, z,
+                                        xd[k], xd_dot[k], xd_ddot[k], qdd_des, tau, volt)
                 if abs(det) < SINGULAR_DET:
                     return STATUS_SINGULAR, k
             for a in range(5):  # the plant: (M + Jm) qdd = tau_m - Bm qd - (V + G)
-                for b in range(5):
-                    D[a, b] = M[a, b]
-                D[a, a] += jm[a]
                 rhs[a] = tau[a] - bm[a] * qd[a] - h[a]
-            solve_spd(D, rhs, qdd, L)
+            solve_spd(M, jm, rhs, qdd, L)
             ok = True
             for a in range(5):
                 if not (math.isfinite(qdd[a]) and math.isfinite(theta[a])
@@ -176,8 +174,7 @@ def _loop(fingerprint: str):  # noqa: ANN202
                     out_qd[a, sample] = qd[a]
                     out_tau[a, sample] = tau[a] - jm[a] * qdd[a] - bm[a] * qd[a]
                     out_volt[a, sample] = volt[a]
-                for r in range(3):
-                    out_x[r, sample] = o[4, r] + rt[r]
+                out_x[0, sample], out_x[1, sample], out_x[2, sample] = X
                 # the ZMP from the bias pass's base wrench plus the mass matrix's S qdd
                 force, moment = arm_wrench(mass, o, z, c, cdd, S, F, N, qdd)
                 zmp_floor(force, moment, g, m_c, a_base[k, 0], a_base[k, 1], h_p, h_c, out_zmp,

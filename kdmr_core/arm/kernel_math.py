@@ -206,9 +206,10 @@ def mass_matrix(mass, o, z, u, c, Iw, M, S):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy", inline="always")
-def solve_spd(A, b, x, L):  # noqa: ANN001, ANN201
-    """X = A^-1 b for symmetric positive definite A by L D L^T (no square roots).
+def solve_spd(A, d, b, x, L):  # noqa: ANN001, ANN201
+    """X = (A + diag(d))^-1 b for symmetric positive definite A + diag(d) by L D L^T.
 
+    No square roots, and A is read, not copied (the plant's M + Jm with M the controller's).
     ``L`` is (n + 1) x n scratch: L below the diagonal, D on it, 1 / D in the last row.
     """
     n = A.shape[0]
@@ -218,11 +219,11 @@ def solve_spd(A, b, x, L):  # noqa: ANN001, ANN201
             for k in range(j):
                 s -= L[i, k] * L[j, k] * L[k, k]
             L[i, j] = s * L[n, j]
-        d = A[i, i]
+        e = A[i, i] + d[i]
         for k in range(i):
-            d -= L[i, k] * L[i, k] * L[k, k]
-        L[i, i] = d
-        L[n, i] = 1.0 / d
+            e -= L[i, k] * L[i, k] * L[k, k]
+        L[i, i] = e
+        L[n, i] = 1.0 / e
     for i in range(n):
         s = b[i]
         for k in range(i):
