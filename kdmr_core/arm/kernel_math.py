@@ -210,18 +210,20 @@ def solve_spd(A, d, b, x, L):  # noqa: ANN001, ANN201
     """X = (A + diag(d))^-1 b for symmetric positive definite A + diag(d) by L D L^T.
 
     No square roots, and A is read, not copied (the plant's M + Jm with M the controller's).
-    ``L`` is (n + 1) x n scratch: L below the diagonal, D on it, 1 / D in the last row.
+    ``L`` is (n + 1) x n scratch: L below the diagonal, D on it, L D above it (transposed),
+    1 / D in the last row.
     """
     n = A.shape[0]
     for i in range(n):
-        for j in range(i):
+        for j in range(i):  # L[j, i] keeps L[i, j] D[j], which row i's later terms reuse
             s = A[i, j]
             for k in range(j):
-                s -= L[i, k] * L[j, k] * L[k, k]
+                s -= L[k, i] * L[j, k]
+            L[j, i] = s
             L[i, j] = s * L[n, j]
         e = A[i, i] + d[i]
         for k in range(i):
-            e -= L[i, k] * L[i, k] * L[k, k]
+            e -= L[k, i] * L[i, k]
         L[i, i] = e
         L[n, i] = 1.0 / e
     for i in range(n):
