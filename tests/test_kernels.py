@@ -93,6 +93,18 @@ def test_mass_matrix_by_composite_bodies_is_the_jacobian_one(theta: np.ndarray) 
 
 
 @settings(max_examples=25, deadline=None)
+@given(theta=angles, a_base=accel3)
+def test_gravity_is_the_joints_momenta_against_the_field(theta: np.ndarray,
+                                                         a_base: np.ndarray) -> None:
+    """G_i = S[i, :3] . a0, the loop's G when the controller's V and G scales differ."""
+    R, o, z, u, c, Iw = kernel_frames(theta)
+    M, S = np.empty((5, 5)), np.empty((5, 6))
+    kernel_math.mass_matrix(MASS, o, z, u, c, Iw, M, S)
+    a0 = a_base + np.array([0.0, 0.0, G])
+    np.testing.assert_allclose(S[:, :3] @ a0, MODEL.gravity(theta, G, a_base), atol=1e-11)
+
+
+@settings(max_examples=25, deadline=None)
 @given(theta=angles, qd=rates, qdd=rates, a_base=accel3)
 def test_rnea_is_the_references_inverse_dynamics(theta: np.ndarray, qd: np.ndarray,
                                                  qdd: np.ndarray, a_base: np.ndarray) -> None:

@@ -131,8 +131,9 @@ def _loop(fingerprint: str):  # noqa: ANN202
             frames(axes, off, com, inert, theta, R, o, z, u, c, Iw)
             mass_matrix(mass, o, z, u, c, Iw, M, S)
             a0[0], a0[1], a0[2] = a_base[k, 0], a_base[k, 1], a_base[k, 2] + g
-            if s_v != s_g:  # G alone, before the bias pass whose workspace the ZMP reuses
-                rnea(mass, o, z, u, c, Iw, zero, zero, a0, G, w, wd, ao, cdd)
+            if s_v != s_g:  # G alone: joint i's momentum per unit rate, S[i, :3], against a0
+                for a in range(5):
+                    G[a] = S[a, 0] * a0[0] + S[a, 1] * a0[1] + S[a, 2] * a0[2]
             F, N = rnea(mass, o, z, u, c, Iw, qd, zero, a0, h, w, wd, ao, cdd)  # V + G
             # J' theta' is the end-effector's acceleration in that pass less the uniform a0
             rt = rot(R, 4, (tool[0], tool[1], tool[2]))

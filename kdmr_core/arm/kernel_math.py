@@ -172,7 +172,9 @@ def mass_matrix(mass, o, z, u, c, Iw, M, S):  # noqa: ANN001, ANN201
     F = w x (h - m o_i) and the angular momentum about the origin N = J w - h x (w x o_i);
     about o_j it is N - o_j x F, so M[j, i] = z_j . N - (z_j x o_j) . F for j <= i.
     ``S`` (5, 6) receives (F, N) of each joint i: the wrench about B's origin that a unit
-    acceleration of joint i needs from the base, at rest.
+    acceleration of joint i needs from the base, at rest. F is also the bodies' momentum per
+    unit rate of joint i, so the torques of a uniform field a0 (RNEA with qd = qdd = 0) are
+    G_i = F_i . a0.
     """
     m_c = 0.0
     h0 = h1 = h2 = 0.0
