@@ -23,6 +23,7 @@ from kdmr_core.arm.kernel_control import (
     RESISTANCE,
     SUPPLY_V,
     TORQUE_CONSTANT,
+    arm_wrench,
     cct_control,
     controller_array,
     zmp_floor,
@@ -108,10 +109,10 @@ def _loop(fingerprint: str):  # noqa: ANN202
         fingerprint  # noqa: B018 - a closure variable: part of numba's cache key
         n = a_base.shape[0] - 1
         R, Iw = np.empty((5, 3, 3)), np.empty((5, 3, 3))
-        o, z = np.empty((5, 3)), np.empty((5, 3))
+        o, z, u = np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3))
         w, wd, ao, c, cdd = (np.empty((5, 3)), np.empty((5, 3)), np.empty((5, 3)),
                              np.empty((5, 3)), np.empty((5, 3)))
-        M, D, L, Jv = np.empty((5, 5)), np.empty((5, 5)), np.zeros((6, 5)), np.empty((5, 5, 3))
+        M, L, S = np.empty((5, 5)), np.zeros((6, 5)), np.empty((5, 6))
         G, h, zero, tau, volt, rhs, bias_hat = (np.empty(5), np.empty(5), np.zeros(5), np.empty(5),
                                                 np.empty(5), np.empty(5), np.empty(5))
         theta, qd, qdd = theta0.copy(), qd0.copy(), np.empty(5)
@@ -127,14 +128,16 @@ def _loop(fingerprint: str):  # noqa: ANN202
             k_volt[a] = ctl[RESISTANCE] / (gear[a] * ctl[TORQUE_CONSTANT])
         s_v, s_g = ctl[MISMATCH_V], ctl[MISMATCH_G]
         for k in range(n + 1):
-            frames(axes, off, inert, theta, R, o, z, Iw)
-            mass_matrix(mass, com, R, o, z, Iw, M, Jv)
+            frames(axes, off, com, inert, theta, R, o, z, u, c, Iw)
+            mass_matrix(mass, o, z, u, c, Iw, M, S)
             a0[0], a0[1], a0[2] = a_base[k, 0], a_base[k, 1], a_base[k, 2] + g
-            if s_v != s_g:  # G alone, before the bias pass whose workspace the ZMP reuses
-                rnea(mass, com, R, o, z, Iw, zero, zero, a0, G, w, wd, ao, c, cdd)
-            rnea(mass, com, R, o, z, Iw, qd, zero, a0, h, w, wd, ao, c, cdd)  # V + G
+            if s_v != s_g:  # G alone: joint i's momentum per unit rate, S[i, :3], against a0
+                for a in range(5):
+                    G[a] = S[a, 0] * a0[0] + S[a, 1] * a0[1] + S[a, 2] * a0[2]
+            F, N = rnea(mass, o, z, u, c, Iw, qd, zero, a0, h, w, wd, ao, cdd)  # V + G
             # J' theta' is the end-effector's acceleration in that pass less the uniform a0
             rt = rot(R, 4, (tool[0], tool[1], tool[2]))
+            X = (o[4, 0] + rt[0], o[4, 1] + rt[1], o[4, 2] + rt[2])
             t1 = cross(row(wd, 4), rt)
             t2 = cross(row(w, 4), cross(row(w, 4), rt))
             jdqd = (ao[4, 0] + t1[0] + t2[0] - a0[0], ao[4, 1] + t1[1] + t2[1] - a0[1],
@@ -147,16 +150,13 @@ def _loop(fingerprint: str):  # noqa: ANN202
                     bias_hat[a] = s_v * (h[a] - G[a]) + s_g * G[a]
             control_now = k % hold == 0  # else the last command is held (zero-order hold)
             if control_now:
-                det, peak = cct_control(tool, jm, bm, k_volt, ctl, theta, qd, M, bias_hat, jdqd, R,
-                                        o, z, xd[k], xd_dot[k], xd_ddot[k], qdd_des, tau, volt)
+                det, peak = cct_control(X, jm, bm, k_volt, ctl, theta, qd, M, bias_hat, jdqd, o, z,
+                                        xd[k], xd_dot[k], xd_ddot[k], qdd_des, tau, volt)
                 if abs(det) < SINGULAR_DET:
                     return STATUS_SINGULAR, k
             for a in range(5):  # the plant: (M + Jm) qdd = tau_m - Bm qd - (V + G)
-                for b in range(5):
-                    D[a, b] = M[a, b]
-                D[a, a] += jm[a]
                 rhs[a] = tau[a] - bm[a] * qd[a] - h[a]
-            solve_spd(D, rhs, qdd, L)
+            solve_spd(M, jm, rhs, qdd, L)
             ok = True
             for a in range(5):
                 if not (math.isfinite(qdd[a]) and math.isfinite(theta[a])
@@ -175,21 +175,11 @@ def _loop(fingerprint: str):  # noqa: ANN202
                     out_qd[a, sample] = qd[a]
                     out_tau[a, sample] = tau[a] - jm[a] * qdd[a] - bm[a] * qd[a]
                     out_volt[a, sample] = volt[a]
-                for r in range(3):
-                    out_x[r, sample] = o[4, r] + rt[r]
-                # the bodies' motion with the actual qdd, by linearity from the bias pass (qdd = 0,
-                # a0 = a_base + g): c'' += Jv qdd - g e_z, w' += sum_j<=i z_j qdd_j
-                for i in range(5):
-                    for r in range(3):
-                        acc = cdd[i, r] - (g if r == 2 else 0.0)
-                        spin = wd[i, r]
-                        for j in range(i + 1):
-                            acc += Jv[i, j, r] * qdd[j]
-                            spin += z[j, r] * qdd[j]
-                        cdd[i, r] = acc
-                        wd[i, r] = spin
-                zmp_floor(mass, R, Iw, w, wd, c, cdd, g, m_c, a_base[k, 0], a_base[k, 1], h_p,
-                          h_c, out_zmp, out_zmp_floor, sample)
+                out_x[0, sample], out_x[1, sample], out_x[2, sample] = X
+                # the ZMP from the bias pass's base wrench plus the mass matrix's S qdd
+                force, moment = arm_wrench(mass, o, z, c, cdd, S, F, N, qdd)
+                zmp_floor(force, moment, g, m_c, a_base[k, 0], a_base[k, 1], h_p, h_c, out_zmp,
+                          out_zmp_floor, sample)
             # semi-implicit Euler over the control period, torque held
             for a in range(5):
                 qd[a] += dt * qdd[a]
