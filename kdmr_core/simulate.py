@@ -23,6 +23,7 @@ from kdmr_core.axis_limits import AxisLimits
 from kdmr_core.command import VelocityCommand
 from kdmr_core.errors import ParameterError
 from kdmr_core.floor import axis_sign
+from kdmr_core.kept import KeptByValue
 from kdmr_core.lqr import LqrDesign
 from kdmr_core.plant import Axis, Plant, linear_model, zmp_m
 
@@ -84,14 +85,30 @@ def time_grid(duration_s: float, dt_s: float) -> np.ndarray:
     return np.arange(n + 1) * dt_s
 
 
+#: Zero-order-hold maps kept by value (Acl, b, h): a slider move that leaves an axis' loop
+#: alone, and every run of a study with the same gain and plant, reuse its matrix exponential.
+_ZOH_KEPT: KeptByValue[tuple[np.ndarray, np.ndarray]] = KeptByValue(256)
+
+
 def _zoh(Acl: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """Phi = e^(Acl h), Gamma = int_0^h e^(Acl s) ds b, from one augmented exponential."""
+    """Phi = e^(Acl h), Gamma = int_0^h e^(Acl s) ds b, from one augmented exponential.
+
+    Kept by value (:data:`_ZOH_KEPT`); the caller gets its own copies (writable, as the
+    compiled loops' signatures expect).
+    """
+    Acl, b = np.ascontiguousarray(Acl, dtype=float), np.ascontiguousarray(b, dtype=float)
+    Phi, Gamma = _ZOH_KEPT.get((Acl.shape, Acl.tobytes(), b.tobytes(), float(h)),
+                               lambda: _zoh_of(Acl, b, h))
+    return Phi.copy(), Gamma.copy()
+
+
+def _zoh_of(Acl: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     n = Acl.shape[0]
     aug = np.zeros((n + 1, n + 1))
     aug[:n, :n] = Acl
     aug[:n, n] = b
     e = expm(aug * h)
-    return e[:n, :n], e[:n, n]
+    return frozen(e[:n, :n]), frozen(e[:n, n])
 
 
 @njit(cache=True, nogil=True)
