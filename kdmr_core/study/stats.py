@@ -35,28 +35,49 @@ def numeric_metrics() -> tuple[str, ...]:
                  if m.annotation in (float, float | None, int))
 
 
+def ran(rows: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    """The members that ran (``ok`` or ``diverged``; not ``failed``), in order."""
+    return [r for r in rows if r["status"] != "failed"]
+
+
+def metric_table(rows: Sequence[Mapping[str, Any]], names: Sequence[str]) -> np.ndarray:
+    """(members, metrics) array of the rows' metric values; NaN where one is not a number.
+
+    One pass over the rows for every metric at once (the statistics read each metric's
+    column of it): a flag (bool), a missing value or None is NaN. Metric values are finite
+    (JSON), so NaN means "no value" only.
+    """
+    table = np.full((len(rows), len(names)), np.nan)
+    for i, r in enumerate(rows):
+        table[i] = [v if isinstance(v, int | float) and not isinstance(v, bool) else np.nan
+                    for v in map(r["metrics"].get, names)]
+    return table
+
+
 def column(rows: Sequence[Mapping[str, Any]], name: str) -> np.ndarray:
     """The values of metric ``name`` of the members that ran and have it."""
-    values = [r["metrics"].get(name) for r in rows if r["status"] != "failed"]
-    return np.array([v for v in values if v is not None and not isinstance(v, bool)],
-                    dtype=float)
+    values = metric_table(ran(rows), [name])[:, 0]
+    return values[~np.isnan(values)]
 
 
 def summarize(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, float | int | None]]:
     """Per numeric metric: mean, p5, p50, p95, worst, and how many members had a value."""
     better = {m.name: m.better for m in scalar_metrics()}
     out: dict[str, dict[str, float | int | None]] = {}
-    ran = sum(1 for r in rows if r["status"] != "failed")
-    for name in numeric_metrics():
-        x = column(rows, name)
+    names = numeric_metrics()
+    members = ran(rows)
+    table = metric_table(members, names)
+    for j, name in enumerate(names):
+        x = table[:, j][~np.isnan(table[:, j])]
         if x.size == 0:
             out[name] = {"mean": None, "p5": None, "p50": None, "p95": None, "worst": None,
-                         "count": 0, "missing": ran}
+                         "count": 0, "missing": len(members)}
             continue
         p5, p50, p95 = (float(v) for v in np.percentile(x, PERCENTILES))
         worst = float(x.min() if better[name] == "higher" else x.max())
         out[name] = {"mean": float(x.mean()), "p5": p5, "p50": p50, "p95": p95,
-                     "worst": worst, "count": int(x.size), "missing": ran - int(x.size)}
+                     "worst": worst, "count": int(x.size),
+                     "missing": len(members) - int(x.size)}
     return out
 
 
@@ -115,15 +136,16 @@ def sensitivity(rows: Sequence[Mapping[str, Any]], paths: Sequence[str],
                 metrics: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
     """SRC sensitivity of each numeric metric to the uncertain ``paths`` (the row values)."""
     out: dict[str, dict[str, Any]] = {}
-    for name in metrics or numeric_metrics():
-        pairs = [(r["values"], r["metrics"][name]) for r in rows
-                 if r["status"] != "failed" and isinstance(r["metrics"].get(name), int | float)
-                 and not isinstance(r["metrics"].get(name), bool)]
-        if not pairs:
+    names = tuple(metrics or numeric_metrics())
+    members = ran(rows)
+    table = metric_table(members, names)
+    values = np.array([r["values"] for r in members], dtype=float).reshape(len(members),
+                                                                            len(paths))
+    for j, name in enumerate(names):
+        keep = ~np.isnan(table[:, j])
+        if not keep.any():
             continue
-        x = np.array([p[0] for p in pairs], dtype=float)
-        y = np.array([p[1] for p in pairs], dtype=float)
-        found = regression_sensitivity(x, y, paths)
+        found = regression_sensitivity(values[keep], table[keep, j], paths)
         if found is not None:
             out[name] = found
     return out

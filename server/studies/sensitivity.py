@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from kdmr_core.study.stats import numeric_metrics, regression_sensitivity
+from kdmr_core.study.stats import metric_table, numeric_metrics, ran, regression_sensitivity
 from server.studies.rbd_fast import RbdFast
 
 #: Fewest members for which RBD-FAST is attempted (its harmonic count M = 10 needs more).
@@ -33,19 +33,21 @@ def sensitivity(rows: Sequence[dict[str, Any]], paths: Sequence[str],
     del bounds  # part of SALib's problem definition; RBD-FAST works on the sample itself
     out: dict[str, dict[str, Any]] = {}
     groups: dict[bytes, tuple[np.ndarray, list[tuple[str, np.ndarray]]]] = {}
-    ok = [r for r in rows if r["status"] != "failed"]
-    for name in numeric_metrics():
-        keep = [k for k, r in enumerate(ok) if _number(r["metrics"].get(name))]
+    ok = ran(rows)
+    names = numeric_metrics()
+    table = metric_table(ok, names)  # every metric's column in one pass over the rows
+    values = np.array([r["values"] for r in ok], dtype=float).reshape(len(ok), len(paths))
+    for j, name in enumerate(names):
+        keep = np.flatnonzero(~np.isnan(table[:, j]))
         if len(keep) < len(paths) + 2:
             continue
-        x = np.array([ok[k]["values"] for k in keep], dtype=float)
-        y = np.array([ok[k]["metrics"][name] for k in keep], dtype=float)
+        x, y = values[keep], table[keep, j]
         found = regression_sensitivity(x, y, paths)
         if found is None:
             continue
         out[name] = found
         if len(keep) >= RBD_FAST_MIN_MEMBERS:  # grouped by member set: one pass per group
-            key = np.asarray(keep, dtype=np.int64).tobytes()
+            key = keep.astype(np.int64).tobytes()
             groups.setdefault(key, (x, []))[1].append((name, y))
     for x, metrics in groups.values():
         with warnings.catch_warnings():
@@ -58,8 +60,3 @@ def sensitivity(rows: Sequence[dict[str, Any]], paths: Sequence[str],
                 found["s1_conf"] = dict(zip(paths, s1_conf, strict=True))
                 found["ranking"] = [paths[j] for j in np.argsort(-np.array(s1))]
     return {name: out[name] for name in numeric_metrics() if name in out}
-
-
-def _number(value: Any) -> bool:
-    """A number a statistic can use (not a flag, not missing)."""
-    return isinstance(value, int | float) and not isinstance(value, bool)
