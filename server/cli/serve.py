@@ -85,6 +85,7 @@ def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from server.main import create_app
+    from server.malloc import keep_freed_memory
     from server.store import StoreError
 
     try:
@@ -95,6 +96,7 @@ def _serve(args: argparse.Namespace) -> int:
         print(f"kdmr serve: WARNING: {settings.host} is reachable from other machines and no "
               "access token is set: anyone who reaches the port can run, read and store runs "
               "(set --auth-token or KDMR_AUTH_TOKEN)", file=sys.stderr)
+    keep_freed_memory()  # a run's arrays reused, not fresh pages (server/malloc.py)
     # calibrate m_c and load the compiled kernels before the first request pays for them
     app.state.service.warm_up()
     # simulations hold the GIL in short numpy steps; handing it over more often keeps
