@@ -20,7 +20,10 @@ as for a slider move that leaves an axis' weights alone), two figures of what is
   member by member (each a member of its own, so neither finds the other's payload cached).
 
 Ours and the member alternate run by run, so both see the same machine. The machine is shared:
-the 1-minute load average is printed before and after.
+the 1-minute load average is printed before and after. The process sets glibc's malloc
+thresholds as ``kdmr serve`` does (:func:`server.malloc.keep_freed_memory`), so a run here
+pays what a slider move pays in the server (without them, with the first result held, each
+run took ~720 page faults, ~0.6 ms; ``--glibc-defaults`` measures that).
 
 Run: ``.venv/bin/python benchmarks/bench_simulate.py [--repeat N]``. The last lines are
 ``resimulate_ms: X`` (median), ``fresh_design_ms``, ``member_ms`` and
@@ -58,6 +61,7 @@ from kdmr_core.simulate import AxisResponse, time_grid  # noqa: E402
 from kdmr_core.study.designs import member_values  # noqa: E402
 from kdmr_core.study.members import evaluate_member  # noqa: E402
 from kdmr_core.study.spec import StudySpec, plan  # noqa: E402
+from server.malloc import keep_freed_memory  # noqa: E402
 
 
 def baseline(scenario) -> dict:  # noqa: ANN001
@@ -123,8 +127,12 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=50,
                         help="runs of ours before and again after the baseline (median of all)")
     parser.add_argument("--baseline-repeat", type=int, default=1, help="runs of the baseline")
+    parser.add_argument("--glibc-defaults", action="store_true",
+                        help="keep glibc's malloc thresholds (not the server's)")
     args = parser.parse_args()
     threadpool_limits(limits=1)
+    tuned = False if args.glibc_defaults else keep_freed_memory()
+    print("malloc thresholds:", "kdmr serve's" if tuned else "glibc's defaults")
     scenario = default_scenario()
     print(f"load average (1 min) at the start: {load_average()}")
 

@@ -21,6 +21,9 @@ runs before the clock starts.
   pitch.R[1][1]) streamed to the store on two workers, with this process' RSS sampled every
   0.2 s (``sweep_rss_peak_mb``).
 
+This process sets glibc's malloc thresholds as ``kdmr serve`` does (server/malloc.py): it is
+the server here (the scheduler, the runner, the store).
+
 Run: ``.venv/bin/python benchmarks/bench_study.py [--members 1000] [--sweep 100000]``.
 """
 
@@ -44,6 +47,7 @@ from kdmr_core.scenario import ScenarioIn  # noqa: E402
 from kdmr_core.study.designs import member_values  # noqa: E402
 from kdmr_core.study.members import evaluate_batch  # noqa: E402
 from kdmr_core.study.spec import StudySpec, plan  # noqa: E402
+from server.malloc import keep_freed_memory  # noqa: E402
 from server.service import TunerService  # noqa: E402
 from server.store import FILENAME, RunStore  # noqa: E402
 from server.store.studies import StudyStore  # noqa: E402
@@ -122,6 +126,7 @@ def main() -> None:
                         help="also stream a sweep of this many members and sample the RSS")
     args = parser.parse_args()
     threadpool_limits(limits=1)
+    keep_freed_memory()
     print(f"load average (1 min) at the start: {os.getloadavg()[0]:.2f}")
     robust = {"kind": "robustness", "samples": args.members, "uncertain": UNCERTAIN, "seed": 1}
     checked = plan(StudySpec.model_validate(robust))
