@@ -11,12 +11,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import dask
 import pytest
 
 from kdmr_core.study.spec import StudySpec
 from server.store import FILENAME, RunStore
 from server.store.studies import StudyStore
-from server.studies.cluster import Cluster
+from server.studies.cluster import LOCAL_WORKER_CONFIG, Cluster
 from server.studies.execute import (
     BATCH_FIRST,
     BATCH_MAX,
@@ -105,6 +106,10 @@ def test_a_study_of_many_batches_stores_every_member(tmp_path: Path) -> None:
         assert done.status == "done", done.error
         assert done.done == 120
         assert sorted(runner.store.member_indices(done.id)) == list(range(120))
+        # the embedded cluster's workers run with its own settings (server/studies/cluster.py)
+        seen = cluster.client().run(lambda: {key: dask.config.get(key)
+                                             for key in LOCAL_WORKER_CONFIG})
+        assert list(seen.values()) == [LOCAL_WORKER_CONFIG]
         runner.shutdown()
     finally:
         cluster.close()

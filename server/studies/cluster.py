@@ -22,8 +22,15 @@ from server.admission import cores
 #: 100 times a second for a dashboard this cluster does not serve), and glibc's own malloc
 #: thresholds instead of the Nanny's MALLOC_TRIM_THRESHOLD_=64 kB, which also fixes the mmap
 #: threshold at 128 kB: every run's larger arrays were then fresh mappings, page faults on
-#: every member (README); a worker's memory is one run's working set either way.
+#: every member (README); a worker's memory is one run's working set either way. Its event
+#: loop's periodic work (the blocked-loop tick every 20 ms, the system monitor every 0.5 s,
+#: the memory monitor every 0.1 s) runs less often: it cost ~3 % of a busy worker's CPU (a
+#: member 3.80-3.83 -> 3.70 ms in a worker, 3.49 ms in a plain process), and this cluster
+#: has no dashboard to feed; the memory limit is still checked every second.
 LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                       "distributed.admin.tick.interval": "500ms",
+                       "distributed.admin.system-monitor.interval": "5s",
+                       "distributed.worker.memory.monitor-interval": "1s",
                        "distributed.nanny.pre-spawn-environ": {
                            "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
                            "OPENBLAS_NUM_THREADS": 1}}
