@@ -23,6 +23,7 @@ from server.studies.execute import (
     BATCH_MAX,
     BATCH_MIN,
     BATCH_PERIOD_S,
+    GUIDED_SHARE,
     IN_FLIGHT_PER_WORKER,
     Pace,
     batch_size,
@@ -67,30 +68,35 @@ def test_batches_cover_every_member_once_in_order(members: int, workers: int) ->
 
 
 def test_batch_size_is_a_share_of_what_is_left() -> None:
-    """2 workers, 4 tasks in flight each, share 0.5: 100 left -> ceil(6.25) = 7; 1,000 left
-    -> ceil(62.5) = 63, capped at BATCH_MAX."""
-    assert batch_size(100, 2) == 7
-    assert batch_size(1000, 2) == min(63, BATCH_MAX)
-    assert batch_size(3, 2) == 3 and batch_size(10, 2) == BATCH_MIN
+    """2 workers, 2 tasks in flight each, the whole share: 100 left -> 25; 30 left ->
+    ceil(7.5) = 8; 1,000 left -> 250, capped at BATCH_MAX; 10 left -> 3, raised to
+    BATCH_MIN."""
+    assert (IN_FLIGHT_PER_WORKER, GUIDED_SHARE) == (2, 1.0)  # the figures below
+    assert batch_size(100, 2) == 25
+    assert batch_size(30, 2) == 8
+    assert batch_size(1000, 2) == min(250, BATCH_MAX)
+    assert batch_size(3, 2) == 3 and batch_size(10, 2) == max(3, BATCH_MIN)
     assert batch_size(10**6, 2) == BATCH_MAX
 
 
 def test_the_pace_sizes_batches_to_the_period_until_the_guided_share_is_smaller() -> None:
     """Before any batch finished: BATCH_FIRST. At 40 members/s over the cluster a batch is
     40 x 0.25 = 10 members (one finishes every 0.25 s); at 2/s, 0.5 -> at least 1 (long
-    members: the pace wins over BATCH_MIN); at 400/s 100, capped at BATCH_MAX; near the
-    end the guided share (7 of 100 left on 2 workers) is the smaller."""
+    members: the pace wins over BATCH_MIN); at 400/s 100; at 4,000/s 1,000, capped at
+    BATCH_MAX; near the end the guided share (8 of 30 left on 2 workers) is the smaller."""
     assert Pace(BATCH_MAX).size() == BATCH_FIRST
     assert known_pace(40.0).size() == int(40.0 * BATCH_PERIOD_S) == 10
     assert known_pace(2.0).size() == 1
-    assert known_pace(400.0).size() == BATCH_MAX
+    assert known_pace(400.0).size() == min(100, BATCH_MAX)
+    assert known_pace(4000.0).size() == BATCH_MAX
     tasks = [(i, None, (0.0,)) for i in range(100)]
-    assert len(next(task_batches(tasks, 2, known_pace(40.0)))) == 7
+    assert len(next(task_batches(tasks, 2, known_pace(40.0)))) == 10
+    assert len(next(task_batches(tasks[:30], 2, known_pace(40.0)))) == 8
     assert [len(b) for b in task_batches(tasks[:3], 2, known_pace(2.0))] == [1, 1, 1]
 
 
 def test_a_study_of_many_batches_stores_every_member(tmp_path: Path) -> None:
-    """120 short members on one worker: 4 tasks in flight, ~20 batches; all 120 stored,
+    """120 short members on one worker: 2 tasks in flight, more batches; all 120 stored,
     each once, and the study done (the runner checks the count before saying so)."""
     store = RunStore(tmp_path / FILENAME)
     cluster = Cluster(None, 1)
@@ -101,7 +107,7 @@ def test_a_study_of_many_batches_stores_every_member(tmp_path: Path) -> None:
             "parameters": [{"path": "pitch.R[0][0]", "low": 1e-6, "high": 1e-3,
                             "scale": "log"}]})
         assert len(list(task_batches([(i, i, (0.0,)) for i in range(120)], 1,
-                                     Pace(BATCH_MAX)))) > 4
+                                     Pace(BATCH_MAX)))) > IN_FLIGHT_PER_WORKER
         done = runner.wait(runner.create(spec).id, timeout_s=300)
         assert done.status == "done", done.error
         assert done.done == 120

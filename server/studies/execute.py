@@ -24,22 +24,26 @@ from kdmr_core.study.members import MemberTask, evaluate_batch
 from kdmr_core.study.spec import StudyPlan
 from server.studies.cluster import Cluster
 
-#: Most members one task carries: enough that the task's dispatch is a small part of its
-#: work, few enough that a watching Study tab is not held back a whole batch (README).
-BATCH_MAX = 24
-#: Fewest members of a guided batch (the pace may ask for fewer: long members).
-BATCH_MIN = 4
+#: Most members one task carries, whatever the pace: a bound on a task's result message
+#: and on the work a lost worker takes with it. The pace (~0.25 s of the cluster's work)
+#: is the usual limit: ~100 default members on two workers.
+BATCH_MAX = 128
+#: Fewest members of a guided batch (the pace may ask for fewer: long members). Each task
+#: costs the server's event loop ~5 ms (Dask's submit, transitions, the result's gather):
+#: the tail of small batches was most of a 1,000-member study's tasks (README).
+BATCH_MIN = 8
 #: Members of each first task, before the pace is known.
 BATCH_FIRST = 4
 #: Aimed time between two finished batches [s]: a Study tab sees the study grow at least
 #: twice a second however long a member takes (a loaded machine, long runs).
 BATCH_PERIOD_S = 0.25
-#: Tasks in flight per worker.
-IN_FLIGHT_PER_WORKER = 4
+#: Tasks in flight per worker: the one it runs and the next, so it never waits for the
+#: server to submit.
+IN_FLIGHT_PER_WORKER = 2
 #: A task takes at most this share of the members left per worker and task in flight (guided
 #: self-scheduling: large tasks first, small ones last, so no worker idles while another
 #: finishes a long last task).
-GUIDED_SHARE = 0.5
+GUIDED_SHARE = 1.0
 
 
 class StudyStoppedError(Exception):
@@ -69,7 +73,7 @@ def batch_size(remaining: int, workers: int) -> int:
 
     ``GUIDED_SHARE`` of an equal split of what is left among the tasks in flight, between
     BATCH_MIN and BATCH_MAX (never more than is left): for 1,000 members on two workers the
-    first tasks may carry 24 (63 before the cap), the last few 4.
+    first tasks may carry 128 (250 before the cap), the last few 8.
     """
     share = GUIDED_SHARE * remaining / (max(1, workers) * IN_FLIGHT_PER_WORKER)
     return max(1, min(remaining, BATCH_MAX, max(BATCH_MIN, math.ceil(share))))
