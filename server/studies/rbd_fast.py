@@ -3,24 +3,28 @@
 :func:`SALib.analyze.rbd_fast.analyze` estimates S1 and its bootstrap confidence with one
 periodogram per parameter and per resample (100 by default), metric by metric: most of a
 robustness study's result phase (README). Here the series of
-one parameter (every metric's, and every resample's) go through one periodogram of a 2-D
-array, the resampling draws are the same calls of the same generator in the same order, and
-the sort orders of the inputs (which depend on x alone) are computed once for every metric
-of a study. So the estimator is SALib's, on the same resamples; the numbers agree with
-SALib's to rounding (~1e-15 relative), not always to the bit: scipy's FFT transforms a batch
-of rows with vector instructions whose rounding can differ from a single row's for lengths
-with large prime factors (``tests/test_rbd_fast.py``). A study's own numbers are
-deterministic: a seeded study reproduces them exactly.
+one parameter (every metric's, and every resample's) go through one matrix product with the
+first harmonics' cosines and sines (S1 needs only those and the total power, which Parseval
+gives from the series itself: :func:`_s1`), the resampling draws are the same calls of the
+same generator in the same order, and the sort orders of the inputs (which depend on x
+alone) are computed once for every metric of a study. So the estimator is SALib's, on the
+same resamples; the numbers agree with SALib's to rounding (~1e-15 relative), not to the
+bit (``tests/test_rbd_fast.py``). A study's own numbers are deterministic: a seeded study
+reproduces them exactly.
 """
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
-from scipy import fft
 from scipy.stats import norm
 
 #: SALib's defaults: harmonics summed (the interference factor), bootstrap resamples, level.
 HARMONICS, RESAMPLES, CONF_LEVEL = 10, 100, 0.95
+#: Most elements of one resampled block (metrics x resamples x samples) gathered at once:
+#: a 15,000-member study's ~60 metrics would otherwise gather 360 MB a parameter.
+BLOCK_ELEMENTS = 1 << 21
 
 
 def _order(x: np.ndarray) -> np.ndarray:
@@ -29,24 +33,28 @@ def _order(x: np.ndarray) -> np.ndarray:
     return np.concatenate([idx[..., ::2], idx[..., 1::2][..., ::-1]], axis=-1)
 
 
-def _periodogram(x: np.ndarray) -> np.ndarray:
-    """``scipy.signal.periodogram(x, axis=-1)[1]``, straight from the FFT.
-
-    Its defaults: constant detrend, boxcar window, density scaling, one-sided. scipy's
-    periodogram goes through its short-time FFT machinery (padding, slicing,
-    detrending a frame at a time), a cost each study member's result phase paid.
-    """
-    n = x.shape[-1]
-    spectrum = fft.rfft(x - x.mean(axis=-1, keepdims=True), axis=-1)
-    pxx = (spectrum.real**2 + spectrum.imag**2) / n
-    pxx[..., 1:-1 if n % 2 == 0 else None] *= 2  # one-sided: all but DC (and Nyquist)
-    return pxx
+@lru_cache(maxsize=16)
+def _harmonics(n: int, m: int) -> np.ndarray:
+    """(n, 2m): the cosines and sines of harmonics 1..m over n samples (a DFT's first m
+    columns past DC, real and imaginary), each angle reduced exactly (j k mod n)."""
+    jk = np.outer(np.arange(n), np.arange(1, m + 1)) % n
+    angle = 2 * np.pi * jk / n
+    return np.concatenate([np.cos(angle), np.sin(angle)], axis=1)
 
 
 def _s1(permuted: np.ndarray, m: int, n: int) -> np.ndarray:
-    """compute_first_order then unskew_S1 of SALib, along the last axis."""
-    pxx = _periodogram(permuted)
-    s1 = np.sum(pxx[..., 1:m + 1], axis=-1) / np.sum(pxx[..., 1:], axis=-1)
+    """compute_first_order then unskew_S1 of SALib, along the last axis.
+
+    SALib's S1 is the periodogram's power in harmonics 1..m over its power in all but DC
+    (``scipy.signal.periodogram``: constant detrend, one-sided, density). With X the DFT of
+    the demeaned series d, that is (2/n) sum_{k<=m} |X_k|^2 over sum_{0<k<n} |X_k|^2 / n,
+    and by Parseval the denominator is sum d^2 (X_0 = 0): m DFT coefficients, one matrix
+    product, instead of every resample's whole FFT (m < n/2: no Nyquist bin among them).
+    """
+    d = permuted - permuted.mean(axis=-1, keepdims=True)
+    coeffs = (d.reshape(-1, n) @ _harmonics(n, m)).reshape(*d.shape[:-1], 2 * m)
+    power = np.einsum("...j,...j->...", coeffs, coeffs)
+    s1 = 2.0 / n * power / np.einsum("...j,...j->...", d, d)
     lamb = (2 * m) / n
     return s1 - lamb / (1 - lamb) * (1 - s1)
 
@@ -64,6 +72,9 @@ class RbdFast:
         n, d = self.x.shape
         rng = np.random.default_rng(seed)
         half = int(n * 0.5)
+        if 2 * harmonics >= half:
+            raise ValueError(f"RBD-FAST of {harmonics} harmonics needs more than "
+                             f"{4 * harmonics + 1} samples, not {n}")
         self.order = [_order(self.x[:, i]) for i in range(d)]
         self.samples = []  # per parameter: the resample indices and their sort orders
         for i in range(d):
@@ -76,7 +87,8 @@ class RbdFast:
         return s1[0], conf[0]
 
     def analyze_many(self, ys: np.ndarray) -> tuple[list[list[float]], list[list[float]]]:
-        """:meth:`analyze` of every row of ``ys`` (k, n): one periodogram per parameter."""
+        """:meth:`analyze` of every row of ``ys`` (k, n): the metrics of one parameter's
+        resamples go through one matrix product, in blocks of at most BLOCK_ELEMENTS."""
         ys = np.asarray(ys, dtype=float)
         k, n = ys.shape
         z = norm.ppf(0.5 + self.conf_level / 2.0)
@@ -85,7 +97,10 @@ class RbdFast:
         for i, (order, (idx, resampled)) in enumerate(zip(self.order, self.samples,
                                                           strict=True)):
             s1[:, i] = _s1(ys[:, order], self.m, n)
-            boot = _s1(ys[:, resampled], self.m, idx.shape[1])  # (k, resamples)
-            conf[:, i] = z * boot.std(axis=-1, ddof=1)
+            rows = max(1, BLOCK_ELEMENTS // resampled.size)
+            for start in range(0, k, rows):
+                block = ys[start:start + rows]
+                boot = _s1(block[:, resampled], self.m, idx.shape[1])  # (rows, resamples)
+                conf[start:start + rows, i] = z * boot.std(axis=-1, ddof=1)
         return ([[float(v) for v in row] for row in s1],
                 [[float(v) for v in row] for row in conf])
