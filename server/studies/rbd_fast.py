@@ -35,8 +35,11 @@ def _order(x: np.ndarray) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def _harmonics(n: int, m: int) -> np.ndarray:
-    """(n, 2m): the cosines and sines of harmonics 1..m over n samples (a DFT's first m
-    columns past DC, real and imaginary), each angle reduced exactly (j k mod n)."""
+    """(n, 2m): the cosines and sines of harmonics 1..m over n samples.
+
+    A DFT's first m columns past DC, real and imaginary; each angle reduced exactly
+    (j k mod n).
+    """
     jk = np.outer(np.arange(n), np.arange(1, m + 1)) % n
     angle = 2 * np.pi * jk / n
     return np.concatenate([np.cos(angle), np.sin(angle)], axis=1)
@@ -87,8 +90,11 @@ class RbdFast:
         return s1[0], conf[0]
 
     def analyze_many(self, ys: np.ndarray) -> tuple[list[list[float]], list[list[float]]]:
-        """:meth:`analyze` of every row of ``ys`` (k, n): the metrics of one parameter's
-        resamples go through one matrix product, in blocks of at most BLOCK_ELEMENTS."""
+        """:meth:`analyze` of every row of ``ys`` (k, n).
+
+        The metrics of one parameter's resamples go through one matrix product, in blocks
+        of at most BLOCK_ELEMENTS.
+        """
         ys = np.asarray(ys, dtype=float)
         k, n = ys.shape
         z = norm.ppf(0.5 + self.conf_level / 2.0)
