@@ -9,8 +9,9 @@ runs before the clock starts.
   uniform 0-10 kg, m_c normal 93 +- 5 kg), two workers, from the POST-equivalent
   ``runner.create`` to ``done`` (its statistics and sensitivity included);
   ``scaling_2_vs_1_workers`` the same study's rate on two workers over one;
-* ``overhead_pct``: wall time x workers over the members' own compute time (the same
-  members run serially in this process first), minus one;
+* ``overhead_pct``: wall time x workers over the members' own compute time (200 of the
+  same members run serially in this process just before and just after each study: the
+  mean of the two, since a shared machine's speed drifts), minus one;
 * CPU accounting (psutil, this process and the worker processes): the CPU the workers spent
   per member against the same member in this process, the server's (this process') CPU per
   member, and ``cpu_share_pct``, our processes' CPU over the study's wall time x the cores the
@@ -136,12 +137,16 @@ def main() -> None:
                    checked.nominal_from)  # warm
     n_serial = min(200, len(tasks))
     clock = CpuClock()
-    t0, (c0, _) = time.perf_counter(), clock.read()
-    evaluate_batch(checked.base_request, checked.base, checked.paths, tasks[:n_serial],
-                   checked.nominal_from)
-    member_ms = (time.perf_counter() - t0) / n_serial * 1e3
-    member_cpu_ms = (clock.read()[0] - c0) / n_serial * 1e3
-    print(f"one member in this process: {member_ms:.2f} ms ({member_cpu_ms:.2f} ms CPU)")
+
+    def serial() -> float:
+        """One member's time in this process [ms] (the workers idle meanwhile)."""
+        t0, (c0, _) = time.perf_counter(), clock.read()
+        evaluate_batch(checked.base_request, checked.base, checked.paths, tasks[:n_serial],
+                       checked.nominal_from)
+        member_ms = (time.perf_counter() - t0) / n_serial * 1e3
+        cpu_ms = (clock.read()[0] - c0) / n_serial * 1e3
+        print(f"one member in this process: {member_ms:.2f} ms ({cpu_ms:.2f} ms CPU)")
+        return member_ms
 
     rates, cores = {}, psutil.cpu_count() or 2
     with tempfile.TemporaryDirectory() as tmp:
@@ -152,9 +157,11 @@ def main() -> None:
             runner = StudyRunner(StudyStore(store.database), cluster, record)
             cluster.warm()
             timed_study(runner, {**robust, "samples": 8 * workers, "seed": 99})  # warm up
+            before_ms = serial()
             (s0, k0) = clock.read()
             wall = timed_study(runner, robust)
             (s1, k1) = clock.read()
+            member_ms = (before_ms + serial()) / 2  # a shared machine's speed drifts
             rates[workers] = args.members / wall
             compute_s = args.members * member_ms / 1e3
             overhead = 100 * (wall * workers / compute_s - 1)
