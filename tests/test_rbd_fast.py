@@ -44,6 +44,20 @@ def test_equals_salib(n: int, d: int, seed: int) -> None:
         assert _close(many[1][row], [float(v) for v in cube["S1_conf"]])
 
 
+def test_too_few_samples_for_the_harmonics_are_refused() -> None:
+    """Ten harmonics of a resample of n // 2 samples must stay below its Nyquist bin: 42
+    samples (resamples of 21 > 2 x 10) are the fewest, and there it is still SALib's."""
+    rng = np.random.default_rng(0)
+    with pytest.raises(ValueError, match="needs more than 41 samples, not 41"):
+        RbdFast(rng.uniform(size=(41, 2)), 1)
+    x, y = rng.uniform(-1, 1, size=(42, 2)), rng.normal(size=42)
+    problem = {"num_vars": 2, "names": ["p0", "p1"], "bounds": [[-1.0, 1.0]] * 2}
+    ref = rbd_fast.analyze(problem, x, y, seed=3)
+    s1, conf = RbdFast(x, 3).analyze(y)
+    assert _close(s1, [float(v) for v in ref["S1"]])
+    assert _close(conf, [float(v) for v in ref["S1_conf"]])
+
+
 def _reference(rows: list, paths: list, bounds: list, seed: int) -> dict:
     """The sensitivity table as computed with SALib directly, metric by metric."""
     problem = {"num_vars": len(paths), "names": list(paths), "bounds": [list(b) for b in bounds]}

@@ -29,7 +29,7 @@ from server.studies.cluster import Cluster
 #: is the usual limit: ~100 default members on two workers.
 BATCH_MAX = 128
 #: Fewest members of a guided batch (the pace may ask for fewer: long members). Each task
-#: costs the server's event loop ~5 ms (Dask's submit, transitions, the result's gather):
+#: costs the server's event loop ~5-10 ms (Dask's submit, transitions, the result's gather):
 #: the tail of small batches was most of a 1,000-member study's tasks (README).
 BATCH_MIN = 8
 #: Members of each first task, before the pace is known.

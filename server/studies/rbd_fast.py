@@ -42,7 +42,9 @@ def _harmonics(n: int, m: int) -> np.ndarray:
     """
     jk = np.outer(np.arange(n), np.arange(1, m + 1)) % n
     angle = 2 * np.pi * jk / n
-    return np.concatenate([np.cos(angle), np.sin(angle)], axis=1)
+    basis = np.concatenate([np.cos(angle), np.sin(angle)], axis=1)
+    basis.flags.writeable = False  # kept and shared: read only
+    return basis
 
 
 def _s1(permuted: np.ndarray, m: int, n: int) -> np.ndarray:
