@@ -8,7 +8,9 @@ runs before the clock starts.
 * ``members_per_s``: a 1,000-member robustness study of the default scenario (payload
   uniform 0-10 kg, m_c normal 93 +- 5 kg), two workers, from the POST-equivalent
   ``runner.create`` to ``done`` (its statistics and sensitivity included);
-  ``scaling_2_vs_1_workers`` the same study's rate on two workers over one;
+  ``scaling_2_vs_1_workers`` the same study's rate on two workers over one. Both clusters
+  are up at once and the studies on one and two workers alternate for ``--rounds`` rounds
+  (3): the figures are medians, with their range;
 * ``overhead_pct``: wall time x workers over the members' own compute time (200 of the
   same members run serially in this process just before and just after each study: the
   mean of the two, since a shared machine's speed drifts), minus one;
@@ -33,6 +35,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import statistics
 import tempfile
 import threading
 import time
@@ -123,6 +126,8 @@ def rss_sampled(runner: StudyRunner, spec: dict) -> tuple[float, float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--members", type=int, default=1000)
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="studies on 1 and 2 workers, alternated; medians reported")
     parser.add_argument("--sweep", type=int, default=0,
                         help="also stream a sweep of this many members and sample the RSS")
     args = parser.parse_args()
@@ -148,55 +153,68 @@ def main() -> None:
         print(f"one member in this process: {member_ms:.2f} ms ({cpu_ms:.2f} ms CPU)")
         return member_ms
 
-    rates, cores = {}, psutil.cpu_count() or 2
+    cores = psutil.cpu_count() or 2
+    rates: dict[int, list[float]] = {1: [], 2: []}
+    overheads: dict[int, list[float]] = {1: [], 2: []}
+    shares: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         store = RunStore(Path(tmp) / FILENAME)
         record = (lambda request: ("-", "-", {}))  # noqa: E731 - no best run to store here
-        for workers in (1, 2):
+        runners = {}
+        for workers in (1, 2):  # both clusters up; the one not measured idles
             cluster = Cluster(None, workers)
-            runner = StudyRunner(StudyStore(store.database), cluster, record)
+            runners[workers] = StudyRunner(StudyStore(store.database), cluster, record)
             cluster.warm()
-            timed_study(runner, {**robust, "samples": 8 * workers, "seed": 99})  # warm up
-            before_ms = serial()
-            (s0, k0) = clock.read()
-            wall = timed_study(runner, robust)
-            (s1, k1) = clock.read()
-            member_ms = (before_ms + serial()) / 2  # a shared machine's speed drifts
-            rates[workers] = args.members / wall
-            compute_s = args.members * member_ms / 1e3
-            overhead = 100 * (wall * workers / compute_s - 1)
-            share = 100 * ((s1 - s0) + (k1 - k0)) / (wall * min(cores, workers))
-            print(f"{workers} worker(s): {args.members} members in {wall:.2f} s = "
-                  f"{rates[workers]:.0f} members/s; overhead {overhead:.1f} % of the member "
-                  f"compute time; CPU per member: workers {(k1 - k0) / args.members * 1e3:.2f} "
-                  f"ms, server {(s1 - s0) / args.members * 1e3:.2f} ms; our share of "
-                  f"{min(cores, workers)} cores {share:.0f} %; load "
-                  f"{os.getloadavg()[0]:.2f}")
-            if workers == 2:
-                service = TunerService(store, "http://127.0.0.1:0")
+            timed_study(runners[workers], {**robust, "samples": 8 * workers, "seed": 99})
+        for _ in range(args.rounds):  # 1 and 2 workers alternated: a shared machine drifts
+            for workers, runner in runners.items():
+                before_ms = serial()
+                (s0, k0) = clock.read()
+                wall = timed_study(runner, robust)
+                (s1, k1) = clock.read()
+                member_ms = (before_ms + serial()) / 2
+                rates[workers].append(args.members / wall)
+                compute_s = args.members * member_ms / 1e3
+                overheads[workers].append(100 * (wall * workers / compute_s - 1))
+                share = 100 * ((s1 - s0) + (k1 - k0)) / (wall * min(cores, workers))
+                if workers == 2:
+                    shares.append(share)
+                print(f"{workers} worker(s): {args.members} members in {wall:.2f} s = "
+                      f"{rates[workers][-1]:.0f} members/s; overhead "
+                      f"{overheads[workers][-1]:.1f} % of the member compute time; CPU per "
+                      f"member: workers {(k1 - k0) / args.members * 1e3:.2f} ms, server "
+                      f"{(s1 - s0) / args.members * 1e3:.2f} ms; our share of "
+                      f"{min(cores, workers)} cores {share:.0f} %; load "
+                      f"{os.getloadavg()[0]:.2f}")
+        runner = runners[2]
+        service = TunerService(store, "http://127.0.0.1:0")
 
-                def record_run(request: dict, service: TunerService = service,
-                               ) -> tuple[str, str, dict]:
-                    s = service.create_run(ScenarioIn.model_validate(request), bounded=False)
-                    return s.id, service.share_url(s.id), flat_metrics(s.metrics)
+        def record_run(request: dict) -> tuple[str, str, dict]:
+            s = service.create_run(ScenarioIn.model_validate(request), bounded=False)
+            return s.id, service.share_url(s.id), flat_metrics(s.metrics)
 
-                runner.record_run = record_run
-                two_workers = (overhead, share)
-                tune_s = timed_study(runner, TUNE)
-                if args.sweep:
-                    runner.record_run = record
-                    wall_s, peak_mb, before_mb = rss_sampled(runner, sweep(args.sweep))
-                    print(f"sweep of {args.sweep} members (1 s runs) in {wall_s:.1f} s = "
-                          f"{args.sweep / wall_s:.0f} members/s; RSS {before_mb:.0f} MB "
-                          f"before, peak {peak_mb:.0f} MB")
+        runner.record_run = record_run
+        tune_s = timed_study(runner, TUNE)
+        if args.sweep:
+            runner.record_run = record
+            wall_s, peak_mb, before_mb = rss_sampled(runner, sweep(args.sweep))
+            print(f"sweep of {args.sweep} members (1 s runs) in {wall_s:.1f} s = "
+                  f"{args.sweep / wall_s:.0f} members/s; RSS {before_mb:.0f} MB "
+                  f"before, peak {peak_mb:.0f} MB")
+        for runner in runners.values():
             runner.shutdown()
-            cluster.close()
+            runner.cluster.close()
         store.close()
+    med = statistics.median
     print(f"load average (1 min) at the end: {os.getloadavg()[0]:.2f}")
-    print(f"members_per_s: {rates[2]:.0f}")
-    print(f"scaling_2_vs_1_workers: {rates[2] / rates[1]:.2f}x")
-    print(f"overhead_pct: {two_workers[0]:.1f}")
-    print(f"cpu_share_pct: {two_workers[1]:.0f}")
+    print(f"(medians of {args.rounds} rounds, range in brackets)")
+    print(f"members_per_s: {med(rates[2]):.0f} [{min(rates[2]):.0f}-{max(rates[2]):.0f}]")
+    ratios = [two / one for one, two in zip(rates[1], rates[2], strict=True)]
+    print(f"scaling_2_vs_1_workers: {med(rates[2]) / med(rates[1]):.2f}x (round by round "
+          f"{min(ratios):.2f}-{max(ratios):.2f}x)")
+    print(f"overhead_pct: {med(overheads[2]):.1f} [{min(overheads[2]):.1f}-"
+          f"{max(overheads[2]):.1f}]; one worker {med(overheads[1]):.1f}")
+    print(f"cpu_share_pct: {med(shares):.0f}")
     print(f"tune_200_s: {tune_s:.2f}")
     if args.sweep:
         print(f"sweep_rss_peak_mb: {peak_mb:.0f}")
