@@ -4,8 +4,11 @@ Both LQR designs, both linear closed loops, 6 s of the CCT arm loop at 1 kHz, th
 ZMP and every metric, on the default scenario (both panels of Fig. 5, paper gains). Two
 pipelines run in this process on the same scenario:
 
-* baseline (naive): python-control's ``lqr`` and ``forced_response`` for the axes, and the
-  numpy arm loop stepped in Python (:func:`kdmr_core.arm.loop.simulate_reference`);
+* baseline (naive): python-control's ``lqr`` and ``forced_response`` for the axes (the
+  closed loop sampled with the command held, ``sample_system(..., "zoh")``, as ours holds
+  it: the continuous ``forced_response`` ramps the input linearly between samples, which
+  turned the step into a 1 ms ramp and gave the arm 0.124 against 0.238 mm of X error),
+  and the numpy arm loop stepped in Python (:func:`kdmr_core.arm.loop.simulate_reference`);
 * ours: :func:`kdmr_core.run.run_scenario` (Schur Riccati, compiled recursions).
 
 Beside ``resimulate_ms`` (the same scenario again: its LQR designs come from the design cache,
@@ -76,7 +79,10 @@ def baseline(scenario) -> dict:  # noqa: ANN001
         command = VelocityCommand.from_breakpoints(spec.v_des)
         v_des = command.sample(t)
         closed = ct.ss(A - B @ K, B @ K[:, :1], np.eye(3), np.zeros((3, 1)))
-        x = ct.forced_response(closed, T=t, U=v_des).outputs.T
+        # the command held over each sample, as ours (a continuous forced_response ramps it
+        # between samples: the step's 1 ms ramp halved the arm's X error, 0.124 mm)
+        held = ct.sample_system(closed, scenario.dt_s, "zoh")
+        x = ct.forced_response(held, T=t, U=v_des).outputs.T
         u = (np.stack([v_des, 0 * v_des, 0 * v_des], 1) - x) @ K.T
         zmp = zmp_m(plant, axis, u[:, 1])
         r = AxisResponse(axis, t, x[:, 0], v_des, x @ A[0] + u @ B[0], x[:, 1], x[:, 2],
