@@ -10,7 +10,7 @@ still running (violations, SRC ranking) are the core's own (:mod:`kdmr_core.stud
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,17 +37,29 @@ class MemberTable:
         paths: the design then uncertain paths (the order of each row's values).
         rows: the member rows (at most :data:`DRAWN_MAX`).
         constraints: the study's constraints.
+        log_paths: the design parameters the spec samples on a log scale.
     """
 
     paths: tuple[str, ...]
     rows: tuple[dict[str, Any], ...]
     constraints: tuple[Constraint, ...]
+    log_paths: frozenset[str] = frozenset()
 
     @classmethod
     def of(cls, paths: Sequence[str], rows: Sequence[dict[str, Any]],
-           constraints: Sequence[Constraint]) -> MemberTable:
+           constraints: Sequence[Constraint], log_paths: Iterable[str] = ()) -> MemberTable:
         """The table of ``rows`` (the first DRAWN_MAX)."""
-        return cls(tuple(paths), tuple(rows[:DRAWN_MAX]), tuple(constraints))
+        return cls(tuple(paths), tuple(rows[:DRAWN_MAX]), tuple(constraints),
+                   frozenset(log_paths))
+
+    def scale(self, name: str) -> str | None:
+        """A path's axis scale as the spec samples it (``log`` or ``linear``).
+
+        None for a metric: the plot then judges by its values.
+        """
+        if name in self.paths:
+            return "log" if name in self.log_paths else "linear"
+        return None
 
     def __len__(self) -> int:
         return len(self.rows)

@@ -35,9 +35,14 @@ def figure_json(figure: Figure) -> str:
     return orjson.dumps(figure, option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
 
-def _axis(title: str, values: np.ndarray | None = None) -> dict[str, Any]:
-    log = False
-    if values is not None:
+def _axis(title: str, values: np.ndarray | None = None,
+          scale: str | None = None) -> dict[str, Any]:
+    """A plotly axis on ``scale`` if given (a parameter's, as its spec samples it).
+
+    Without it (a metric): log for positive values spanning 20x or more.
+    """
+    log = scale == "log"
+    if scale is None and values is not None:
         finite = values[np.isfinite(values)]
         log = bool(finite.size and finite.min() > 0 and finite.max() / finite.min() >= 20)
     return {"title": {"text": title, "font": {"size": 11}}, "gridcolor": GRID,
@@ -95,7 +100,8 @@ def scatter(table: MemberTable, x: str, y: str, best: int | None = None,
             data.append(_points(name, [mark[0]], [mark[1]], None,
                                 {"symbol": symbol, "size": 13, "color": colour,
                                  "line": {"width": 2, "color": colour}}, hoverinfo="skip"))
-    return _figure(data, f"{len(table)} members", _axis(x, xs), _axis(y, ys))
+    return _figure(data, f"{len(table)} members", _axis(x, xs, table.scale(x)),
+                   _axis(y, ys, table.scale(y)))
 
 
 def heatmap(table: MemberTable, counts: Sequence[int], metric: str) -> Figure:
@@ -122,8 +128,9 @@ def heatmap(table: MemberTable, counts: Sequence[int], metric: str) -> Figure:
              "hovertemplate": "member %{customdata}<br>%{y:.4g}, %{x:.4g}<br>%{z:.4g}"
                               "<extra></extra>"}
     blank = " (blank: no value)" if np.isnan(z).any() else ""
-    return _figure([trace], f"{metric} over the grid{blank}", _axis(table.paths[1], p2),
-                   _axis(table.paths[0], p1))
+    return _figure([trace], f"{metric} over the grid{blank}",
+                   _axis(table.paths[1], p2, table.scale(table.paths[1])),
+                   _axis(table.paths[0], p1, table.scale(table.paths[0])))
 
 
 def _vline(x: float, label: str, colour: str, dash: str = "solid",

@@ -171,7 +171,9 @@ class StudyTab:
         if seen != self._done_seen:
             self._done_seen = seen
             self.table = MemberTable.of(self.plan.paths, self.studies.members(sid),
-                                        self.plan.spec.constraints)
+                                        self.plan.spec.constraints,
+                                        (p.path for p in self.plan.spec.parameters
+                                         if p.scale == "log"))
         self._show_status(state)
         if self._load_best:  # a study's link: its best member, or its base while it runs
             self._load_best = False
