@@ -10,6 +10,7 @@ masses, centres of mass and inertias are the model's own numbers; visuals are pr
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -56,16 +57,64 @@ def _link_visual(offset: np.ndarray) -> str:
                    offset / 2, rpy)
 
 
-#: Size of the drawn body (length, width, depth) and its centre below S [m].
-BODY_SIZE_M = (WHEEL_BASE_M + 0.1, TRACK_M - 0.08, BODY_DEPTH_M)
-BODY_CENTRE_M = (0.0, 0.0, -DECK_DEPTH_M - BODY_DEPTH_M / 2)
+@dataclass(frozen=True)
+class Chassis:
+    """The drawn platform below S for a pivot height (picture only) [m].
+
+    The drawing's own pivot height is ``PIVOT_HEIGHT_M``; a lower pivot shrinks the deck,
+    the body and the wheels in proportion, a higher one lengthens the body, so the wheels
+    always stand on the ground. A pivot height of 0 (the ZMP taken in the pivot plane,
+    eq. (3): the paper's idealization, not a platform of no height) draws the nominal one.
+    """
+
+    height_m: float
+    deck_depth_m: float
+    body_depth_m: float
+    wheel_radius_m: float
+    caster_radius_m: float
+
+    @property
+    def body_size_m(self) -> tuple[float, float, float]:
+        """The body box (length, width, depth)."""
+        return (WHEEL_BASE_M + 0.1, TRACK_M - 0.08, self.body_depth_m)
+
+    @property
+    def body_centre_m(self) -> tuple[float, float, float]:
+        """The body box's centre in the platform frame B."""
+        return (0.0, 0.0, -self.deck_depth_m - self.body_depth_m / 2)
+
+    @property
+    def wheel_z_m(self) -> float:
+        """The driven wheels' axle height in B."""
+        return -self.height_m + self.wheel_radius_m
+
+    @property
+    def caster_z_m(self) -> float:
+        """The casters' centre height in B."""
+        return -self.height_m + self.caster_radius_m
+
+
+def chassis(pivot_height_m: float = PIVOT_HEIGHT_M) -> Chassis:
+    """The drawn platform under a pivot ``pivot_height_m`` above the ground (:class:`Chassis`)."""
+    h = pivot_height_m if pivot_height_m > 0 else PIVOT_HEIGHT_M
+    s = min(1.0, h / PIVOT_HEIGHT_M)
+    deck, wheel = DECK_DEPTH_M * s, WHEEL_RADIUS_M * s
+    return Chassis(h, deck, h - deck - wheel, wheel, CASTER_RADIUS_M * s)
+
+
+#: Size of the drawn body (length, width, depth) and its centre below S [m], at the
+#: drawing's own pivot height.
+BODY_SIZE_M = chassis().body_size_m
+BODY_CENTRE_M = chassis().body_centre_m
 
 
 def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float | None = None,
-               draw_body: bool = True) -> str:
+               draw_body: bool = True, pivot_height_m: float = PIVOT_HEIGHT_M) -> str:
     """The URDF text of the robot.
 
     Args:
+        pivot_height_m: h_p, where the platform's wheels meet the ground below S
+            (:func:`chassis`; picture only).
         draw_body: include the platform's body box among the visuals (the dashboard draws
             its own, see-through, so that the ZMP on the ground below stays visible).
         model: the arm (default: Table 1 and the nominal layout).
@@ -92,17 +141,17 @@ def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float | None = None,
         '<link name="platform">',
         _inertial(platform_mass, platform_com, platform_inertia),
     ]
+    ch = chassis(pivot_height_m)
     if draw_body:
-        parts.append(_visual(f"<box size=\"{_v(list(BODY_SIZE_M))}\"/>", list(BODY_CENTRE_M),
-                             material="deck"))
+        parts.append(_visual(f"<box size=\"{_v(list(ch.body_size_m))}\"/>",
+                             list(ch.body_centre_m), material="deck"))
     # driven wheels at the rear, casters at the front (Section II.B); all touch the ground
-    wheel_z = -PIVOT_HEIGHT_M + WHEEL_RADIUS_M
-    caster_z = -PIVOT_HEIGHT_M + CASTER_RADIUS_M
     for y in (-TRACK_M / 2, TRACK_M / 2):
-        parts.append(_visual(f'<cylinder radius="{WHEEL_RADIUS_M}" length="0.05"/>',
-                             [-WHEEL_BASE_M / 2, y, wheel_z], "1.57079632679 0 0", "wheel"))
-        parts.append(_visual(f'<sphere radius="{CASTER_RADIUS_M}"/>',
-                             [WHEEL_BASE_M / 2, y, caster_z], material="wheel"))
+        parts.append(_visual(f'<cylinder radius="{ch.wheel_radius_m:.12g}" length="0.05"/>',
+                             [-WHEEL_BASE_M / 2, y, ch.wheel_z_m], "1.57079632679 0 0",
+                             "wheel"))
+        parts.append(_visual(f'<sphere radius="{ch.caster_radius_m:.12g}"/>',
+                             [WHEEL_BASE_M / 2, y, ch.caster_z_m], material="wheel"))
     parts.append("</link>")
     parent = "platform"
     for i in range(5):

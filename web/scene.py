@@ -2,7 +2,9 @@
 
 World frame: x forward, y left, z up, ground at z = 0. The robot is the generated URDF
 (:mod:`kdmr_core.urdf`), animated by the run's joint angles; its root is the shoulder S (the
-pendulum pivot) at ``PIVOT_HEIGHT_M``. The base moves by the integral of the pitch and roll
+pendulum pivot) at the run's pivot height, the platform drawn to reach the ground from there
+(:func:`kdmr_core.urdf.chassis`; h_p = 0, the ZMP in the pivot plane, draws the nominal
+one). The base moves by the integral of the pitch and roll
 velocities (the linear models are decoupled translations; the paper's rotation is shown as
 the lateral velocity it gives at the arm). The camera stays with the robot: the ground, the
 path and the ZMP trail move under it.
@@ -21,7 +23,7 @@ from __future__ import annotations
 import io
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import cache
+from functools import lru_cache
 
 import numpy as np
 import viser
@@ -33,11 +35,10 @@ from kdmr_core import Plant, RunResult, robot_urdf
 from kdmr_core.urdf import (
     BODY_CENTRE_M,
     BODY_SIZE_M,
-    CASTER_RADIUS_M,
     PIVOT_HEIGHT_M,
     TRACK_M,
     WHEEL_BASE_M,
-    WHEEL_RADIUS_M,
+    chassis,
 )
 
 #: Where the camera starts (position, look-at) [m]: the robot from behind its left shoulder.
@@ -53,11 +54,10 @@ GREEN, AMBER, RED = (46, 160, 67), (245, 159, 0), (224, 49, 49)
 
 #: Traction ratio from which a wheel is drawn amber (red above 1: slipping).
 TRACTION_WARN = 0.8
-#: The wheel markers: (name, position in the platform frame B, driven).
+#: The wheel markers: (name, (x, y) in the platform frame B, driven).
 WHEELS = tuple(
-    (f"{kind}_{side}", (x, y, -PIVOT_HEIGHT_M + r), kind == "rear")
-    for kind, x, r in (("rear", -WHEEL_BASE_M / 2, WHEEL_RADIUS_M),
-                       ("caster", WHEEL_BASE_M / 2, CASTER_RADIUS_M))
+    (f"{kind}_{side}", (x, y), kind == "rear")
+    for kind, x in (("rear", -WHEEL_BASE_M / 2), ("caster", WHEEL_BASE_M / 2))
     for side, y in (("left", TRACK_M / 2), ("right", -TRACK_M / 2)))
 _WHEEL_AXLE_WXYZ = (np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0)  # cylinder z -> y
 
@@ -90,10 +90,10 @@ def wheel_ratios(pitch_ratio: float, roll_ratio: float) -> dict[str, float]:
             for name, _, driven in WHEELS}
 
 
-@cache
-def _urdf_text() -> str:
+@lru_cache(maxsize=8)
+def _urdf_text(pivot_height_m: float) -> str:
     """The robot's URDF without the body box (drawn see-through here); masses do not show."""
-    return robot_urdf(draw_body=False)
+    return robot_urdf(draw_body=False, pivot_height_m=pivot_height_m)
 
 
 def polygon_segments(half_spans_m: np.ndarray) -> np.ndarray:
@@ -119,6 +119,7 @@ class Frames:
     q_rad: np.ndarray           # (n, 5) joint angles
     ee_des_m: np.ndarray        # (n, 3) CCT's desired end-effector position from S
     half_spans_m: np.ndarray    # (2,) the run's support polygon: front-rear, left-right
+    pivot_height_m: float = PIVOT_HEIGHT_M  # the run's h_p: where S stands above the ground
 
     @classmethod
     def from_run(cls, run: RunResult) -> Frames:
@@ -154,7 +155,8 @@ class Frames:
         q = np.column_stack([s[f"q.{j}_rad"] for j in range(1, 6)])
         ee_des = np.column_stack([s[f"ee.{c}_des_m"] for c in "xyz"])
         return cls(t, base, whole * spans, linear * spans, pivot * spans,
-                   np.abs(whole).max(axis=1), traction, p.l_m * d, q, ee_des, spans)
+                   np.abs(whole).max(axis=1), traction, p.l_m * d, q, ee_des, spans,
+                   float(p.pivot_height_m))
 
 
 class RobotScene:
@@ -175,12 +177,15 @@ class RobotScene:
         self.trail = scene.add_line_segments("/world/trail", np.zeros((1, 2, 3)), GREEN,
                                              thickness=0.008)
         self.base = scene.add_frame("/base", show_axes=False)
+        self._target = target
+        self.chassis = chassis()
         self.root = scene.add_frame("/base/robot", show_axes=False,
-                                    position=(0.0, 0.0, PIVOT_HEIGHT_M))
-        self.robot = ViserUrdf(target, yourdfpy.URDF.load(io.StringIO(_urdf_text())),
-                               root_node_name="/base/robot")
-        scene.add_box("/base/robot/body", color=(64, 69, 77), dimensions=BODY_SIZE_M,
-                      position=BODY_CENTRE_M, opacity=0.45)  # see-through: ZMP below
+                                    position=(0.0, 0.0, self.chassis.height_m))
+        self.robot = ViserUrdf(target, yourdfpy.URDF.load(io.StringIO(
+            _urdf_text(self.chassis.height_m))), root_node_name="/base/robot")
+        self.body = scene.add_box("/base/robot/body", color=(64, 69, 77),
+                                  dimensions=BODY_SIZE_M, position=BODY_CENTRE_M,
+                                  opacity=0.45)  # see-through: the ZMP below shows
         self._spans = np.zeros(2)  # drawn from each run's plant (set_run)
         self.polygon = scene.add_line_segments("/base/polygon", polygon_segments(self._spans),
                                                (240, 140, 0), thickness=0.012)
@@ -197,27 +202,49 @@ class RobotScene:
                                               position=(0.0, 0.0, 0.008))
         self.zmp_pivot = scene.add_icosphere("/base/zmp_pivot_plane", radius=0.02,
                                              color=(70, 140, 230), opacity=0.5,
-                                             position=(0.0, 0.0, PIVOT_HEIGHT_M))
+                                             position=(0.0, 0.0, self.chassis.height_m))
         self.wheels: dict[str, viser.SceneNodeHandle] = {}
-        for name, position, driven in WHEELS:  # traction markers, drawn around the wheels
+        self._wheel_colors: dict[str, tuple[int, int, int] | None] = {}
+        self._add_wheel_markers()
+        self.label = scene.add_label("/base/time", "t = 0.00 s",
+                                     position=(0.0, 0.0, self.chassis.height_m + 0.9))
+        self.frames: Frames | None = None
+
+    def _add_wheel_markers(self) -> None:
+        """The traction markers around the wheels of the drawn chassis (hidden at first)."""
+        scene, ch = self._target.scene, self.chassis
+        for name, (x, y), driven in WHEELS:
             if driven:
                 self.wheels[name] = scene.add_cylinder(
-                    f"/base/robot/slip_{name}", radius=WHEEL_RADIUS_M * 1.08, height=0.07,
-                    color=RED, opacity=0.85, wxyz=_WHEEL_AXLE_WXYZ, position=position,
-                    visible=False)
+                    f"/base/robot/slip_{name}", radius=ch.wheel_radius_m * 1.08, height=0.07,
+                    color=RED, opacity=0.85, wxyz=_WHEEL_AXLE_WXYZ,
+                    position=(x, y, ch.wheel_z_m), visible=False)
             else:
                 self.wheels[name] = scene.add_icosphere(
-                    f"/base/robot/slip_{name}", radius=CASTER_RADIUS_M * 1.15, color=RED,
-                    opacity=0.85, position=position, visible=False)
-        self._wheel_colors: dict[str, tuple[int, int, int] | None] = dict.fromkeys(
-            self.wheels)
-        self.label = scene.add_label("/base/time", "t = 0.00 s",
-                                     position=(0.0, 0.0, PIVOT_HEIGHT_M + 0.9))
-        self.frames: Frames | None = None
+                    f"/base/robot/slip_{name}", radius=ch.caster_radius_m * 1.15, color=RED,
+                    opacity=0.85, position=(x, y, ch.caster_z_m), visible=False)
+        self._wheel_colors = dict.fromkeys(self.wheels)
+
+    def _set_pivot_height(self, pivot_height_m: float) -> None:
+        """Redraw the platform for a run's pivot height (its wheels on the ground)."""
+        ch = chassis(pivot_height_m)
+        if ch == self.chassis:
+            return
+        self.chassis = ch
+        self.root.position = (0.0, 0.0, ch.height_m)
+        # the same node names: each replaces its predecessor (viser), the arm included
+        self.robot = ViserUrdf(self._target, yourdfpy.URDF.load(io.StringIO(
+            _urdf_text(ch.height_m))), root_node_name="/base/robot")
+        self.body = self._target.scene.add_box(
+            "/base/robot/body", color=(64, 69, 77), dimensions=ch.body_size_m,
+            position=ch.body_centre_m, opacity=0.45)
+        self._add_wheel_markers()
+        self.label.position = (0.0, 0.0, ch.height_m + 0.9)
 
     def set_run(self, frames: Frames) -> None:
         """Use a new run's frames; redraw its path (and its polygon, if its spans differ)."""
         self.frames = frames
+        self._set_pivot_height(frames.pivot_height_m)
         if not np.array_equal(frames.half_spans_m, self._spans):
             self._spans = np.array(frames.half_spans_m)
             self.polygon.points = polygon_segments(self._spans)
@@ -245,7 +272,7 @@ class RobotScene:
         self.zmp_linear.position = (float(f.linear_zmp_xy_m[k, 0]),
                                     float(f.linear_zmp_xy_m[k, 1]), 0.008)
         self.zmp_pivot.position = (float(f.pivot_zmp_xy_m[k, 0]),
-                                   float(f.pivot_zmp_xy_m[k, 1]), PIVOT_HEIGHT_M)
+                                   float(f.pivot_zmp_xy_m[k, 1]), self.chassis.height_m)
         self.show_traction(float(f.traction[k, 0]), float(f.traction[k, 1]))
         lo = max(0, k - TRAIL_SAMPLES * 10)
         idx = np.arange(lo, k + 1, 10)
