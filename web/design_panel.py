@@ -25,6 +25,7 @@ from web.design_data import (
     run_insight,
 )
 from web.design_table import design_table
+from web.plots import CHART_PADDING
 
 COLORS = ("#1f77b4", "#d62728")
 RHP = "#e8590c"
@@ -70,7 +71,7 @@ class DesignPanel:
             scales={"x": {"time": False, "auto": False, "range": (-1.0, 1.0)},
                     "y": {"auto": False, "range": (-1.0, 1.0)}},
             axes=({"label": "re [1/s]"}, {"label": "im [rad/s]"}),
-            legend={"show": True, "live": False}, aspect=2.0)
+            legend={"show": True, "live": False}, aspect=2.0, padding=CHART_PADDING)
         self.loop = gui.add_dropdown("Bode of", tuple(LOOPS), initial_value=next(iter(LOOPS)))
         self.loop.on_update(lambda _: self.redraw_bode())
         self.bode_note = gui.add_markdown("")
@@ -86,7 +87,7 @@ class DesignPanel:
                                     "range": (0.1, 10.0)},
                               "y": {"auto": False, "range": (-1.0, 1.0)}},
             axes=({"label": "ω [rad/s]"}, {"label": unit}),
-            legend={"show": True, "live": False}, aspect=2.6)
+            legend={"show": True, "live": False}, aspect=2.6, padding=CHART_PADDING)
 
     def insight(self, run: RunResult) -> RunInsight:
         """The insight of ``run`` (kept for the run on screen and the reference)."""

@@ -59,6 +59,11 @@ class Chart:
         return tuple(c for c in self.curves if c.present(run))
 
 
+#: A chart's padding (top, right, bottom, left) [px]: viser's default top of 0 cut the top
+#: tick label in half (seen in screenshots: the acceleration chart's 0.5).
+CHART_PADDING = (10, 24, 0, 0)
+
+
 def _time_scales(x_range: tuple[float, float]) -> dict:
     """A time chart's scales: x over the run's span, y automatic.
 
@@ -237,7 +242,7 @@ class Plots:
             data=empty, series=self._series_config(chart, always), title=chart.title,
             scales=_time_scales((0.0, 1.0)),  # the first run sets its own span
             axes=({"label": "t [s]"}, {"label": chart.y_label}),
-            legend={"show": True}, aspect=2.0,
+            legend={"show": True}, aspect=2.0, padding=CHART_PADDING,
         )
 
     def show(self, run: RunResult, reference: RunResult | None) -> None:

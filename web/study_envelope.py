@@ -16,7 +16,7 @@ import numpy as np
 import viser
 
 from kdmr_core import RunResult
-from web.plots import display_indices
+from web.plots import CHART_PADDING, display_indices
 from web.study_data import envelope
 
 #: Members whose traces make the envelope.
@@ -65,7 +65,7 @@ class Envelopes:
                     bands=({"series": (2, 1), "fill": BAND},),
                     scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
                     axes=({"label": "t [s]"}, {"label": trace.unit}), legend={"show": True},
-                    aspect=2.0, visible=False)
+                    aspect=2.0, padding=CHART_PADDING, visible=False)
             self._charts.append((trace, handle))
         self.t_s: np.ndarray | None = None
         self.bands: dict[str, np.ndarray] = {}
