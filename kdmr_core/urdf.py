@@ -26,6 +26,7 @@ WHEEL_BASE_M = 0.3
 TRACK_M = 0.5
 LINK_RADIUS_M = 0.035
 CASTER_RADIUS_M = 0.05
+WHEEL_WIDTH_M = 0.05
 #: Drawn depth of the body under the deck top [m].
 BODY_DEPTH_M = 0.06
 #: Height of S above the ground in the picture: deck, body, then the driven wheels [m].
@@ -102,21 +103,17 @@ def chassis(pivot_height_m: float = PIVOT_HEIGHT_M) -> Chassis:
     return Chassis(h, deck, h - deck - wheel, wheel, CASTER_RADIUS_M * s)
 
 
-#: Size of the drawn body (length, width, depth) and its centre below S [m], at the
-#: drawing's own pivot height.
-BODY_SIZE_M = chassis().body_size_m
-BODY_CENTRE_M = chassis().body_centre_m
-
 
 def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float | None = None,
-               draw_body: bool = True, pivot_height_m: float = PIVOT_HEIGHT_M) -> str:
+               draw_platform: bool = True, pivot_height_m: float = PIVOT_HEIGHT_M) -> str:
     """The URDF text of the robot.
 
     Args:
         pivot_height_m: h_p, where the platform's wheels meet the ground below S
             (:func:`chassis`; picture only).
-        draw_body: include the platform's body box among the visuals (the dashboard draws
-            its own, see-through, so that the ZMP on the ground below stays visible).
+        draw_platform: include the platform's body box and wheels among the visuals (the
+            dashboard draws its own: the body see-through, so that the ZMP on the ground
+            below stays visible, and both redrawn for each run's pivot height).
         model: the arm (default: Table 1 and the nominal layout).
         cart_mass_kg: m_c, the platform *including* link 1 (docs/model.md): the platform link
             gets ``m_c - m_1`` with its CoM placed so that platform + link 1 balance at S;
@@ -142,16 +139,16 @@ def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float | None = None,
         _inertial(platform_mass, platform_com, platform_inertia),
     ]
     ch = chassis(pivot_height_m)
-    if draw_body:
+    if draw_platform:
         parts.append(_visual(f"<box size=\"{_v(list(ch.body_size_m))}\"/>",
                              list(ch.body_centre_m), material="deck"))
-    # driven wheels at the rear, casters at the front (Section II.B); all touch the ground
-    for y in (-TRACK_M / 2, TRACK_M / 2):
-        parts.append(_visual(f'<cylinder radius="{ch.wheel_radius_m:.12g}" length="0.05"/>',
-                             [-WHEEL_BASE_M / 2, y, ch.wheel_z_m], "1.57079632679 0 0",
-                             "wheel"))
-        parts.append(_visual(f'<sphere radius="{ch.caster_radius_m:.12g}"/>',
-                             [WHEEL_BASE_M / 2, y, ch.caster_z_m], material="wheel"))
+        # driven wheels at the rear, casters at the front (Section II.B); all on the ground
+        for y in (-TRACK_M / 2, TRACK_M / 2):
+            parts.append(_visual(
+                f'<cylinder radius="{ch.wheel_radius_m:.12g}" length="{WHEEL_WIDTH_M}"/>',
+                [-WHEEL_BASE_M / 2, y, ch.wheel_z_m], "1.57079632679 0 0", "wheel"))
+            parts.append(_visual(f'<sphere radius="{ch.caster_radius_m:.12g}"/>',
+                                 [WHEEL_BASE_M / 2, y, ch.caster_z_m], material="wheel"))
     parts.append("</link>")
     parent = "platform"
     for i in range(5):

@@ -39,10 +39,11 @@ def test_the_robot_stands_at_the_runs_pivot_height(scene: RobotScene,
     drawn = chassis(pivot_height_m)
     assert scene.root.position[2] == pytest.approx(pivot_height_m)
     assert scene.zmp_pivot.position[2] == pytest.approx(pivot_height_m)
-    for name, _, driven in WHEELS:
-        z = scene.wheels[name].position[2]
+    for name, _, driven in WHEELS:  # the wheels on the ground, their markers around them
         radius = drawn.wheel_radius_m if driven else drawn.caster_radius_m
-        assert pivot_height_m + z - radius == pytest.approx(0.0, abs=1e-12), name
+        for handle in (scene.wheel_shapes[name], scene.wheels[name]):
+            assert pivot_height_m + handle.position[2] - radius == pytest.approx(
+                0.0, abs=1e-12), name
     np.testing.assert_allclose(scene.body.dimensions, drawn.body_size_m)
 
 

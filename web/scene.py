@@ -23,7 +23,7 @@ from __future__ import annotations
 import io
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import viser
@@ -33,11 +33,10 @@ from viser.extras import ViserUrdf
 
 from kdmr_core import Plant, RunResult, robot_urdf
 from kdmr_core.urdf import (
-    BODY_CENTRE_M,
-    BODY_SIZE_M,
     PIVOT_HEIGHT_M,
     TRACK_M,
     WHEEL_BASE_M,
+    WHEEL_WIDTH_M,
     chassis,
 )
 
@@ -50,6 +49,8 @@ TRAIL_SAMPLES = 60
 #: 0.1 s apart.
 PATH_SEGMENTS = 60
 GREEN, AMBER, RED = (46, 160, 67), (245, 159, 0), (224, 49, 49)
+#: The wheels' colour (the URDF's wheel material).
+WHEEL_COLOR = (26, 26, 26)
 
 
 #: Traction ratio from which a wheel is drawn amber (red above 1: slipping).
@@ -90,10 +91,14 @@ def wheel_ratios(pitch_ratio: float, roll_ratio: float) -> dict[str, float]:
             for name, _, driven in WHEELS}
 
 
-@lru_cache(maxsize=8)
-def _urdf_text(pivot_height_m: float) -> str:
-    """The robot's URDF without the body box (drawn see-through here); masses do not show."""
-    return robot_urdf(draw_body=False, pivot_height_m=pivot_height_m)
+@cache
+def _urdf_text() -> str:
+    """The robot's URDF without its platform; masses do not show.
+
+    The scene draws the platform itself: the body see-through, body and wheels for each
+    run's pivot height.
+    """
+    return robot_urdf(draw_platform=False)
 
 
 def polygon_segments(half_spans_m: np.ndarray) -> np.ndarray:
@@ -181,11 +186,8 @@ class RobotScene:
         self.chassis = chassis()
         self.root = scene.add_frame("/base/robot", show_axes=False,
                                     position=(0.0, 0.0, self.chassis.height_m))
-        self.robot = ViserUrdf(target, yourdfpy.URDF.load(io.StringIO(
-            _urdf_text(self.chassis.height_m))), root_node_name="/base/robot")
-        self.body = scene.add_box("/base/robot/body", color=(64, 69, 77),
-                                  dimensions=BODY_SIZE_M, position=BODY_CENTRE_M,
-                                  opacity=0.45)  # see-through: the ZMP below shows
+        self.robot = ViserUrdf(target, yourdfpy.URDF.load(io.StringIO(_urdf_text())),
+                               root_node_name="/base/robot")
         self._spans = np.zeros(2)  # drawn from each run's plant (set_run)
         self.polygon = scene.add_line_segments("/base/polygon", polygon_segments(self._spans),
                                                (240, 140, 0), thickness=0.012)
@@ -203,23 +205,40 @@ class RobotScene:
         self.zmp_pivot = scene.add_icosphere("/base/zmp_pivot_plane", radius=0.02,
                                              color=(70, 140, 230), opacity=0.5,
                                              position=(0.0, 0.0, self.chassis.height_m))
-        self.wheels: dict[str, viser.SceneNodeHandle] = {}
+        self.wheels: dict[str, viser.SceneNodeHandle] = {}  # traction markers
+        self.wheel_shapes: dict[str, viser.SceneNodeHandle] = {}  # the wheels themselves
         self._wheel_colors: dict[str, tuple[int, int, int] | None] = {}
-        self._add_wheel_markers()
+        self._add_platform()
         self.label = scene.add_label("/base/time", "t = 0.00 s",
                                      position=(0.0, 0.0, self.chassis.height_m + 0.9))
         self.frames: Frames | None = None
 
-    def _add_wheel_markers(self) -> None:
-        """The traction markers around the wheels of the drawn chassis (hidden at first)."""
+    def _add_platform(self) -> None:
+        """The platform under S for :attr:`chassis`.
+
+        The see-through body (the ZMP below shows), the wheels, and the traction markers
+        around them (hidden at first). Re-adding a node of the same name replaces it
+        (viser): a new pivot height redraws these few primitives (~3 ms), not the URDF
+        (~100 ms).
+        """
         scene, ch = self._target.scene, self.chassis
+        self.body = scene.add_box("/base/robot/body", color=(64, 69, 77),
+                                  dimensions=ch.body_size_m, position=ch.body_centre_m,
+                                  opacity=0.45)
         for name, (x, y), driven in WHEELS:
             if driven:
+                self.wheel_shapes[name] = scene.add_cylinder(
+                    f"/base/robot/wheel_{name}", radius=ch.wheel_radius_m,
+                    height=WHEEL_WIDTH_M, color=WHEEL_COLOR, wxyz=_WHEEL_AXLE_WXYZ,
+                    position=(x, y, ch.wheel_z_m))
                 self.wheels[name] = scene.add_cylinder(
                     f"/base/robot/slip_{name}", radius=ch.wheel_radius_m * 1.08, height=0.07,
                     color=RED, opacity=0.85, wxyz=_WHEEL_AXLE_WXYZ,
                     position=(x, y, ch.wheel_z_m), visible=False)
             else:
+                self.wheel_shapes[name] = scene.add_icosphere(
+                    f"/base/robot/wheel_{name}", radius=ch.caster_radius_m, color=WHEEL_COLOR,
+                    position=(x, y, ch.caster_z_m))
                 self.wheels[name] = scene.add_icosphere(
                     f"/base/robot/slip_{name}", radius=ch.caster_radius_m * 1.15, color=RED,
                     opacity=0.85, position=(x, y, ch.caster_z_m), visible=False)
@@ -232,13 +251,7 @@ class RobotScene:
             return
         self.chassis = ch
         self.root.position = (0.0, 0.0, ch.height_m)
-        # the same node names: each replaces its predecessor (viser), the arm included
-        self.robot = ViserUrdf(self._target, yourdfpy.URDF.load(io.StringIO(
-            _urdf_text(ch.height_m))), root_node_name="/base/robot")
-        self.body = self._target.scene.add_box(
-            "/base/robot/body", color=(64, 69, 77), dimensions=ch.body_size_m,
-            position=ch.body_centre_m, opacity=0.45)
-        self._add_wheel_markers()
+        self._add_platform()
         self.label.position = (0.0, 0.0, ch.height_m + 0.9)
 
     def set_run(self, frames: Frames) -> None:
