@@ -103,7 +103,6 @@ def chassis(pivot_height_m: float = PIVOT_HEIGHT_M) -> Chassis:
     return Chassis(h, deck, h - deck - wheel, wheel, CASTER_RADIUS_M * s)
 
 
-
 def robot_urdf(model: ArmModel | None = None, cart_mass_kg: float | None = None,
                draw_platform: bool = True, pivot_height_m: float = PIVOT_HEIGHT_M) -> str:
     """The URDF text of the robot.

@@ -33,7 +33,6 @@ from viser.extras import ViserUrdf
 
 from kdmr_core import Plant, RunResult, robot_urdf
 from kdmr_core.urdf import (
-    PIVOT_HEIGHT_M,
     TRACK_M,
     WHEEL_BASE_M,
     WHEEL_WIDTH_M,
@@ -124,7 +123,7 @@ class Frames:
     q_rad: np.ndarray           # (n, 5) joint angles
     ee_des_m: np.ndarray        # (n, 3) CCT's desired end-effector position from S
     half_spans_m: np.ndarray    # (2,) the run's support polygon: front-rear, left-right
-    pivot_height_m: float = PIVOT_HEIGHT_M  # the run's h_p: where S stands above the ground
+    pivot_height_m: float       # the run's h_p: where S stands above the ground
 
     @classmethod
     def from_run(cls, run: RunResult) -> Frames:

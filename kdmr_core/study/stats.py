@@ -12,7 +12,7 @@ the same sample.)
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -132,20 +132,29 @@ def regression_sensitivity(x: np.ndarray, y: np.ndarray,
             "ranking": [names[j] for j in order]}
 
 
-def sensitivity(rows: Sequence[Mapping[str, Any]], paths: Sequence[str],
-                metrics: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
-    """SRC sensitivity of each numeric metric to the uncertain ``paths`` (the row values)."""
-    out: dict[str, dict[str, Any]] = {}
-    names = tuple(metrics or numeric_metrics())
+def regressions(rows: Sequence[Mapping[str, Any]], paths: Sequence[str],
+                names: Sequence[str]) -> Iterator[tuple[str, np.ndarray, np.ndarray,
+                                                        np.ndarray, dict[str, Any]]]:
+    """Per metric of ``names`` with an SRC result: (name, keep, x, y, its SRC).
+
+    ``keep`` indexes the members that ran and have a value, ``x`` their uncertain values,
+    ``y`` the metric's. Every column comes from one table built in one pass over the
+    members (:func:`metric_table`).
+    """
     members = ran(rows)
     table = metric_table(members, names)
     values = np.array([r["values"] for r in members], dtype=float).reshape(len(members),
                                                                             len(paths))
     for j, name in enumerate(names):
-        keep = ~np.isnan(table[:, j])
-        if not keep.any():
-            continue
-        found = regression_sensitivity(values[keep], table[keep, j], paths)
+        keep = np.flatnonzero(~np.isnan(table[:, j]))
+        x, y = values[keep], table[keep, j]
+        found = regression_sensitivity(x, y, paths)
         if found is not None:
-            out[name] = found
-    return out
+            yield name, keep, x, y, found
+
+
+def sensitivity(rows: Sequence[Mapping[str, Any]], paths: Sequence[str],
+                metrics: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
+    """SRC sensitivity of each numeric metric to the uncertain ``paths`` (the row values)."""
+    return {name: found for name, _, _, _, found
+            in regressions(rows, paths, tuple(metrics or numeric_metrics()))}

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from kdmr_core.study.stats import metric_table, numeric_metrics, ran, regression_sensitivity
+from kdmr_core.study.stats import numeric_metrics, regressions
 from server.studies.rbd_fast import RbdFast
 
 #: Fewest members for which RBD-FAST is attempted (its harmonic count M = 10 needs more).
@@ -33,18 +33,7 @@ def sensitivity(rows: Sequence[dict[str, Any]], paths: Sequence[str],
     del bounds  # part of SALib's problem definition; RBD-FAST works on the sample itself
     out: dict[str, dict[str, Any]] = {}
     groups: dict[bytes, tuple[np.ndarray, list[tuple[str, np.ndarray]]]] = {}
-    ok = ran(rows)
-    names = numeric_metrics()
-    table = metric_table(ok, names)  # every metric's column in one pass over the rows
-    values = np.array([r["values"] for r in ok], dtype=float).reshape(len(ok), len(paths))
-    for j, name in enumerate(names):
-        keep = np.flatnonzero(~np.isnan(table[:, j]))
-        if len(keep) < len(paths) + 2:
-            continue
-        x, y = values[keep], table[keep, j]
-        found = regression_sensitivity(x, y, paths)
-        if found is None:
-            continue
+    for name, keep, x, y, found in regressions(rows, paths, numeric_metrics()):
         out[name] = found
         if len(keep) >= RBD_FAST_MIN_MEMBERS:  # grouped by member set: one pass per group
             key = keep.astype(np.int64).tobytes()
@@ -59,4 +48,4 @@ def sensitivity(rows: Sequence[dict[str, Any]], paths: Sequence[str],
                 found["s1"] = dict(zip(paths, s1, strict=True))
                 found["s1_conf"] = dict(zip(paths, s1_conf, strict=True))
                 found["ranking"] = [paths[j] for j in np.argsort(-np.array(s1))]
-    return {name: out[name] for name in numeric_metrics() if name in out}
+    return out  # in numeric_metrics() order
