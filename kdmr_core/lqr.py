@@ -161,13 +161,17 @@ def _care_schur(A: np.ndarray, B: np.ndarray, Q: np.ndarray,
     ``H = [[A, -B R^-1 B^T], [-Q, -A^T]]``; its stable invariant subspace [U1; U2] gives
     S = U2 U1^-1 (Laub's method), polished by one Newton-Kleinman step (a Lyapunov solve) when
     its residual is not already at rounding level.
-    Returns None when the stable subspace or the residual is not right; the caller then
-    uses python-control's solver. For the 3-state models this is much faster (README).
+    Returns None when the stable subspace cannot be ordered or found, or the residual is
+    not right; the caller then uses python-control's solver. For the 3-state models this
+    is much faster (README).
     """
     n = A.shape[0]
     G = B @ np.linalg.solve(R, B.T)
     H = np.block([[A, -G], [-Q, -A.T]])
-    T, U, sdim = schur(H, output="real", sort="lhp", check_finite=False)
+    try:
+        T, U, sdim = schur(H, output="real", sort="lhp", check_finite=False)
+    except np.linalg.LinAlgError:  # LAPACK could not reorder (eigenvalues too close)
+        return None
     if sdim != n:
         return None
     U1, U2 = U[:n, :n], U[n:, :n]
