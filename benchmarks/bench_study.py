@@ -11,9 +11,16 @@ runs before the clock starts.
   ``scaling_2_vs_1_workers`` the same study's rate on two workers over one. Both clusters
   are up at once and the studies on one and two workers alternate for ``--rounds`` rounds
   (3): the figures are medians, with their range;
-* ``overhead_pct``: wall time x workers over the members' own compute time (200 of the
-  same members run serially in this process just before and just after each study: the
-  mean of the two, since a shared machine's speed drifts), minus one;
+* ``overhead_pct``: wall time x workers over the members' own compute time, minus one: the
+  share of the cluster's time that was not spent computing members (dispatch, storage, the
+  result phase, waiting). The compute time is Dask's own account, in the same study: the
+  thread CPU time its workers spent executing the member tasks (``evaluate_batch``), from
+  each worker's fine performance metrics (``Worker.digests_total``, ``("execute", span,
+  prefix, "thread-cpu", "seconds")``), read before and after the study;
+* ``overhead_vs_serial_pct``: the same with the compute time from 200 of the same members run
+  serially in this process just before and just after each study (the mean of the two).
+  On a machine whose speed drifts within seconds (README) this one swings with the drift;
+  the in-study figure does not;
 * CPU accounting (psutil, this process and the worker processes): the CPU the workers spent
   per member against the same member in this process, the server's (this process') CPU per
   member, and ``cpu_share_pct``, our processes' CPU over the study's wall time x the cores the
@@ -40,6 +47,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -92,6 +100,17 @@ class CpuClock:
             except psutil.Error:
                 continue
         return sum(self.me.cpu_times()[:2]), kids
+
+
+def worker_compute_s(runner: StudyRunner) -> float:
+    """Thread CPU seconds the cluster's workers have spent executing member tasks so far."""
+
+    def read(dask_worker: Any) -> float:
+        return sum(v for k, v in dask_worker.digests_total.items()
+                   if isinstance(k, tuple) and len(k) == 5 and k[0] == "execute"
+                   and k[2] == evaluate_batch.__name__ and k[3] == "thread-cpu")
+
+    return sum(runner.cluster.client().run(read).values())
 
 
 def timed_study(runner: StudyRunner, spec: dict) -> float:
@@ -156,6 +175,7 @@ def main() -> None:
     cores = psutil.cpu_count() or 2
     rates: dict[int, list[float]] = {1: [], 2: []}
     overheads: dict[int, list[float]] = {1: [], 2: []}
+    serial_overheads: dict[int, list[float]] = {1: [], 2: []}
     shares: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         store = RunStore(Path(tmp) / FILENAME)
@@ -169,20 +189,23 @@ def main() -> None:
         for _ in range(args.rounds):  # 1 and 2 workers alternated: a shared machine drifts
             for workers, runner in runners.items():
                 before_ms = serial()
-                (s0, k0) = clock.read()
+                (s0, k0), w0 = clock.read(), worker_compute_s(runner)
                 wall = timed_study(runner, robust)
-                (s1, k1) = clock.read()
+                (s1, k1), w1 = clock.read(), worker_compute_s(runner)
                 member_ms = (before_ms + serial()) / 2
                 rates[workers].append(args.members / wall)
-                compute_s = args.members * member_ms / 1e3
-                overheads[workers].append(100 * (wall * workers / compute_s - 1))
+                overheads[workers].append(100 * (wall * workers / (w1 - w0) - 1))
+                serial_s = args.members * member_ms / 1e3
+                serial_overheads[workers].append(100 * (wall * workers / serial_s - 1))
                 share = 100 * ((s1 - s0) + (k1 - k0)) / (wall * min(cores, workers))
                 if workers == 2:
                     shares.append(share)
                 print(f"{workers} worker(s): {args.members} members in {wall:.2f} s = "
                       f"{rates[workers][-1]:.0f} members/s; overhead "
-                      f"{overheads[workers][-1]:.1f} % of the member compute time; CPU per "
-                      f"member: workers {(k1 - k0) / args.members * 1e3:.2f} ms, server "
+                      f"{overheads[workers][-1]:.1f} % of the members' compute time in the "
+                      f"workers ({(w1 - w0) / args.members * 1e3:.2f} ms a member), "
+                      f"{serial_overheads[workers][-1]:.1f} % of the serial one; CPU per "
+                      f"member: worker processes {(k1 - k0) / args.members * 1e3:.2f} ms, server "
                       f"{(s1 - s0) / args.members * 1e3:.2f} ms; our share of "
                       f"{min(cores, workers)} cores {share:.0f} %; load "
                       f"{os.getloadavg()[0]:.2f}")
@@ -214,6 +237,9 @@ def main() -> None:
           f"{min(ratios):.2f}-{max(ratios):.2f}x)")
     print(f"overhead_pct: {med(overheads[2]):.1f} [{min(overheads[2]):.1f}-"
           f"{max(overheads[2]):.1f}]; one worker {med(overheads[1]):.1f}")
+    print(f"overhead_vs_serial_pct: {med(serial_overheads[2]):.1f} "
+          f"[{min(serial_overheads[2]):.1f}-{max(serial_overheads[2]):.1f}]; one worker "
+          f"{med(serial_overheads[1]):.1f}")
     print(f"cpu_share_pct: {med(shares):.0f}")
     print(f"tune_200_s: {tune_s:.2f}")
     if args.sweep:

@@ -133,3 +133,11 @@ def test_a_constant_metric_has_no_sensitivity_and_the_table_is_finite() -> None:
     assert names[0] not in got and names[1] in got and "s1" in got[names[1]]
     assert all(np.isfinite(v) for entry in got.values()
                for key in ("s1", "s1_conf") for v in entry.get(key, {}).values())
+
+
+def test_parameters_in_threads_give_the_same_numbers() -> None:
+    """Each parameter's estimate is the same arithmetic in whichever thread runs it."""
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-1, 1, size=(500, 3))
+    ys = np.stack([np.sin(3 * x[:, 0]) + x[:, 1] * x[:, 2], x[:, 2] ** 2, rng.normal(size=500)])
+    assert RbdFast(x, 3, threads=3).analyze_many(ys) == RbdFast(x, 3, threads=1).analyze_many(ys)

@@ -16,7 +16,13 @@ from kdmr_core.study.goals import Constraint
 from kdmr_core.study.members import evaluate_member, member_request
 from kdmr_core.study.paths import field_path, set_values
 from kdmr_core.study.spec import StudySpec, plan
-from kdmr_core.study.stats import regression_sensitivity, summarize, violations
+from kdmr_core.study.stats import (
+    member_columns,
+    metric_table,
+    regression_sensitivity,
+    summarize,
+    violations,
+)
 
 SHORT = {"preset": "paper-fig5-left", "duration_s": 0.5}
 
@@ -159,6 +165,45 @@ def test_summary_percentiles_are_numpys_and_worst_follows_better() -> None:
     assert v["failed"] == 20 / 200
     assert v["tipover"] == sum(r["metrics"].get("pitch.tipover") is True for r in rows) / 200
     assert v[c.label] == (20 + int((acc > 2.0).sum())) / 200
+
+
+def test_member_columns_stream_the_rows_in_chunks() -> None:
+    """A study's statistics read the members once, a few at a time (any study size): the
+    columns are the members that ran, in order; the counts are each member's own."""
+    rows = _rows(np.random.default_rng(3), 95)
+    c = Constraint(metric="pitch.zmp_margin_min_norm", op=">=", value=0.5)
+    columns = member_columns(iter(rows), 2, [c], chunk=7)
+    ran = [r for r in rows if r["status"] != "failed"]
+    for capacity in (95, 40, 0):  # filled in place, partly, or not at all: the same columns
+        other = member_columns(iter(rows), 2, [c], capacity=capacity, chunk=7)
+        assert np.array_equal(other.table, columns.table, equal_nan=True)
+        assert np.array_equal(other.values, columns.values)
+    acc = [r["metrics"]["pitch.peak_accel_g"] for r in ran]
+    assert columns.table.shape == (len(ran), len(columns.names))
+    assert list(columns.table[:, columns.names.index("pitch.peak_accel_g")]) == acc
+    assert columns.values.tolist() == [r["values"] for r in ran]
+    met = sum(r["metrics"]["pitch.zmp_margin_min_norm"] >= 0.5 for r in ran)
+    assert columns.violations.feasible == met
+    fractions = columns.violations.fractions()
+    assert fractions[c.label] == fractions["any_constraint"] == (95 - met) / 95
+    assert fractions == violations(rows, [c])
+    assert fractions["failed"] == 10 / 95
+    assert fractions["tipover"] == sum(r["metrics"].get("pitch.tipover") is True
+                                       for r in rows) / 95
+
+
+def test_metric_table_is_nan_where_a_member_has_no_number() -> None:
+    """Numbers as they are; None, a missing metric, a flag or a text is NaN, on either path
+    (every name numeric: numpy's conversion; a flag among the names: each value checked)."""
+    rows = [{"metrics": {"pitch.peak_accel_g": 0.25, "pitch.settling_time_s": None,
+                         "pitch.tipover": True, "arm.status": "ok"}},
+            {"metrics": {"pitch.settling_time_s": 2}}]
+    numeric = ["pitch.peak_accel_g", "pitch.settling_time_s"]
+    expected = np.array([[0.25, np.nan], [np.nan, 2.0]])
+    np.testing.assert_array_equal(metric_table(rows, numeric), expected)
+    mixed = metric_table(rows, [*numeric, "pitch.tipover", "arm.status"])
+    np.testing.assert_array_equal(mixed, np.column_stack([expected, np.full((2, 2), np.nan)]))
+    assert metric_table([], numeric).shape == (0, 2)
 
 
 def test_regression_sensitivity_of_a_linear_response() -> None:

@@ -14,15 +14,19 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from kdmr_core.study.members import member_request
-from kdmr_core.study.spec import StudyPlan, truncation
-from kdmr_core.study.stats import summarize, violations
-from server.studies.sensitivity import sensitivity
+from kdmr_core.study.spec import StudyPlan
+from kdmr_core.study.stats import ViolationCounts, member_columns, numeric_metrics, summary_of
+from server.studies.sensitivity import sensitivity_of
 from server.studies.trials import Candidate, best, candidates, pareto
 
-#: Largest member table whose statistics are computed (they hold it in memory).
-SUMMARY_MEMBERS_MAX = 20_000
-
 Record = Callable[[dict[str, Any]], tuple[str, str, dict[str, Any]]]
+
+#: Most bytes of the metric table one pass over the stored members holds (below glibc's
+#: mmap threshold as ``kdmr serve`` sets it, so each pass reuses the last one's memory): a
+#: large study's statistics are computed over groups of metrics, a pass each. A
+#: 1,000-member study is one pass; 100,000 members are five (~55 MB in one table otherwise,
+#: which lifted a 100,000-member sweep's server RSS past 500 MB).
+TABLE_BYTES_MAX = 12 * 2**20
 
 
 def _chosen(checked: StudyPlan, c: Candidate, record: Record) -> dict[str, Any]:
@@ -44,8 +48,15 @@ def _chosen(checked: StudyPlan, c: Candidate, record: Record) -> dict[str, Any]:
 
 
 def study_result(checked: StudyPlan, members: Callable[[], Iterable[dict[str, Any]]],
-                 record: Record) -> dict[str, Any]:
-    """The result of a study whose members are all stored (``members()`` streams them)."""
+                 record: Record, table_bytes_max: int = TABLE_BYTES_MAX) -> dict[str, Any]:
+    """The result of a study whose members are all stored (``members()`` streams them).
+
+    Its statistics come from passes over the members, each over as many metrics as fit in
+    ``table_bytes_max``. The passes change no summary, violation or SRC number, and RBD-FAST's
+    only by rounding (its draws depend on the seed and the sample alone, but a matrix
+    product of more metrics may round differently); a seeded study makes the same passes,
+    so it reproduces exactly.
+    """
     spec = checked.spec
     result: dict[str, Any] = {"best": None, "pareto": None, "feasible": None,
                               "summary": {}, "violations": {}}
@@ -57,18 +68,27 @@ def study_result(checked: StudyPlan, members: Callable[[], Iterable[dict[str, An
             result["best"] = _chosen(checked, winner, record) if winner else None
         else:
             result["pareto"] = [_chosen(checked, c, record) for c in pareto(checked, found)]
-    if checked.members <= SUMMARY_MEMBERS_MAX:
-        rows = list(members())
-        result["summary"] = summarize(rows)
-        result["violations"] = violations(rows, spec.constraints)
+    names = numeric_metrics()
+    per_pass = max(1, table_bytes_max // (8 * max(1, checked.members)))
+    counts: ViolationCounts | None = None
+    summary: dict[str, Any] = {}
+    sensitivity: dict[str, Any] = {}
+    for start in range(0, len(names), per_pass):
+        columns = member_columns(members(), len(checked.paths),
+                                 spec.constraints if counts is None else (),
+                                 names[start:start + per_pass], capacity=checked.members)
+        counts = counts or columns.violations
+        summary.update(summary_of(columns.table, columns.names))
         if spec.kind == "robustness":
-            if spec.constraints:
-                result["feasible"] = sum(
-                    r["status"] != "failed" and all(c.met(r["metrics"])
-                                                    for c in spec.constraints) for r in rows)
-            bounds = [truncation(u, fp) for u, fp in checked.uncertain]
-            result["sensitivity"] = sensitivity(rows, [u.path for u, _ in checked.uncertain],
-                                                bounds, spec.seed)
-            run_id, share_url, _ = record(checked.base_request)
-            result["base_run"] = {"run_id": run_id, "share_url": share_url}
+            sensitivity.update(sensitivity_of(columns, [u.path for u, _ in checked.uncertain],
+                                              spec.seed))
+        del columns  # before the next pass's table
+    result["summary"] = summary
+    result["violations"] = counts.fractions() if counts is not None else {}
+    if spec.kind == "robustness":
+        if spec.constraints and counts is not None:
+            result["feasible"] = counts.feasible
+        result["sensitivity"] = sensitivity
+        run_id, share_url, _ = record(checked.base_request)
+        result["base_run"] = {"run_id": run_id, "share_url": share_url}
     return result

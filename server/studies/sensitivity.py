@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from kdmr_core.study.stats import numeric_metrics, regressions
+from kdmr_core.study.stats import MemberColumns, member_columns, regressions_of
 from server.studies.rbd_fast import RbdFast
 
 #: Fewest members for which RBD-FAST is attempted (its harmonic count M = 10 needs more).
@@ -26,14 +26,23 @@ def sensitivity(rows: Sequence[dict[str, Any]], paths: Sequence[str],
                 bounds: Sequence[tuple[float, float]], seed: int) -> dict[str, dict[str, Any]]:
     """Per numeric metric that varies: SRC and RBD-FAST S1 of each uncertain path.
 
-    RBD-FAST is SALib's, batched (:class:`server.studies.rbd_fast.RbdFast`: the same
-    numbers), its resampling and sort orders shared by every metric with the same members.
     ``bounds`` are the parameters' ranges (SALib's problem; its RBD-FAST does not read them).
     """
     del bounds  # part of SALib's problem definition; RBD-FAST works on the sample itself
+    return sensitivity_of(member_columns(rows, len(paths), ()), paths, seed)
+
+
+def sensitivity_of(columns: MemberColumns, paths: Sequence[str],
+                   seed: int) -> dict[str, dict[str, Any]]:
+    """:func:`sensitivity` of the members' :class:`MemberColumns`.
+
+    RBD-FAST is SALib's, batched (:class:`server.studies.rbd_fast.RbdFast`: the same
+    numbers), its resampling and sort orders shared by every metric with the same members.
+    """
     out: dict[str, dict[str, Any]] = {}
     groups: dict[bytes, tuple[np.ndarray, list[tuple[str, np.ndarray]]]] = {}
-    for name, keep, x, y, found in regressions(rows, paths, numeric_metrics()):
+    for name, keep, x, y, found in regressions_of(columns.table, columns.values, paths,
+                                                  columns.names):
         out[name] = found
         if len(keep) >= RBD_FAST_MIN_MEMBERS:  # grouped by member set: one pass per group
             key = keep.astype(np.int64).tobytes()
