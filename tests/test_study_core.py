@@ -183,7 +183,7 @@ def test_member_columns_stream_the_rows_in_chunks() -> None:
     assert list(columns.table[:, columns.names.index("pitch.peak_accel_g")]) == acc
     assert columns.values.tolist() == [r["values"] for r in ran]
     met = sum(r["metrics"]["pitch.zmp_margin_min_norm"] >= 0.5 for r in ran)
-    assert columns.violations.feasible == met
+    assert columns.violations is not None and columns.violations.feasible == met
     fractions = columns.violations.fractions()
     assert fractions[c.label] == fractions["any_constraint"] == (95 - met) / 95
     assert fractions == violations(rows, [c])

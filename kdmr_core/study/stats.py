@@ -168,29 +168,31 @@ class MemberColumns:
         names: the metrics, the columns of ``table``.
         table: (members that ran, names): their :func:`metric_table`.
         values: (members that ran, parameters): their parameter values.
-        violations: the violation counts over every member.
+        violations: the violation counts over every member (None: not asked for).
     """
 
     names: tuple[str, ...]
     table: np.ndarray
     values: np.ndarray
-    violations: ViolationCounts
+    violations: ViolationCounts | None
 
 
 def member_columns(rows: Iterable[Mapping[str, Any]], parameters: int,
-                   constraints: Sequence[Constraint], names: Sequence[str] | None = None,
+                   constraints: Sequence[Constraint] | None,
+                   names: Sequence[str] | None = None,
                    capacity: int | None = None, chunk: int = 2000) -> MemberColumns:
     """:class:`MemberColumns` of ``rows``, streamed: at most ``chunk`` row dicts held at once.
 
     So a study of any size up to the member cap gets its statistics from arrays (100,000
     members x ~70 metrics: ~55 MB), not a list of every member's dict (~10 kB each). With
     ``capacity`` (at least the number of rows; a sequence's length by default) the arrays
-    are allocated once and filled, so they are never held twice.
+    are allocated once and filled, so they are never held twice. ``constraints`` None
+    counts no violations (a later pass over the same members).
     """
     names = tuple(numeric_metrics() if names is None else names)
     if capacity is None and isinstance(rows, Sized):
         capacity = len(rows)
-    counts = ViolationCounts(constraints)
+    counts = ViolationCounts(constraints) if constraints is not None else None
     table = np.empty((capacity or 0, len(names)))
     values = np.empty((capacity or 0, parameters))
     parts: list[tuple[np.ndarray, np.ndarray]] = []  # past the capacity (None: all rows)
@@ -210,7 +212,8 @@ def member_columns(rows: Iterable[Mapping[str, Any]], parameters: int,
         pending.clear()
 
     for r in rows:
-        counts.add(r)
+        if counts is not None:
+            counts.add(r)
         if r["status"] != "failed":
             pending.append(r)
             if len(pending) >= chunk:
@@ -271,7 +274,7 @@ def regressions(rows: Sequence[Mapping[str, Any]], paths: Sequence[str],
                 names: Sequence[str]) -> Iterator[tuple[str, np.ndarray, np.ndarray,
                                                         np.ndarray, dict[str, Any]]]:
     """:func:`regressions_of` the members ``rows`` (one table, one pass over them)."""
-    columns = member_columns(rows, len(paths), (), names)
+    columns = member_columns(rows, len(paths), None, names)
     return regressions_of(columns.table, columns.values, paths, columns.names)
 
 

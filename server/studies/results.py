@@ -16,6 +16,7 @@ from typing import Any
 from kdmr_core.study.members import member_request
 from kdmr_core.study.spec import StudyPlan
 from kdmr_core.study.stats import ViolationCounts, member_columns, numeric_metrics, summary_of
+from server.studies.rbd_fast import RbdFast
 from server.studies.sensitivity import sensitivity_of
 from server.studies.trials import Candidate, best, candidates, pareto
 
@@ -73,15 +74,16 @@ def study_result(checked: StudyPlan, members: Callable[[], Iterable[dict[str, An
     counts: ViolationCounts | None = None
     summary: dict[str, Any] = {}
     sensitivity: dict[str, Any] = {}
+    estimators: dict[bytes, RbdFast] = {}  # RBD-FAST's set-up, shared by the passes
     for start in range(0, len(names), per_pass):
         columns = member_columns(members(), len(checked.paths),
-                                 spec.constraints if counts is None else (),
+                                 spec.constraints if start == 0 else None,
                                  names[start:start + per_pass], capacity=checked.members)
-        counts = counts or columns.violations
+        counts = counts or columns.violations  # the first pass counts them
         summary.update(summary_of(columns.table, columns.names))
         if spec.kind == "robustness":
             sensitivity.update(sensitivity_of(columns, [u.path for u, _ in checked.uncertain],
-                                              spec.seed))
+                                              spec.seed, estimators))
         del columns  # before the next pass's table
     result["summary"] = summary
     result["violations"] = counts.fractions() if counts is not None else {}

@@ -29,16 +29,19 @@ def sensitivity(rows: Sequence[dict[str, Any]], paths: Sequence[str],
     ``bounds`` are the parameters' ranges (SALib's problem; its RBD-FAST does not read them).
     """
     del bounds  # part of SALib's problem definition; RBD-FAST works on the sample itself
-    return sensitivity_of(member_columns(rows, len(paths), ()), paths, seed)
+    return sensitivity_of(member_columns(rows, len(paths), None), paths, seed)
 
 
-def sensitivity_of(columns: MemberColumns, paths: Sequence[str],
-                   seed: int) -> dict[str, dict[str, Any]]:
+def sensitivity_of(columns: MemberColumns, paths: Sequence[str], seed: int,
+                   estimators: dict[bytes, RbdFast] | None = None) -> dict[str, dict[str, Any]]:
     """:func:`sensitivity` of the members' :class:`MemberColumns`.
 
     RBD-FAST is SALib's, batched (:class:`server.studies.rbd_fast.RbdFast`: the same
-    numbers), its resampling and sort orders shared by every metric with the same members.
+    numbers), its resampling and sort orders shared by every metric with the same members,
+    and through ``estimators`` (by member set) by the passes over other metrics of the same
+    members: a 100,000-member study's set-up is ~1 s.
     """
+    estimators = {} if estimators is None else estimators
     out: dict[str, dict[str, Any]] = {}
     groups: dict[bytes, tuple[np.ndarray, list[tuple[str, np.ndarray]]]] = {}
     for name, keep, x, y, found in regressions_of(columns.table, columns.values, paths,
@@ -47,14 +50,17 @@ def sensitivity_of(columns: MemberColumns, paths: Sequence[str],
         if len(keep) >= RBD_FAST_MIN_MEMBERS:  # grouped by member set: one pass per group
             key = keep.astype(np.int64).tobytes()
             groups.setdefault(key, (x, []))[1].append((name, y))
-    for x, metrics in groups.values():
+    for key, (x, metrics) in groups.items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            s1s, confs = RbdFast(x, seed).analyze_many(np.stack([y for _, y in metrics]))
+            estimator = estimators.get(key)
+            if estimator is None:
+                estimator = estimators[key] = RbdFast(x, seed)
+            s1s, confs = estimator.analyze_many(np.stack([y for _, y in metrics]))
         for (name, _), s1, s1_conf in zip(metrics, s1s, confs, strict=True):
             if all(np.isfinite(s1)) and all(np.isfinite(s1_conf)):  # never NaN in a result
                 found = out[name]
                 found["s1"] = dict(zip(paths, s1, strict=True))
                 found["s1_conf"] = dict(zip(paths, s1_conf, strict=True))
                 found["ranking"] = [paths[j] for j in np.argsort(-np.array(s1))]
-    return out  # in numeric_metrics() order
+    return out  # in the columns' order
