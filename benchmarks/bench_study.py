@@ -14,9 +14,15 @@ runs before the clock starts.
 * ``overhead_pct``: wall time x workers over the members' own compute time, minus one: the
   share of the cluster's time that was not spent computing members (dispatch, storage, the
   result phase, waiting). The compute time is Dask's own account, in the same study: the
-  thread CPU time its workers spent executing the member tasks (``evaluate_batch``), from
+  thread CPU time its workers spent executing the member tasks (``evaluate_packed``), from
   each worker's fine performance metrics (``Worker.digests_total``, ``("execute", span,
   prefix, "thread-cpu", "seconds")``), read before and after the study;
+* ``result_phase_pct``: the part of ``overhead_pct`` spent computing the study's statistics
+  after its last member (:func:`server.studies.results.study_result`, timed around the
+  runner's call), when the workers have nothing to do: its wall time x workers over the
+  members' compute time; ``dispatch_storage_pct`` is the rest of ``overhead_pct``, what the
+  members cost beyond their own compute to be submitted, shipped back and stored (the
+  issue's goal: <= 10 %), with the start and the tail;
 * ``overhead_vs_serial_pct``: the same with the compute time from 200 of the same members run
   serially in this process just before and just after each study (the mean of the two).
   On a machine whose speed drifts within seconds (README) this one swings with the drift;
@@ -57,14 +63,30 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 from kdmr_core.metric_catalog import flat_metrics  # noqa: E402
 from kdmr_core.scenario import ScenarioIn  # noqa: E402
 from kdmr_core.study.designs import member_values  # noqa: E402
-from kdmr_core.study.members import evaluate_batch  # noqa: E402
+from kdmr_core.study.members import evaluate_batch, evaluate_packed  # noqa: E402
 from kdmr_core.study.spec import StudySpec, plan  # noqa: E402
 from server.malloc import keep_freed_memory  # noqa: E402
 from server.service import TunerService  # noqa: E402
 from server.store import FILENAME, RunStore  # noqa: E402
 from server.store.studies import StudyStore  # noqa: E402
+from server.studies import runner as runner_module  # noqa: E402
 from server.studies.cluster import Cluster  # noqa: E402
 from server.studies.runner import StudyRunner  # noqa: E402
+
+#: Wall time of each study's result phase [s], appended by the runner's timed call below.
+RESULT_PHASE_S: list[float] = []
+_study_result = runner_module.study_result
+
+
+def _timed_study_result(*args: Any, **kwargs: Any) -> Any:
+    t0 = time.perf_counter()
+    try:
+        return _study_result(*args, **kwargs)
+    finally:
+        RESULT_PHASE_S.append(time.perf_counter() - t0)
+
+
+runner_module.study_result = _timed_study_result  # the runner's own call, timed
 
 UNCERTAIN = [{"path": "arm.payload_kg", "dist": "uniform", "low": 0, "high": 10},
              {"path": "plant.m_c_kg", "dist": "normal", "mean": 93, "sd": 5, "low": 70,
@@ -108,7 +130,7 @@ def worker_compute_s(runner: StudyRunner) -> float:
     def read(dask_worker: Any) -> float:
         return sum(v for k, v in dask_worker.digests_total.items()
                    if isinstance(k, tuple) and len(k) == 5 and k[0] == "execute"
-                   and k[2] == evaluate_batch.__name__ and k[3] == "thread-cpu")
+                   and k[2] == evaluate_packed.__name__ and k[3] == "thread-cpu")
 
     return sum(runner.cluster.client().run(read).values())
 
@@ -175,6 +197,7 @@ def main() -> None:
     cores = psutil.cpu_count() or 2
     rates: dict[int, list[float]] = {1: [], 2: []}
     overheads: dict[int, list[float]] = {1: [], 2: []}
+    result_pcts: dict[int, list[float]] = {1: [], 2: []}
     serial_overheads: dict[int, list[float]] = {1: [], 2: []}
     shares: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -195,6 +218,7 @@ def main() -> None:
                 member_ms = (before_ms + serial()) / 2
                 rates[workers].append(args.members / wall)
                 overheads[workers].append(100 * (wall * workers / (w1 - w0) - 1))
+                result_pcts[workers].append(100 * RESULT_PHASE_S[-1] * workers / (w1 - w0))
                 serial_s = args.members * member_ms / 1e3
                 serial_overheads[workers].append(100 * (wall * workers / serial_s - 1))
                 share = 100 * ((s1 - s0) + (k1 - k0)) / (wall * min(cores, workers))
@@ -203,7 +227,9 @@ def main() -> None:
                 print(f"{workers} worker(s): {args.members} members in {wall:.2f} s = "
                       f"{rates[workers][-1]:.0f} members/s; overhead "
                       f"{overheads[workers][-1]:.1f} % of the members' compute time in the "
-                      f"workers ({(w1 - w0) / args.members * 1e3:.2f} ms a member), "
+                      f"workers ({(w1 - w0) / args.members * 1e3:.2f} ms a member; the result "
+                      f"phase {RESULT_PHASE_S[-1] * 1e3:.0f} ms, "
+                      f"{result_pcts[workers][-1]:.1f} of them), "
                       f"{serial_overheads[workers][-1]:.1f} % of the serial one; CPU per "
                       f"member: worker processes {(k1 - k0) / args.members * 1e3:.2f} ms, server "
                       f"{(s1 - s0) / args.members * 1e3:.2f} ms; our share of "
@@ -237,6 +263,12 @@ def main() -> None:
           f"{min(ratios):.2f}-{max(ratios):.2f}x)")
     print(f"overhead_pct: {med(overheads[2]):.1f} [{min(overheads[2]):.1f}-"
           f"{max(overheads[2]):.1f}]; one worker {med(overheads[1]):.1f}")
+    rest = {w: [o - r for o, r in zip(overheads[w], result_pcts[w], strict=True)]
+            for w in overheads}
+    print(f"result_phase_pct: {med(result_pcts[2]):.1f} [{min(result_pcts[2]):.1f}-"
+          f"{max(result_pcts[2]):.1f}]; one worker {med(result_pcts[1]):.1f}")
+    print(f"dispatch_storage_pct: {med(rest[2]):.1f} [{min(rest[2]):.1f}-"
+          f"{max(rest[2]):.1f}]; one worker {med(rest[1]):.1f}")
     print(f"overhead_vs_serial_pct: {med(serial_overheads[2]):.1f} "
           f"[{min(serial_overheads[2]):.1f}-{max(serial_overheads[2]):.1f}]; one worker "
           f"{med(serial_overheads[1]):.1f}")

@@ -9,14 +9,13 @@ a lost batch would show) runs on a real one-worker LocalCluster and must store e
 
 from __future__ import annotations
 
-import pickle
 import pickletools
 from pathlib import Path
 
 import dask
 import pytest
 
-from kdmr_core.study.members import evaluate_batch
+from kdmr_core.study.members import evaluate_batch, evaluate_packed, unpack_rows
 from kdmr_core.study.spec import StudySpec, plan
 from server.store import FILENAME, RunStore
 from server.store.studies import StudyStore
@@ -98,19 +97,23 @@ def test_the_pace_sizes_batches_to_the_period_until_the_guided_share_is_smaller(
     assert [len(b) for b in task_batches(tasks[:3], 2, known_pace(2.0))] == [1, 1, 1]
 
 
-def test_a_batch_result_carries_each_metric_name_once() -> None:
-    """A task's rows share their metric names: its pickle (what Dask sends back) spells each
-    name once, however many members it carries, not once a member."""
+def test_a_batch_result_is_its_rows_pickled_each_metric_name_once() -> None:
+    """A task returns its rows as one pickle (what Dask sends back: bytes, not ~1,600
+    objects to serialize): unpacked, they are :func:`evaluate_batch`'s rows; they share
+    their metric names, so the pickle spells each name once, however many members it
+    carries, not once a member."""
     checked = plan(StudySpec.model_validate({
         "kind": "sweep", "base": {"duration_s": 0.2}, "samples": 3, "seed": 2,
         "parameters": [{"path": "pitch.R[0][0]", "low": 1e-6, "high": 1e-3,
                         "scale": "log"}]}))
     tasks = [(i, i, (v,)) for i, v in enumerate((1e-5, 2e-5, 4e-5))]
-    rows = evaluate_batch(checked.base_request, checked.base, checked.paths, tasks,
-                          checked.nominal_from)
+    args = (checked.base_request, checked.base, checked.paths, tasks, checked.nominal_from)
+    packed = evaluate_packed(*args)
+    assert isinstance(packed, bytes)
+    rows = unpack_rows(packed)
+    assert rows == evaluate_batch(*args)
     assert [r["status"] for r in rows] == ["ok"] * 3
-    strings = [arg for _, arg, _ in pickletools.genops(pickle.dumps(rows, protocol=5))
-               if isinstance(arg, str)]
+    strings = [arg for _, arg, _ in pickletools.genops(packed) if isinstance(arg, str)]
     for name in rows[0]["metrics"]:
         assert strings.count(name) == 1, name
 

@@ -1,20 +1,21 @@
 """A member: one run of the base scenario with some fields set, reduced to its metrics.
 
-:func:`evaluate_batch` is what a Dask task runs on a worker (it imports only ``kdmr_core``):
-a batch of members, metrics only, no series. A member goes through the same request path
-as ``POST /api/v1/runs`` (the request form, :func:`~kdmr_core.scenario.resolve`,
-:func:`~kdmr_core.run.run_scenario`, the registry's JSON form of the metrics), so its
-metrics equal that run's exactly. A member with uncertain values runs the nominal robot's
-gains by default (``gains: nominal``: each axis' ``K`` in its request, docs/model.md, 21).
-A member whose run fails physically (bad weights, an
-unstabilizable plant, an overflow) is a row with ``status`` ``failed`` and its reason; a
-member whose arm loop diverged, or whose axis loop stopped early (the pendulum fell under
-clipped inputs), is ``diverged`` with each such loop's status as the reason.
+:func:`evaluate_packed` is what a Dask task runs on a worker (it imports only
+``kdmr_core``): a batch of members, metrics only, no series, its rows pickled. A member
+goes through the same request path as ``POST /api/v1/runs`` (the request form,
+:func:`~kdmr_core.scenario.resolve`, :func:`~kdmr_core.run.run_scenario`, the registry's
+JSON form of the metrics), so its metrics equal that run's exactly. A member with
+uncertain values runs the nominal robot's gains by default (``gains: nominal``: each axis'
+``K`` in its request, docs/model.md, 21). A member whose run fails physically (bad
+weights, an unstabilizable plant, an overflow) is a row with ``status`` ``failed`` and its
+reason; a member whose arm loop diverged, or whose axis loop stopped early (the pendulum
+fell under clipped inputs), is ``diverged`` with each such loop's status as the reason.
 """
 
 from __future__ import annotations
 
 import json
+import pickle
 from collections.abc import Sequence
 from functools import lru_cache
 from typing import Any
@@ -112,6 +113,27 @@ def evaluate_batch(base_request: dict[str, Any], base: dict[str, Any],
                    nominal_from: int | None = None) -> list[dict[str, Any]]:
     """Run a batch of members in order (one Dask task; amortizes its overhead)."""
     return [evaluate_member(base_request, base, paths, t, nominal_from) for t in tasks]
+
+
+def evaluate_packed(base_request: dict[str, Any], base: dict[str, Any],
+                    paths: Sequence[str], tasks: Sequence[MemberTask],
+                    nominal_from: int | None = None) -> bytes:
+    """:func:`evaluate_batch`'s rows, pickled: what a study's Dask task returns.
+
+    Dask serializes a task's result on the worker and relays it to the client through
+    the scheduler; a list of row dicts (~1,600 Python objects for 36 members) cost the
+    worker ~4 ms and the server ~1.5 ms of CPU more a task than the same rows as one
+    ``bytes``: 1.2 points of a 1,000-member study's overhead (README, Performance).
+    Pickling them here takes ~2 us a member. :func:`unpack_rows` is the inverse.
+    """
+    rows = evaluate_batch(base_request, base, paths, tasks, nominal_from)
+    return pickle.dumps(rows, protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def unpack_rows(packed: bytes) -> list[dict[str, Any]]:
+    """The rows of :func:`evaluate_packed` (data from the study's own workers)."""
+    rows: list[dict[str, Any]] = pickle.loads(packed)  # as trusted as any Dask result
+    return rows
 
 
 def warm() -> None:

@@ -84,6 +84,7 @@ def _serve(args: argparse.Namespace) -> int:
 
     import uvicorn
 
+    from server.heap import freeze_heap
     from server.main import create_app
     from server.malloc import keep_freed_memory
     from server.store import StoreError
@@ -99,6 +100,9 @@ def _serve(args: argparse.Namespace) -> int:
     keep_freed_memory()  # a run's arrays reused, not fresh pages (server/malloc.py)
     # calibrate m_c and load the compiled kernels before the first request pays for them
     app.state.service.warm_up()
+    # what start-up made lives as long as the server: out of the full collections' way
+    # (server/heap.py); its garbage is ~20 objects, not worth a 0.14 s collection first
+    freeze_heap(collect=False)
     # simulations hold the GIL in short numpy steps; handing it over more often keeps
     # /healthz answering under load at no cost in throughput (README, "Load")
     sys.setswitchinterval(0.001)

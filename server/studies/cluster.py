@@ -4,7 +4,7 @@ Without ``--scheduler`` the server starts a ``distributed.LocalCluster`` of work
 one single-threaded worker per core (``--workers N``), the first time a study needs it (so
 start-up to ``/healthz`` stays fast); with ``--scheduler tcp://HOST:8786``
 (``KDMR_SCHEDULER``) it connects a ``distributed.Client`` to that scheduler instead. Either
-way studies submit the same tasks (:func:`kdmr_core.study.members.evaluate_batch`), so a
+way studies submit the same tasks (:func:`kdmr_core.study.members.evaluate_packed`), so a
 worker needs only ``kdmr_core`` and its dependencies installed.
 
 An unreachable scheduler is :class:`ClusterUnavailableError` within ``connect_timeout_s``
@@ -17,6 +17,7 @@ import threading
 from typing import Any
 
 from server.admission import cores
+from server.heap import freeze_heap
 
 #: The embedded cluster's workers: no statistical profiler (it samples every thread's stack
 #: 100 times a second for a dashboard this cluster does not serve), and glibc's own malloc
@@ -72,6 +73,9 @@ class Cluster:
                 raise ClusterUnavailableError("the server is shutting down")
             if self._client is None:
                 self._client = self._connect()
+                # Dask's objects (~35,000) live as long as the cluster: a full collection
+                # would stall its scheduler and client in this process (server/heap.py)
+                freeze_heap()
                 # warm every worker in the background; kept so the tasks are not released
                 self._warming = self._warm(self._client)
             return self._client

@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from kdmr_core.study.members import MemberTask, evaluate_batch
+from kdmr_core.study.members import MemberTask, evaluate_packed, unpack_rows
 from kdmr_core.study.spec import StudyPlan
 from server.studies.cluster import Cluster
 
@@ -143,7 +143,7 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
     args = (plan.base_request, plan.base, plan.paths)
 
     def submit(chunk: list[MemberTask]) -> Any:
-        return client.submit(evaluate_batch, *args, chunk, plan.nominal_from, pure=False)
+        return client.submit(evaluate_packed, *args, chunk, plan.nominal_from, pure=False)
 
     first = [submit(c) for c in itertools.islice(chunks, workers * IN_FLIGHT_PER_WORKER)]
     pending = as_completed(first, loop=client.loop)
@@ -151,7 +151,7 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
         for future in pending:
             if control.stopped:
                 raise StudyStoppedError
-            rows = future.result()
+            rows = unpack_rows(future.result())
             pace.finished(len(rows))
             nxt = next(chunks, None)
             if nxt is not None:
