@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import signal
 import sqlite3
 import subprocess
@@ -317,3 +318,38 @@ def test_writers_killed_mid_write_lose_no_acknowledged_run(tmp_path: Path) -> No
         assert i <= len(acked[w])
         assert_same(store, synthetic(w, i, n=20000))
     store.close()
+
+
+def _open_fds() -> int:
+    return len(os.listdir("/proc/self/fd"))
+
+
+@pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="counts /proc/self/fd")
+def test_the_connections_of_ended_threads_are_closed(store: RunStore) -> None:
+    """Each thread reads through its own connection (a study's, a dashboard session's
+    worker); 50 threads that read once and end leave the process' descriptors as they
+    were, give or take the last one's, while a live thread's connection keeps working."""
+    db = store.database
+    db.connection().execute("SELECT 1").fetchall()
+    release, reading = threading.Event(), threading.Event()
+
+    def live_reader() -> None:
+        db.connection().execute("SELECT COUNT(*) FROM runs").fetchall()
+        reading.set()
+        release.wait(30)
+        db.connection().execute("SELECT COUNT(*) FROM runs").fetchall()  # still open
+
+    live = threading.Thread(target=live_reader)
+    live.start()
+    reading.wait(30)
+    before = _open_fds()
+    for _ in range(50):
+        t = threading.Thread(
+            target=lambda: db.connection().execute("SELECT COUNT(*) FROM runs").fetchall())
+        t.start()
+        t.join()
+    # one connection is two descriptors (the file and its WAL): 50 of them were 100 more
+    assert _open_fds() - before <= 4
+    release.set()
+    live.join(30)
+    assert not live.is_alive()

@@ -2,8 +2,9 @@
 
 Durability and concurrency: WAL journal with ``synchronous=FULL``, so a commit is on disk
 before a write returns; a process killed at any instant leaves every committed row intact.
-Each thread uses its own connection; writes run in ``BEGIN IMMEDIATE`` transactions and wait
-up to a busy timeout for other writers (threads or processes).
+Each thread uses its own connection, closed once the thread has ended (when the next thread
+opens one); writes run in ``BEGIN IMMEDIATE`` transactions and wait up to a busy timeout for
+other writers (threads or processes).
 
 A file that is not ours (another program's SQLite database, a corrupt file, a newer schema) is
 refused with :class:`StoreError` and never written to. A data folder that cannot be written
@@ -17,6 +18,7 @@ from __future__ import annotations
 import os
 import sqlite3
 import threading
+import weakref
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -45,7 +47,8 @@ class Database:
         self._busy_timeout_s = busy_timeout_s
         self._local = threading.local()
         self._lock = threading.Lock()
-        self._connections: list[sqlite3.Connection] = []
+        #: Every open connection, with the thread it belongs to.
+        self._connections: list[tuple[weakref.ref[threading.Thread], sqlite3.Connection]] = []
         #: True when the data folder or the file cannot be written: reads only.
         self.read_only = not _writable(self.path)
         _check_header(self.path)
@@ -124,13 +127,32 @@ class Database:
             db.create_function("casefold", 1, _casefold, deterministic=True)
             self._local.db = db
             with self._lock:
-                self._connections.append(db)
+                self._close_ended()
+                self._connections.append((weakref.ref(threading.current_thread()), db))
         return db
+
+    def _close_ended(self) -> None:
+        """Close the connections of threads that have ended (holding ``_lock``).
+
+        A study runs in a thread of its own, and so does each dashboard session's worker:
+        without this, each left its connection open (two file descriptors and SQLite's page
+        cache) until the store closed, and a long-lived server ran out of descriptors.
+        Called when a thread opens its connection, so the open ones are at most the live
+        threads' and those that ended since.
+        """
+        live = []
+        for owner, db in self._connections:
+            thread = owner()
+            if thread is not None and thread.is_alive():
+                live.append((owner, db))
+            else:
+                db.close()
+        self._connections = live
 
     def close(self) -> None:
         """Close every connection (call when no other thread uses the store any more)."""
         with self._lock:
-            for db in self._connections:
+            for _, db in self._connections:
                 db.close()
             self._connections.clear()
         self._local = threading.local()

@@ -89,10 +89,13 @@ class RbdFast:
             raise ValueError(f"RBD-FAST of {harmonics} harmonics needs more than "
                              f"{4 * harmonics + 1} samples, not {n}")
         self.order = [_order(self.x[:, i]) for i in range(d)]
-        self.samples = []  # per parameter: the resample indices and their sort orders
+        # per parameter: each resample's sample indices in its sort order (the draws
+        # themselves are not kept: 100 x n/2 int64 a parameter, 40 MB at 100,000 members)
+        self.half = half
+        self.samples = []
         for i in range(d):
             idx = np.stack([rng.choice(n, replace=True, size=half) for _ in range(resamples)])
-            self.samples.append((idx, np.take_along_axis(idx, _order(self.x[idx, i]), axis=-1)))
+            self.samples.append(np.take_along_axis(idx, _order(self.x[idx, i]), axis=-1))
 
     def analyze(self, y: np.ndarray) -> tuple[list[float], list[float]]:
         """(S1, S1_conf) per parameter of the output ``y`` (n,)."""
@@ -112,12 +115,12 @@ class RbdFast:
         conf = np.empty((k, len(self.order)))
 
         def parameter(i: int) -> None:
-            order, (idx, resampled) = self.order[i], self.samples[i]
+            order, resampled = self.order[i], self.samples[i]
             s1[:, i] = _s1(ys[:, order], self.m, n)
             rows = max(1, BLOCK_ELEMENTS // resampled.size)
             for start in range(0, k, rows):
                 block = ys[start:start + rows]
-                boot = _s1(block[:, resampled], self.m, idx.shape[1])  # (rows, resamples)
+                boot = _s1(block[:, resampled], self.m, self.half)  # (rows, resamples)
                 conf[start:start + rows, i] = z * boot.std(axis=-1, ddof=1)
 
         with ThreadPoolExecutor(max(1, min(self.threads, len(self.order)))) as pool:
