@@ -24,6 +24,8 @@ from conftest import LiveServer
 from test_dashboard_protocol import ready_id
 from viser_protocol import ViserTestClient
 
+from web.study_panels import SRC_R2_MIN
+
 pytestmark = pytest.mark.server
 
 
@@ -117,9 +119,12 @@ def test_a_robustness_study_from_the_gui_fills_in_and_ends_with_its_scatter(
     assert float(by_index[first][x_path]) == pytest.approx(points["x"][k], rel=1e-12)
     # the robustness view: histogram and sensitivity ranking of the y metric
     assert figure(dash, "arm.zmp_floor_margin_min_norm") is not None  # the histogram's trace
-    ranking = study["sensitivity"]["arm.zmp_floor_margin_min_norm"]["ranking"]
-    assert f"most influential on `arm.zmp_floor_margin_min_norm`: **{ranking[0]}**" in (
-        dash.markdown_with("most influential") or "")
+    found = study["sensitivity"]["arm.zmp_floor_margin_min_norm"]
+    if "s1" in found or found["r2"] >= SRC_R2_MIN:  # S1 (64 members or more), or a good fit
+        assert (f"most influential on `arm.zmp_floor_margin_min_norm`: "
+                f"**{found['ranking'][0]}**") in (dash.markdown_with("most influential") or "")
+    else:  # too few members for RBD-FAST, and SRCs of a poor fit rank nothing
+        assert f"(R² {found['r2']:.2f})" in (dash.markdown_with("not close to linear") or "")
 
 
 def study_and_pick_member_3(dash: ViserTestClient, live_api: httpx.Client) -> dict[str, str]:

@@ -161,7 +161,7 @@ def histogram(values: np.ndarray, metric: str, bounds: Sequence[tuple[str, float
 
 
 def sensitivity_bars(found: dict[str, float], metric: str, what: str) -> Figure:
-    """One bar per uncertain parameter, the most influential on top."""
+    """One bar per parameter (uncertain, and a tune's design ones), the largest on top."""
     order = sorted(found, key=lambda k: abs(found[k]))
     trace = {"type": "bar", "orientation": "h", "x": [abs(found[k]) for k in order],
              "y": order, "marker": {"color": ORANGE}}

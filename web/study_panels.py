@@ -40,17 +40,39 @@ def _bounds(checked: StudyPlan, metric: str) -> list[tuple[str, float]]:
             and not isinstance(c.value, bool)]
 
 
+#: Least R² of the linear fit for its standardized regression coefficients to rank the
+#: parameters (the rule of thumb of Saltelli et al., Global Sensitivity Analysis: The
+#: Primer, 2008, ch. 1: 0.7 or more); below it the text says the bars are only a hint.
+SRC_R2_MIN = 0.7
+
+
 def _ranking(state: dict[str, Any], table: MemberTable, checked: StudyPlan,
-             metric: str) -> tuple[dict[str, float], str] | None:
-    """The sensitivity of ``metric``: the server's S1 when done, else SRC so far."""
+             metric: str) -> tuple[dict[str, float], str, bool] | None:
+    """The sensitivity of ``metric``, what it is, and whether it ranks the parameters.
+
+    The server's S1 when done (a robustness study), else SRC over the members so far, on
+    every path the members vary: a robust tune's design parameters as well as its
+    uncertain ones, so that neither is credited with what the other does.
+    """
     found = (state.get("sensitivity") or {}).get(metric)
     if found is None:
-        found = table.sensitivity(metric, [u.path for u, _ in checked.uncertain])
+        found = table.sensitivity(metric, checked.paths)
     if not found:
         return None
     if "s1" in found:
-        return found["s1"], "first-order Sobol index S1 (RBD-FAST)"
-    return found["src"], f"|standardized regression coefficient| (R² {found['r2']:.2f})"
+        return found["s1"], "first-order Sobol index S1 (RBD-FAST)", True
+    r2 = found["r2"]
+    return (found["src"], f"|standardized regression coefficient| (R² {r2:.2f})",
+            r2 >= SRC_R2_MIN)
+
+
+def influence_line(metric: str, found: dict[str, float], what: str, ranks: bool) -> str:
+    """The text's line on what drives ``metric`` (:func:`_ranking`'s answer)."""
+    if not ranks:
+        return (f"`{metric}` is not close to linear in the parameters ({what}, under "
+                f"{SRC_R2_MIN:g}): the bars are a hint, not a ranking")
+    top = max(found, key=lambda k: abs(found[k]))
+    return f"most influential on `{metric}`: **{html.escape(top)}** ({what})"
 
 
 class StudyPanels:
@@ -120,11 +142,10 @@ class StudyPanels:
                        lambda: histogram(values, y, _bounds(checked, y), p))
             ranked = _ranking(state, table, checked, y)
             if ranked is not None:
-                found, what = ranked
+                found, what, ranks = ranked
                 self._show("sensitivity", (state["id"], slow, y),
                            lambda: sensitivity_bars(found, y, what))
-                top = max(found, key=lambda k: abs(found[k]))
-                lines.append(f"most influential on `{y}`: **{html.escape(top)}** ({what})")
+                lines.append(influence_line(y, found, what, ranks))
             else:
                 self._hide("sensitivity")
             lines.append(self._violations(table, state))
