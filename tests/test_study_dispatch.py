@@ -97,6 +97,27 @@ def test_the_pace_sizes_batches_to_the_period_until_the_guided_share_is_smaller(
     assert [len(b) for b in task_batches(tasks[:3], 2, known_pace(2.0))] == [1, 1, 1]
 
 
+def test_a_new_round_goes_at_the_last_rounds_pace_until_it_has_its_own() -> None:
+    """A tune's rounds: 40 members/s measured up to the round's last batch (the optimizer's
+    second after it does not count), so the next round's first tasks are 40 x 0.25 = 10,
+    not BATCH_FIRST; once the round has measured 4/s of its own, that pace sizes them."""
+    clock = Clock()
+    pace = Pace(BATCH_MAX, clock)
+    pace.next_round()  # the first round knows nothing yet
+    assert pace.size() == BATCH_FIRST
+    pace.finished(4)
+    clock.now = 2.0
+    pace.finished(80)  # 80 members in 2 s: 40/s
+    clock.now = 3.0  # the optimizer's ask and tell
+    pace.next_round()
+    assert pace.size() == int(40 * BATCH_PERIOD_S) == 10
+    pace.finished(10)  # the new round's first batch: starts its clock
+    assert pace.size() == 10
+    clock.now = 5.0
+    pace.finished(8)  # 8 members in 2 s: 4/s
+    assert pace.size() == max(1, int(4 * BATCH_PERIOD_S)) == 1
+
+
 def test_a_batch_result_is_its_rows_pickled_each_metric_name_once() -> None:
     """A task returns its rows as one pickle (what Dask sends back: bytes, not ~1,600
     objects to serialize): unpacked, they are :func:`evaluate_batch`'s rows; they share

@@ -83,7 +83,11 @@ class Pace:
     """Batch sizes from the pace members finish at: ~``BATCH_PERIOD_S`` between batches.
 
     The pace is measured from the first finished batch on (a first study's workers start
-    up before it), members per second over the whole cluster.
+    up before it), members per second over the whole cluster. A tune evaluates its trials
+    in rounds (ask, evaluate, tell); each round is measured afresh (the time between rounds
+    is the optimizer's, not the cluster's), and until it has its own measure it goes at the
+    last round's pace, not BATCH_FIRST's: a robust tune's round of 16 x 16 members began
+    with five tasks of 4 every time.
 
     Args:
         cap: most members a task.
@@ -94,21 +98,39 @@ class Pace:
         self.cap = cap
         self._clock = clock
         self._t0: float | None = None
+        self._last = 0.0  # when the last batch finished
         self._done = 0
+        self._learned: float | None = None  # members/s of the last round measured
 
     def finished(self, members: int) -> None:
         """A batch of ``members`` finished."""
+        self._last = self._clock()
         if self._t0 is None:
-            self._t0 = self._clock()
+            self._t0 = self._last
         else:
             self._done += members
 
+    def next_round(self) -> None:
+        """A new round of tasks begins: measure afresh, at the pace learned so far.
+
+        The last round's pace runs up to its last finished batch, not the optimizer's time
+        after it.
+        """
+        self._learned = self._rate(self._last) or self._learned
+        self._t0, self._done = None, 0
+
+    def _rate(self, now: float) -> float | None:
+        elapsed = now - self._t0 if self._t0 is not None else 0.0
+        if self._done == 0 or elapsed <= 0:
+            return None
+        return self._done / elapsed
+
     def size(self) -> int:
         """Members for the next task."""
-        elapsed = self._clock() - self._t0 if self._t0 is not None else 0.0
-        if self._done == 0 or elapsed <= 0:
+        rate = self._rate(self._clock()) or self._learned
+        if rate is None:
             return min(self.cap, BATCH_FIRST)
-        return max(1, min(self.cap, int(self._done / elapsed * BATCH_PERIOD_S)))
+        return max(1, min(self.cap, int(rate * BATCH_PERIOD_S)))
 
 
 def task_batches(tasks: Sequence[MemberTask], workers: int,
@@ -125,10 +147,11 @@ def task_batches(tasks: Sequence[MemberTask], workers: int,
 
 
 def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
-             control: Control) -> Iterator[list[dict[str, Any]]]:
+             control: Control, pace: Pace | None = None) -> Iterator[list[dict[str, Any]]]:
     """Run ``tasks`` on the cluster; yield each finished batch's member rows.
 
-    Each task's size follows :func:`task_batches` (the pace, the guided share).
+    Each task's size follows :func:`task_batches` (the pace, the guided share); ``pace``
+    is the study's when it calls this once a round (a tune), a new one otherwise.
 
     Raises:
         StudyStoppedError: the control was set (remaining tasks are cancelled).
@@ -138,7 +161,10 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
 
     client = cluster.client()
     workers = max(1, cluster.worker_count())
-    pace = Pace(BATCH_MAX)
+    if pace is None:
+        pace = Pace(BATCH_MAX)
+    else:
+        pace.next_round()
     chunks = task_batches(tasks, workers, pace)
     args = (plan.base_request, plan.base, plan.paths)
 

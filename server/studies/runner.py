@@ -24,7 +24,14 @@ from kdmr_core.study.members import MemberTask
 from kdmr_core.study.spec import MEMBERS_MAX_DEFAULT, StudyPlan, StudySpec, plan
 from server.store.studies import FINAL, StoredStudy, StudyNotFoundError, StudyStore
 from server.studies.cluster import Cluster, ClusterUnavailableError
-from server.studies.execute import BATCH_PERIOD_S, Control, StudyStoppedError, evaluate
+from server.studies.execute import (
+    BATCH_MAX,
+    BATCH_PERIOD_S,
+    Control,
+    Pace,
+    StudyStoppedError,
+    evaluate,
+)
 from server.studies.results import study_result
 from server.studies.trials import candidates
 from server.studies.tuner import tune
@@ -170,8 +177,12 @@ class StudyRunner:
         return self.record_run(request)
 
     def _batches(self, study_id: str, checked: StudyPlan, tasks: list[MemberTask],
-                 control: Control, elapsed: Callable[[], float]) -> list[dict[str, Any]]:
-        """Run ``tasks``; store their rows as they come, grouped (see FLUSH_S)."""
+                 control: Control, elapsed: Callable[[], float],
+                 pace: Pace | None = None) -> list[dict[str, Any]]:
+        """Run ``tasks``; store their rows as they come, grouped (see FLUSH_S).
+
+        ``pace``: the study's, kept from round to round (a tune); None, a new one.
+        """
         out: list[dict[str, Any]] = []
         keep = checked.spec.kind == "tune"
         pending: list[dict[str, Any]] = []
@@ -185,7 +196,7 @@ class StudyRunner:
             last = time.monotonic()
 
         try:
-            for rows in evaluate(self.cluster, checked, tasks, control):
+            for rows in evaluate(self.cluster, checked, tasks, control, pace):
                 pending.extend(rows)
                 if keep:
                     out.extend(rows)
@@ -220,7 +231,8 @@ class StudyRunner:
                  if i >= complete * checked.draws]
         if stale:  # members of trials that did not finish (or follow one that did not)
             self.store.delete_members(study_id, stale)
+        pace = Pace(BATCH_MAX)  # one for the study's rounds
         tune(checked, found[:complete],
-             lambda tasks: self._batches(study_id, checked, tasks, control, elapsed),
+             lambda tasks: self._batches(study_id, checked, tasks, control, elapsed, pace),
              lambda _: None)
 
