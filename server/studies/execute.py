@@ -86,8 +86,8 @@ class Pace:
     up before it), members per second over the whole cluster. A tune evaluates its trials
     in rounds (ask, evaluate, tell); each round is measured afresh (the time between rounds
     is the optimizer's, not the cluster's), and until it has its own measure it goes at the
-    last round's pace, not BATCH_FIRST's: a robust tune's round of 16 x 16 members began
-    with five tasks of 4 every time.
+    last round's pace, not BATCH_FIRST's: a robust tune's every round (16 trials x their
+    draws) began with five tasks of 4.
 
     Args:
         cap: most members a task.
