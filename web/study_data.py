@@ -104,16 +104,15 @@ class MemberTable:
         """Probability of each violation over the members so far (the core's statistics)."""
         return violations(self.rows, self.constraints)
 
-    def sensitivity(self, metric: str, paths: Sequence[str]) -> dict[str, Any] | None:
-        """SRC sensitivity of ``metric`` to ``paths`` (the table's) over the members so far.
+    def sensitivity(self, metric: str) -> dict[str, Any] | None:
+        """SRC sensitivity of ``metric`` to every path over the members so far.
 
-        One regression on all of them: each coefficient holds the others.
+        One regression on all of them (a robust tune's design and uncertain paths): each
+        coefficient holds the others.
         """
-        if not paths:
+        if not self.paths:
             return None
-        at = [self.paths.index(p) for p in paths]
-        rows = [{**r, "values": [r["values"][j] for j in at]} for r in self.rows]
-        return sensitivity(rows, list(paths), [metric]).get(metric)
+        return sensitivity(self.rows, self.paths, [metric]).get(metric)
 
     def worst(self, metric: str) -> int | None:
         """Index of the member with the worst value of ``metric`` (None if none has one)."""

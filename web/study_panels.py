@@ -56,7 +56,7 @@ def _ranking(state: dict[str, Any], table: MemberTable, checked: StudyPlan,
     """
     found = (state.get("sensitivity") or {}).get(metric)
     if found is None:
-        found = table.sensitivity(metric, checked.paths)
+        found = table.sensitivity(metric)
     if not found:
         return None
     if "s1" in found:

@@ -280,6 +280,6 @@ def regressions(rows: Sequence[Mapping[str, Any]], paths: Sequence[str],
 
 def sensitivity(rows: Sequence[Mapping[str, Any]], paths: Sequence[str],
                 metrics: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
-    """SRC sensitivity of each numeric metric to the uncertain ``paths`` (the row values)."""
+    """SRC sensitivity of each numeric metric to the ``paths`` (the row values, all in one fit)."""
     return {name: found for name, _, _, _, found
             in regressions(rows, paths, tuple(metrics or numeric_metrics()))}

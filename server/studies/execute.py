@@ -90,11 +90,12 @@ class Pace:
     draws) began with five tasks of 4.
 
     Args:
-        cap: most members a task.
+        cap: most members a task (BATCH_MAX).
         clock: monotonic time [s] (tests give their own).
     """
 
-    def __init__(self, cap: int, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(self, cap: int = BATCH_MAX,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.cap = cap
         self._clock = clock
         self._t0: float | None = None
@@ -161,10 +162,8 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
 
     client = cluster.client()
     workers = max(1, cluster.worker_count())
-    if pace is None:
-        pace = Pace(BATCH_MAX)
-    else:
-        pace.next_round()
+    pace = Pace() if pace is None else pace
+    pace.next_round()
     chunks = task_batches(tasks, workers, pace)
     args = (plan.base_request, plan.base, plan.paths)
 

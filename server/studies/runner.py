@@ -25,7 +25,6 @@ from kdmr_core.study.spec import MEMBERS_MAX_DEFAULT, StudyPlan, StudySpec, plan
 from server.store.studies import FINAL, StoredStudy, StudyNotFoundError, StudyStore
 from server.studies.cluster import Cluster, ClusterUnavailableError
 from server.studies.execute import (
-    BATCH_MAX,
     BATCH_PERIOD_S,
     Control,
     Pace,
@@ -231,7 +230,7 @@ class StudyRunner:
                  if i >= complete * checked.draws]
         if stale:  # members of trials that did not finish (or follow one that did not)
             self.store.delete_members(study_id, stale)
-        pace = Pace(BATCH_MAX)  # one for the study's rounds
+        pace = Pace()  # one for the study's rounds
         tune(checked, found[:complete],
              lambda tasks: self._batches(study_id, checked, tasks, control, elapsed, pace),
              lambda _: None)
