@@ -1,15 +1,21 @@
-"""How a study's members reach the workers: paced, guided batches, every member once, stored.
+"""How a study's members reach the workers: paced, balanced batches, every member once, stored.
 
 A batch is the smaller of the pace's size (~BATCH_PERIOD_S of the cluster's work, so a
-watching Study tab sees the study grow at least twice a second) and the guided share of what
-is left (batches shrink as a study nears its end so the workers finish together); the runner
-writes finished members in groups. A study of more batches than tasks in flight (the case
-a lost batch would show) runs on a real one-worker LocalCluster and must store every member.
+watching Study tab sees the study grow at least twice a second) and the balanced share (what
+a worker should still take so that every worker ends together); the runner writes finished
+members in groups. The batching is checked on a simulated cluster whose workers take a new
+task the way Dask gives it (to the worker holding the fewest), against the ideal end
+(members x member time / workers); a study of more batches than tasks in flight (the case a
+lost batch would show) runs on a real one-worker LocalCluster and must store every member.
 """
 
 from __future__ import annotations
 
+import heapq
+import math
 import pickletools
+import random
+import statistics
 from pathlib import Path
 
 import dask
@@ -19,18 +25,17 @@ from kdmr_core.study.members import evaluate_batch, evaluate_packed, unpack_rows
 from kdmr_core.study.spec import StudySpec, plan
 from server.store import FILENAME, RunStore
 from server.store.studies import StudyStore
-from server.studies.cluster import LOCAL_WORKER_CONFIG, Cluster
-from server.studies.execute import (
+from server.studies.batches import (
     BATCH_FIRST,
     BATCH_MAX,
     BATCH_MIN,
     BATCH_PERIOD_S,
-    GUIDED_SHARE,
     IN_FLIGHT_PER_WORKER,
+    RESERVE_TASKS,
+    Batches,
     Pace,
-    batch_size,
-    task_batches,
 )
+from server.studies.cluster import LOCAL_WORKER_CONFIG, Cluster
 from server.studies.runner import StudyRunner
 
 
@@ -54,47 +59,105 @@ def known_pace(members_per_s: float) -> Pace:
     return pace
 
 
+def simulate(members: int, workers: int, member_s: float, spread: float = 0.0,
+             seed: int = 0) -> tuple[list[list[tuple]], list[float]]:
+    """Run ``members`` through :class:`Batches` on a simulated cluster of ``workers``.
+
+    Each worker runs its tasks in order, a member taking ``member_s`` (times a log-normal
+    factor of sd ``spread``); a new task goes to the worker holding the fewest, the lowest
+    first (Dask's choice for a task without dependencies), not to the chain the model
+    names. Returns the batches in the order taken and each worker's end [s].
+    """
+    rng = random.Random(seed)
+    clock = Clock()
+    batches = Batches([(i, None, (float(i),)) for i in range(members)], workers,
+                      Pace(BATCH_MAX, clock))
+    queues: list[list[tuple[int, list]]] = [[] for _ in range(workers)]
+    running: list[int | None] = [None] * workers
+    ends = [0.0] * workers
+    events: list[tuple[float, int, int, int]] = []
+    taken: list[list[tuple]] = []
+
+    def start(w: int) -> None:
+        if running[w] is None and queues[w]:
+            number, chunk = queues[w].pop(0)
+            took = sum(member_s * math.exp(rng.gauss(0.0, spread)) for _ in chunk)
+            running[w] = number
+            heapq.heappush(events, (clock.now + took, w, number, len(chunk)))
+
+    def place(number: int, chunk: list) -> None:
+        w = min(range(workers), key=lambda v: (len(queues[v]) + (running[v] is not None), v))
+        queues[w].append((number, chunk))
+        taken.append(chunk)
+        start(w)
+
+    for _, number, chunk in batches.first():
+        place(number, chunk)
+    while events:
+        clock.now, w, number, size = heapq.heappop(events)
+        running[w], ends[w] = None, clock.now
+        start(w)
+        nxt = batches.take(batches.finished(number, size))
+        if nxt is not None:
+            place(*nxt)
+    return taken, ends
+
+
 @pytest.mark.parametrize(("members", "workers"), [(1, 1), (7, 2), (1000, 2), (100_000, 2),
-                                                  (333, 3)])
+                                                  (333, 3), (1000, 4)])
 def test_batches_cover_every_member_once_in_order(members: int, workers: int) -> None:
-    tasks = [(i, None, (float(i),)) for i in range(members)]
-    batches = list(task_batches(tasks, workers, known_pace(400.0)))
-    assert [t for b in batches for t in b] == tasks
-    sizes = [len(b) for b in batches]
-    assert all(1 <= s <= BATCH_MAX for s in sizes)
-    assert sizes == sorted(sizes, reverse=True)  # large first, small last
-    assert all(s >= BATCH_MIN for s in sizes[:-1]) or members < BATCH_MIN
-    if members >= 1000:  # more batches than tasks in flight: the dispatch loop refills
-        assert len(batches) > workers * IN_FLIGHT_PER_WORKER
-        assert sizes[-1] <= BATCH_MIN
+    taken, _ = simulate(members, workers, 4e-3, spread=0.3)
+    assert [t for b in taken for t in b] == [(i, None, (float(i),)) for i in range(members)]
+    assert all(1 <= len(b) <= BATCH_MAX for b in taken)
 
 
-def test_batch_size_is_a_share_of_what_is_left() -> None:
-    """2 workers, 2 tasks in flight each, the whole share: 100 left -> 25; 30 left ->
-    ceil(7.5) = 8; 1,000 left -> 250, capped at BATCH_MAX; 10 left -> 3, raised to
-    BATCH_MIN."""
-    assert (IN_FLIGHT_PER_WORKER, GUIDED_SHARE) == (2, 1.0)  # the figures below
-    assert batch_size(100, 2) == 25
-    assert batch_size(30, 2) == 8
-    assert batch_size(1000, 2) == min(250, BATCH_MAX)
-    assert batch_size(3, 2) == 3 and batch_size(10, 2) == max(3, BATCH_MIN)
-    assert batch_size(10**6, 2) == BATCH_MAX
+@pytest.mark.parametrize(("members", "workers"), [(1000, 2), (333, 3), (1000, 4),
+                                                  (100_000, 2)])
+def test_the_workers_end_together_in_few_tasks(members: int, workers: int) -> None:
+    """Members of 4 ms: every worker ends within BATCH_MIN + 1 members' time of the ideal
+    end (members x 4 ms / workers: the ceil of a share, the reserve's last BATCH_MIN),
+    in at most the first tasks, the pace's (~0.25 s of the cluster's work: 125 members a
+    task at 2 x 250 / s), one balanced share a worker, and the reserve (RESERVE_TASKS of
+    BATCH_MIN a worker). The guided shares this replaced (a quarter of what was left each,
+    from 8 up) took 24-26 tasks for 1,000 members on two workers; this 19."""
+    member_s = 4e-3
+    taken, ends = simulate(members, workers, member_s)
+    ideal = members * member_s / workers
+    assert max(ends) - ideal <= (BATCH_MIN + 1) * member_s
+    assert ideal - min(ends) <= (BATCH_MIN + 1) * member_s
+    first = 3 * workers  # the first wave of BATCH_FIRST, and those before a pace exists
+    pace = min(int(workers / member_s * BATCH_PERIOD_S), BATCH_MAX)
+    reserve = RESERVE_TASKS * workers
+    typical = statistics.median(len(b) for b in taken[first:])
+    assert sum(len(b) < typical / 2 for b in taken[first:]) <= workers + reserve
+    if members <= 1000:
+        assert len(taken) <= first + math.ceil(members / pace) + workers + reserve
+    assert all(BATCH_MIN <= len(b) < 2 * BATCH_MIN for b in taken[-reserve:])
+    assert min(len(b) for b in taken[first:]) >= BATCH_MIN
 
 
-def test_the_pace_sizes_batches_to_the_period_until_the_guided_share_is_smaller() -> None:
+def test_a_round_at_a_known_pace_is_split_evenly() -> None:
+    """A tune's round of 128 members on two workers at a known pace (400 / s: 100 a task):
+    the reserve (2 x 2 x 8 = 32) aside, 96 shared as 48 and 48, then the reserve's tasks of
+    8 to whichever worker is free (the first two queued now, one a worker)."""
+    batches = Batches([(i, None, (0.0,)) for i in range(128)], 2, known_pace(400.0))
+    assert [(chain, len(chunk)) for chain, _, chunk in batches.first()] == \
+        [(0, 48), (1, 48), (0, 8), (1, 8)]
+    assert IN_FLIGHT_PER_WORKER == 2 and batches.left == 16
+
+
+def test_the_pace_sizes_batches_to_the_period() -> None:
     """Before any batch finished: BATCH_FIRST. At 40 members/s over the cluster a batch is
     40 x 0.25 = 10 members (one finishes every 0.25 s); at 2/s, 0.5 -> at least 1 (long
     members: the pace wins over BATCH_MIN); at 400/s 100; at 4,000/s 1,000, capped at
-    BATCH_MAX; near the end the guided share (8 of 30 left on 2 workers) is the smaller."""
+    BATCH_MAX."""
     assert Pace(BATCH_MAX).size() == BATCH_FIRST
     assert known_pace(40.0).size() == int(40.0 * BATCH_PERIOD_S) == 10
     assert known_pace(2.0).size() == 1
     assert known_pace(400.0).size() == min(100, BATCH_MAX)
     assert known_pace(4000.0).size() == BATCH_MAX
-    tasks = [(i, None, (0.0,)) for i in range(100)]
-    assert len(next(task_batches(tasks, 2, known_pace(40.0)))) == 10
-    assert len(next(task_batches(tasks[:30], 2, known_pace(40.0)))) == 8
-    assert [len(b) for b in task_batches(tasks[:3], 2, known_pace(2.0))] == [1, 1, 1]
+    batches = Batches([(i, None, (0.0,)) for i in range(3)], 2, known_pace(2.0))
+    assert [len(chunk) for _, _, chunk in batches.first()] == [1, 1, 1]
 
 
 def test_a_new_round_goes_at_the_last_rounds_pace_until_it_has_its_own() -> None:
@@ -142,6 +205,7 @@ def test_a_batch_result_is_its_rows_pickled_each_metric_name_once() -> None:
 def test_a_study_of_many_batches_stores_every_member(tmp_path: Path) -> None:
     """120 short members on one worker: 2 tasks in flight, more batches; all 120 stored,
     each once, and the study done (the runner checks the count before saying so)."""
+    assert len(simulate(120, 1, 2e-3)[0]) > IN_FLIGHT_PER_WORKER
     store = RunStore(tmp_path / FILENAME)
     cluster = Cluster(None, 1)
     try:
@@ -150,8 +214,6 @@ def test_a_study_of_many_batches_stores_every_member(tmp_path: Path) -> None:
             "kind": "sweep", "base": {"duration_s": 0.2}, "samples": 120, "seed": 2,
             "parameters": [{"path": "pitch.R[0][0]", "low": 1e-6, "high": 1e-3,
                             "scale": "log"}]})
-        assert len(list(task_batches([(i, i, (0.0,)) for i in range(120)], 1,
-                                     Pace(BATCH_MAX)))) > IN_FLIGHT_PER_WORKER
         done = runner.wait(runner.create(spec).id, timeout_s=300)
         assert done.status == "done", done.error
         assert done.done == 120

@@ -134,12 +134,16 @@ class Cluster:
 
     def worker_count(self) -> int:
         """Workers connected now (0 before the cluster started)."""
+        return len(self.worker_addresses())
+
+    def worker_addresses(self) -> list[str]:
+        """The connected workers' addresses, sorted (none before the cluster started)."""
         if self._client is None:
-            return 0
+            return []
         try:
-            return len(self._client.scheduler_info(n_workers=-1)["workers"])
+            return sorted(self._client.scheduler_info(n_workers=-1)["workers"])
         except Exception:  # a scheduler gone away: no workers
-            return 0
+            return []
 
     def close(self) -> None:
         """Close the client and, if embedded, the LocalCluster and its worker processes."""

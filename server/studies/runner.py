@@ -23,14 +23,9 @@ from kdmr_core.study.designs import member_values
 from kdmr_core.study.members import MemberTask
 from kdmr_core.study.spec import MEMBERS_MAX_DEFAULT, StudyPlan, StudySpec, plan
 from server.store.studies import FINAL, StoredStudy, StudyNotFoundError, StudyStore
+from server.studies.batches import BATCH_PERIOD_S, Pace
 from server.studies.cluster import Cluster, ClusterUnavailableError
-from server.studies.execute import (
-    BATCH_PERIOD_S,
-    Control,
-    Pace,
-    StudyStoppedError,
-    evaluate,
-)
+from server.studies.execute import Control, StudyStoppedError, evaluate
 from server.studies.results import study_result
 from server.studies.trials import candidates
 from server.studies.tuner import tune

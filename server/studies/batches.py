@@ -1,0 +1,214 @@
+"""How a study's members are cut into Dask tasks: the pace, and a balanced end.
+
+A task carries a batch of members to amortize Dask's per-task cost (~5-10 ms of the
+server's CPU and ~4 ms of a worker's). Its size is the smaller of two:
+
+* the pace's (:class:`Pace`): ~BATCH_PERIOD_S of the cluster's work, so a watching Study
+  tab sees the study grow at least twice a second however long a member takes;
+* the balanced share (:meth:`Batches.take`): near the end, what this worker should still
+  take so that every worker's queue ends together, from the server's model of what each
+  has left, less a small reserve that goes BATCH_MIN at a time to whichever worker is free
+  first (it absorbs the model's error). Each worker's tasks form a chain: the one it runs
+  (begun when the one before it finished) and the one queued behind it; the dispatch
+  (:func:`server.studies.execute.evaluate`) asks Dask for the chain's worker, loosely
+  (another runs it if that worker is gone, or idle and stealing).
+
+The guided self-scheduling this replaced (each task a quarter of what was left, down to 8
+members) ended a 1,000-member study with ~11 tasks of 60 down to 8; the balanced end takes
+one share a worker and the reserve's four: 20-21 tasks a study instead of 24-26, and
+dispatch and storage 8.75 % of the members' compute against 10.1 % (README, Performance).
+If Dask places a task elsewhere (a lost worker's task rescheduled) the end is less even,
+never wrong.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from kdmr_core.study.members import MemberTask
+
+#: Most members one task carries, whatever the pace: a bound on a task's result message
+#: and on the work a lost worker takes with it. The pace (~0.25 s of the cluster's work)
+#: is the usual limit: ~100 default members on two workers.
+BATCH_MAX = 128
+#: Fewest members of a balanced batch (the pace may ask for fewer: long members), so the
+#: end is not a string of tiny tasks each costing more than its members.
+BATCH_MIN = 8
+#: The end's reserve: this many tasks of BATCH_MIN a worker are kept for whichever worker
+#: finishes first (:meth:`Batches._balanced`).
+RESERVE_TASKS = 2
+#: Members of each first task, before the pace is known.
+BATCH_FIRST = 4
+#: Aimed time between two finished batches [s]: a Study tab sees the study grow at least
+#: twice a second however long a member takes (a loaded machine, long runs).
+BATCH_PERIOD_S = 0.25
+#: Tasks in flight per worker: the one it runs and the next, so it never waits for the
+#: server to submit.
+IN_FLIGHT_PER_WORKER = 2
+
+
+class Pace:
+    """Batch sizes from the pace members finish at: ~``BATCH_PERIOD_S`` between batches.
+
+    The pace is measured from the first finished batch on (a first study's workers start
+    up before it), members per second over the whole cluster. A tune evaluates its trials
+    in rounds (ask, evaluate, tell); each round is measured afresh (the time between rounds
+    is the optimizer's, not the cluster's), and until it has its own measure it goes at the
+    last round's pace, not BATCH_FIRST's: a robust tune's every round (16 trials x their
+    draws) began with five tasks of 4.
+
+    Args:
+        cap: most members a task (BATCH_MAX).
+        clock: monotonic time [s] (tests give their own).
+    """
+
+    def __init__(self, cap: int = BATCH_MAX,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.cap = cap
+        self.clock = clock
+        self._t0: float | None = None
+        self._last = 0.0  # when the last batch finished
+        self._done = 0
+        self._learned: float | None = None  # members/s of the last round measured
+
+    def finished(self, members: int) -> None:
+        """A batch of ``members`` finished."""
+        self._last = self.clock()
+        if self._t0 is None:
+            self._t0 = self._last
+        else:
+            self._done += members
+
+    def next_round(self) -> None:
+        """A new round of tasks begins: measure afresh, at the pace learned so far.
+
+        The last round's pace runs up to its last finished batch, not the optimizer's time
+        after it.
+        """
+        self._learned = self._rate(self._last) or self._learned
+        self._t0, self._done = None, 0
+
+    def _rate(self, now: float) -> float | None:
+        elapsed = now - self._t0 if self._t0 is not None else 0.0
+        if self._done == 0 or elapsed <= 0:
+            return None
+        return self._done / elapsed
+
+    def rate(self) -> float | None:
+        """Members a second over the cluster: this round's, else the last one's; None yet."""
+        return self._rate(self.clock()) or self._learned
+
+    def size(self) -> int:
+        """Members for the next task."""
+        rate = self.rate()
+        if rate is None:
+            return min(self.cap, BATCH_FIRST)
+        return max(1, min(self.cap, int(rate * BATCH_PERIOD_S)))
+
+
+@dataclass
+class _Queued:
+    """A batch the model places on a worker's chain."""
+
+    batch: int
+    members: int
+
+
+class Batches:
+    """``tasks`` cut in order into batches, each sized when it is taken, for ``workers``.
+
+    :meth:`take` gives the next batch for a worker's chain (the smaller of the pace's size
+    and the balanced share), :meth:`finished` tells the model a batch is done and returns
+    its chain: the worker that takes the next batch.
+
+    Args:
+        tasks: the members, in order.
+        workers: the workers (chains) that run them.
+        pace: the study's pace (its clock is the model's).
+    """
+
+    def __init__(self, tasks: Sequence[MemberTask], workers: int, pace: Pace) -> None:
+        self.tasks = tasks
+        self.workers = max(1, workers)
+        self.pace = pace
+        self._next = 0  # the first member not taken yet
+        self._batches = 0
+        self._chains: list[deque[_Queued]] = [deque() for _ in range(self.workers)]
+        self._began = [pace.clock()] * self.workers  # when each chain's head began
+
+    @property
+    def left(self) -> int:
+        """Members not taken yet."""
+        return len(self.tasks) - self._next
+
+    def first(self) -> list[tuple[int, int, list[MemberTask]]]:
+        """The first tasks: IN_FLIGHT_PER_WORKER a chain, as (chain, batch, members)."""
+        out = []
+        for i in range(self.workers * IN_FLIGHT_PER_WORKER):
+            taken = self.take(i % self.workers)
+            if taken is not None:
+                out.append((i % self.workers, *taken))
+        return out
+
+    def take(self, chain: int) -> tuple[int, list[MemberTask]] | None:
+        """The next batch for ``chain`` as (batch number, members); None when none is left."""
+        left = self.left
+        if left == 0:
+            return None
+        size = max(1, min(self.pace.size(), self._balanced(chain, left), left))
+        batch = self._batches
+        self._batches += 1
+        members = list(self.tasks[self._next:self._next + size])
+        self._next += size
+        if not self._chains[chain]:
+            self._began[chain] = self.pace.clock()
+        self._chains[chain].append(_Queued(batch, size))
+        return batch, members
+
+    def finished(self, batch: int, members: int) -> int:
+        """Batch ``batch`` finished with ``members`` rows: its chain (takes the next batch)."""
+        self.pace.finished(members)
+        now = self.pace.clock()
+        for chain, queue in enumerate(self._chains):
+            for i, queued in enumerate(queue):
+                if queued.batch == batch:
+                    del queue[i]
+                    if i == 0:  # the chain's next batch begins now
+                        self._began[chain] = now
+                    return chain
+        return 0  # not in the model (cannot happen): any chain will do
+
+    def _balanced(self, chain: int, left: int) -> int:
+        """Members ``chain`` should take so that every chain ends together.
+
+        All but the reserve (RESERVE_TASKS x BATCH_MIN a worker) are shared out so that the
+        chains' queues end together; the reserve then goes BATCH_MIN at a time to whichever
+        worker finishes first, absorbing the prediction's error (the last tasks' members
+        ran 4.1-6.1 ms against ~4.4 predicted a second before: without it the workers ended
+        up to 0.13 s apart). Never a remnant below BATCH_MIN.
+        """
+        rate = self.pace.rate()
+        if rate is None:  # nothing measured: the pace's BATCH_FIRST is the size
+            return left
+        reserve = RESERVE_TASKS * BATCH_MIN * self.workers
+        if left <= reserve:
+            share = BATCH_MIN
+        else:
+            per_member_s = self.workers / rate  # one member on one worker
+            now = self.pace.clock()
+            ends = []
+            for c, queue in enumerate(self._chains):
+                if not queue:
+                    ends.append(now)
+                    continue
+                head = max(now, self._began[c] + queue[0].members * per_member_s)
+                ends.append(head + sum(q.members for q in list(queue)[1:]) * per_member_s)
+            target = (sum(ends) + (left - reserve) * per_member_s) / self.workers
+            # rounded first: 48.000000001 members is 48
+            share = max(BATCH_MIN, math.ceil(round((target - ends[chain]) / per_member_s, 6)))
+            share = max(BATCH_MIN, min(share, left - reserve))
+        return left if left - share < BATCH_MIN else share
