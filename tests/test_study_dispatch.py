@@ -16,10 +16,12 @@ import math
 import pickletools
 import random
 import statistics
+import time
 from pathlib import Path
 
 import dask
 import pytest
+from distributed import get_task_stream
 
 from kdmr_core.study.members import evaluate_batch, evaluate_packed, unpack_rows
 from kdmr_core.study.spec import StudySpec, plan
@@ -60,14 +62,17 @@ def known_pace(members_per_s: float) -> Pace:
 
 
 def simulate(members: int, workers: int, member_s: float, spread: float = 0.0,
-             seed: int = 0) -> tuple[list[list[tuple]], list[float]]:
+             seed: int = 0, slower: tuple[float, ...] = ()
+             ) -> tuple[list[list[tuple]], list[float]]:
     """Run ``members`` through :class:`Batches` on a simulated cluster of ``workers``.
 
     Each worker runs its tasks in order, a member taking ``member_s`` (times a log-normal
-    factor of sd ``spread``); a new task goes to the worker holding the fewest, the lowest
-    first (Dask's choice for a task without dependencies), not to the chain the model
-    names. Returns the batches in the order taken and each worker's end [s].
+    factor of sd ``spread``, and worker w's ``slower[w]``, default 1); a new task goes to
+    the worker holding the fewest, the lowest first (Dask's choice for a task without
+    dependencies), not to the chain the model names. Returns the batches in the order
+    taken and each worker's end [s].
     """
+    factor = list(slower) + [1.0] * (workers - len(slower))
     rng = random.Random(seed)
     clock = Clock()
     batches = Batches([(i, None, (float(i),)) for i in range(members)], workers,
@@ -81,7 +86,8 @@ def simulate(members: int, workers: int, member_s: float, spread: float = 0.0,
     def start(w: int) -> None:
         if running[w] is None and queues[w]:
             number, chunk = queues[w].pop(0)
-            took = sum(member_s * math.exp(rng.gauss(0.0, spread)) for _ in chunk)
+            took = sum(member_s * factor[w] * math.exp(rng.gauss(0.0, spread))
+                       for _ in chunk)
             running[w] = number
             heapq.heappush(events, (clock.now + took, w, number, len(chunk)))
 
@@ -134,6 +140,20 @@ def test_the_workers_end_together_in_few_tasks(members: int, workers: int) -> No
         assert len(taken) <= first + math.ceil(members / pace) + workers + reserve
     assert all(BATCH_MIN <= len(b) < 2 * BATCH_MIN for b in taken[-reserve:])
     assert min(len(b) for b in taken[first:]) >= BATCH_MIN
+
+
+@pytest.mark.parametrize("slower", [(1.0, 2.0), (3.0, 1.0, 1.0)])
+def test_workers_of_different_speeds_end_together(slower: tuple[float, ...]) -> None:
+    """A cluster of unequal machines (a member 4 ms on one worker, 8 or 12 on another): each
+    chain's queue is timed at its own measured speed, so every worker ends within BATCH_MIN
+    + 1 of the slowest worker's members of the ideal end, members / (sum of the workers'
+    speeds). Timed at the cluster's average speed instead, the slow worker's last shares
+    end it 0.4 s (two workers) and 0.9 s (three) late."""
+    member_s, members = 4e-3, 1000
+    _, ends = simulate(members, len(slower), member_s, slower=slower)
+    ideal = members / sum(1 / (member_s * f) for f in slower)
+    assert max(ends) - ideal <= (BATCH_MIN + 1) * member_s * max(slower)
+    assert ideal - min(ends) <= (BATCH_MIN + 1) * member_s * max(slower)
 
 
 def test_a_round_at_a_known_pace_is_split_evenly() -> None:
@@ -222,6 +242,46 @@ def test_a_study_of_many_batches_stores_every_member(tmp_path: Path) -> None:
         seen = cluster.client().run(lambda: {key: dask.config.get(key)
                                              for key in LOCAL_WORKER_CONFIG})
         assert list(seen.values()) == [LOCAL_WORKER_CONFIG]
+        runner.shutdown()
+    finally:
+        cluster.close()
+        store.close()
+
+
+def test_a_worker_that_joins_mid_study_takes_its_share(tmp_path: Path) -> None:
+    """A study started on one worker of a real LocalCluster; a second worker joins while it
+    runs (the cluster scaled to two). Within WORKERS_LOOK_S the study gives it a chain of
+    its own, two tasks in flight like the first worker's: of the tasks begun after it
+    joined it runs at least a quarter (~40 %: its first task carries its start-up, ~2 s;
+    Dask's task stream), where Dask's work stealing alone gave it one in ten; and every
+    member is stored once."""
+    store = RunStore(tmp_path / FILENAME)
+    cluster = Cluster(None, 1)
+    try:
+        runner = StudyRunner(StudyStore(store.database), cluster, lambda r: ("-", "-", {}))
+        cluster.warm()
+        spec = StudySpec.model_validate({
+            "kind": "robustness", "samples": 3000, "seed": 3,
+            "uncertain": [{"path": "arm.payload_kg", "dist": "uniform", "low": 0,
+                           "high": 10}]})
+        client = cluster.client()
+        with get_task_stream(client) as stream:
+            study = runner.create(spec)
+            deadline = time.monotonic() + 120
+            while runner.get(study.id).done < 50 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            first = set(client.scheduler_info()["workers"])
+            client.cluster.scale(2)
+            client.wait_for_workers(2, timeout=60)
+            joined_at = time.time()  # the task stream's clock
+            done = runner.wait(study.id, timeout_s=300)
+        assert done.status == "done", done.error
+        assert sorted(runner.store.member_indices(done.id)) == list(range(3000))
+        tasks = sorted((min(s["start"] for s in r["startstops"]), r["worker"])
+                       for r in stream.data if r["key"].startswith(evaluate_packed.__name__))
+        since = [w for t, w in tasks if t >= joined_at]
+        joined = [w for w in since if w not in first]
+        assert len(joined) >= 0.25 * len(since), (len(joined), len(since))
         runner.shutdown()
     finally:
         cluster.close()

@@ -7,8 +7,9 @@ server's CPU and ~4 ms of a worker's). Its size is the smaller of two:
   tab sees the study grow at least twice a second however long a member takes;
 * the balanced share (:meth:`Batches.take`): near the end, what this worker should still
   take so that every worker's queue ends together, from the server's model of what each
-  has left, less a small reserve that goes BATCH_MIN at a time to whichever worker is free
-  first (it absorbs the model's error). Each worker's tasks form a chain: the one it runs
+  has left (each worker timed at its own measured speed: a cluster's machines differ), less
+  a small reserve that goes BATCH_MIN at a time to whichever worker is free first (it
+  absorbs the model's error). Each worker's tasks form a chain: the one it runs
   (begun when the one before it finished) and the one queued behind it; the dispatch
   (:func:`server.studies.execute.evaluate`) asks Dask for the chain's worker, loosely
   (another runs it if that worker is gone, or idle and stealing).
@@ -139,6 +140,21 @@ class Batches:
         self._batches = 0
         self._chains: list[deque[_Queued]] = [deque() for _ in range(self.workers)]
         self._began = [pace.clock()] * self.workers  # when each chain's head began
+        # each chain's own speed: seconds and members of its heads measured so far (not its
+        # first: a worker's first task may carry its start-up)
+        self._heads = [0] * self.workers
+        self._spent_s = [0.0] * self.workers
+        self._ran = [0] * self.workers
+
+    def add_chain(self) -> int:
+        """A worker joined: its chain (empty, at the cluster's average speed until measured)."""
+        self.workers += 1
+        self._chains.append(deque())
+        self._began.append(self.pace.clock())
+        self._heads.append(0)
+        self._spent_s.append(0.0)
+        self._ran.append(0)
+        return self.workers - 1
 
     @property
     def left(self) -> int:
@@ -177,7 +193,11 @@ class Batches:
             for i, queued in enumerate(queue):
                 if queued.batch == batch:
                     del queue[i]
-                    if i == 0:  # the chain's next batch begins now
+                    if i == 0:  # the chain's head: measured; its next batch begins now
+                        if self._heads[chain]:
+                            self._spent_s[chain] += now - self._began[chain]
+                            self._ran[chain] += queued.members
+                        self._heads[chain] += 1
                         self._began[chain] = now
                     return chain
         return 0  # not in the model (cannot happen): any chain will do
@@ -189,7 +209,9 @@ class Batches:
         chains' queues end together; the reserve then goes BATCH_MIN at a time to whichever
         worker finishes first, absorbing the prediction's error (the last tasks' members
         ran 4.1-6.1 ms against ~4.4 predicted a second before: without it the workers ended
-        up to 0.13 s apart). Never a remnant below BATCH_MIN.
+        up to 0.13 s apart). Each chain's queue is timed at its own measured speed (a
+        cluster's machines differ), the cluster's average until it has one. Never a remnant
+        below BATCH_MIN.
         """
         rate = self.pace.rate()
         if rate is None:  # nothing measured: the pace's BATCH_FIRST is the size
@@ -198,17 +220,21 @@ class Batches:
         if left <= reserve:
             share = BATCH_MIN
         else:
-            per_member_s = self.workers / rate  # one member on one worker
+            cluster_s = self.workers / rate  # one member on one worker, on average
+            per_s = [spent / ran if ran else cluster_s
+                     for spent, ran in zip(self._spent_s, self._ran, strict=True)]
             now = self.pace.clock()
             ends = []
             for c, queue in enumerate(self._chains):
                 if not queue:
                     ends.append(now)
                     continue
-                head = max(now, self._began[c] + queue[0].members * per_member_s)
-                ends.append(head + sum(q.members for q in list(queue)[1:]) * per_member_s)
-            target = (sum(ends) + (left - reserve) * per_member_s) / self.workers
+                head = max(now, self._began[c] + queue[0].members * per_s[c])
+                ends.append(head + sum(q.members for q in list(queue)[1:]) * per_s[c])
+            # the end at which the chains, each at its own speed, have run all but the reserve
+            target = ((left - reserve) + sum(e / p for e, p in zip(ends, per_s, strict=True))) \
+                / sum(1 / p for p in per_s)
             # rounded first: 48.000000001 members is 48
-            share = max(BATCH_MIN, math.ceil(round((target - ends[chain]) / per_member_s, 6)))
+            share = max(BATCH_MIN, math.ceil(round((target - ends[chain]) / per_s[chain], 6)))
             share = max(BATCH_MIN, min(share, left - reserve))
         return left if left - share < BATCH_MIN else share

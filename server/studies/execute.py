@@ -5,22 +5,26 @@ sizes each (the pace, the balanced end) for one worker's chain, and the task ask
 that worker loosely (``allow_other_workers``: if it is gone, any worker runs it). At most
 IN_FLIGHT_PER_WORKER tasks per worker are in flight, so a study of any size keeps constant
 memory in the server. A worker that dies mid-task has its task rescheduled by Dask on
-another worker; a member is stored once however often it ran. The workers are those
-connected when the study (or a tune's round) starts: one that joins later gets this
-study's tasks only by Dask's work stealing.
+another worker; a member is stored once however often it ran. A worker that joins the
+cluster mid-study gets a chain of its own within WORKERS_LOOK_S.
 """
 
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from kdmr_core.study.members import MemberTask, evaluate_packed, unpack_rows
 from kdmr_core.study.spec import StudyPlan
-from server.studies.batches import Batches, Pace
+from server.studies.batches import IN_FLIGHT_PER_WORKER, Batches, Pace
 from server.studies.cluster import Cluster
+
+#: How often a running study looks for workers that joined the cluster [s] (one scheduler
+#: call each): a joined worker gets a chain of its own and its first tasks.
+WORKERS_LOOK_S = 1.0
 
 
 class StudyStoppedError(Exception):
@@ -62,20 +66,33 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
     client = cluster.client()
     pace = Pace() if pace is None else pace
     pace.next_round()
-    workers = cluster.worker_addresses()
-    batches = Batches(tasks, max(1, len(workers)), pace)
+    joined = cluster.worker_addresses()
+    batches = Batches(tasks, max(1, len(joined)), pace)
+    addresses = dict(enumerate(joined))  # chain -> its worker (none: any worker)
     args = (plan.base_request, plan.base, plan.paths)
     numbers: dict[Any, int] = {}  # future -> its batch number
 
     def submit(chain: int, batch: int, chunk: list[MemberTask]) -> Any:
         # the chain's worker, loosely: another takes it if that one is gone
-        where = {"workers": [workers[chain]], "allow_other_workers": True} if workers else {}
+        where = {"workers": [addresses[chain]], "allow_other_workers": True} \
+            if chain in addresses else {}
         future = client.submit(evaluate_packed, *args, chunk, plan.nominal_from, pure=False,
                                **where)
         numbers[future] = batch
         return future
 
+    def new_workers() -> Iterator[Any]:
+        """A chain for each worker that joined since, and its first tasks."""
+        for address in sorted(set(cluster.worker_addresses()) - set(addresses.values())):
+            chain = batches.add_chain()
+            addresses[chain] = address
+            for _ in range(IN_FLIGHT_PER_WORKER):
+                taken = batches.take(chain)
+                if taken is not None:
+                    yield submit(chain, *taken)
+
     pending = as_completed([submit(*first) for first in batches.first()], loop=client.loop)
+    looked = time.monotonic()
     try:
         for future in pending:
             if control.stopped:
@@ -85,6 +102,9 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
             taken = batches.take(chain)
             if taken is not None:
                 pending.add(submit(chain, *taken))
+            if batches.left and time.monotonic() - looked >= WORKERS_LOOK_S:
+                looked = time.monotonic()
+                pending.update(new_workers())
             yield rows
     finally:
         for future in list(pending.futures):  # a copy: finishing futures leave the set
