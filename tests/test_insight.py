@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -18,7 +15,6 @@ from kdmr_core.lqr import design_axis
 from kdmr_core.plant import Plant, linear_model
 from kdmr_core.presets import MODEL1_Q, MODEL1_R, MODEL2_Q, MODEL2_R
 
-ROOT = Path(__file__).resolve().parents[1]
 WEIGHTS = {"fixed-zmp": (MODEL1_Q, MODEL1_R), "relaxed-zmp": (MODEL2_Q, MODEL2_R)}
 
 
@@ -156,16 +152,3 @@ def test_snapping_threshold_keeps_a_slow_pole_and_removes_rounding() -> None:
     assert np.sort(slow.poles().real) == pytest.approx([-10.0, -1e-5], rel=1e-9)
     noisy = siso_transfer(np.diag([1e-13, -10.0]), b, c)
     assert 0.0 in noisy.poles().real.tolist()
-
-
-def test_new_core_modules_import_no_web_stack() -> None:
-    code = ("import json, sys\n"
-            "import kdmr_core.insight, kdmr_core.margins, kdmr_core.step_info\n"
-            "import kdmr_core.discrete, kdmr_core.bryson\n"
-            "print(json.dumps(sorted(sys.modules)))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, cwd=ROOT)
-    modules = set(json.loads(out.stdout))
-    for banned in ("fastapi", "starlette", "uvicorn", "viser", "server", "web", "httpx",
-                   "sqlite3"):
-        assert banned not in modules, banned

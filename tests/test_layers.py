@@ -12,14 +12,22 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_core_imports_no_web_stack() -> None:
+    """Every module of kdmr_core, imported in a fresh interpreter, pulls in no web stack,
+    no store and no server module."""
     code = (
-        "import json, sys\n"
-        "import kdmr_core.run, kdmr_core.defaults, kdmr_core.scenario\n"
-        "print(json.dumps(sorted(sys.modules)))\n"
+        "import importlib, json, pkgutil, sys\n"
+        "import kdmr_core\n"
+        "names = [m.name for m in pkgutil.walk_packages(kdmr_core.__path__, 'kdmr_core.')]\n"
+        "for name in names:\n"
+        "    importlib.import_module(name)\n"
+        "print(json.dumps({'names': names, 'modules': sorted(sys.modules)}))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=ROOT)
-    modules = set(json.loads(out.stdout))
+    found = json.loads(out.stdout)
+    assert {"kdmr_core.insight", "kdmr_core.study.members", "kdmr_core.run"} <= \
+        set(found["names"])
+    modules = set(found["modules"])
     for banned in ("fastapi", "starlette", "uvicorn", "viser", "server", "web", "httpx",
                    "sqlite3"):
         assert banned not in modules, banned
