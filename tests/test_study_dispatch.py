@@ -62,15 +62,19 @@ def known_pace(members_per_s: float) -> Pace:
 
 
 def simulate(members: int, workers: int, member_s: float, spread: float = 0.0,
-             seed: int = 0, slower: tuple[float, ...] = ()
+             seed: int = 0, slower: tuple[float, ...] = (),
+             leaves: tuple[int, float] | None = None, retire: bool = True,
              ) -> tuple[list[list[tuple]], list[float]]:
     """Run ``members`` through :class:`Batches` on a simulated cluster of ``workers``.
 
     Each worker runs its tasks in order, a member taking ``member_s`` (times a log-normal
     factor of sd ``spread``, and worker w's ``slower[w]``, default 1); a new task goes to
     the worker holding the fewest, the lowest first (Dask's choice for a task without
-    dependencies), not to the chain the model names. Returns the batches in the order
-    taken and each worker's end [s].
+    dependencies), not to the chain the model names. ``leaves`` (worker, time [s]): that
+    worker leaves the cluster then; its running and queued tasks go to the others, as Dask
+    reschedules them, and (if ``retire``) the model is told, as the study's look at the
+    workers does. Returns the batches in the order taken and each worker's end [s] (the
+    one that left: when it left).
     """
     factor = list(slower) + [1.0] * (workers - len(slower))
     rng = random.Random(seed)
@@ -91,16 +95,37 @@ def simulate(members: int, workers: int, member_s: float, spread: float = 0.0,
             running[w] = number
             heapq.heappush(events, (clock.now + took, w, number, len(chunk)))
 
-    def place(number: int, chunk: list) -> None:
-        w = min(range(workers), key=lambda v: (len(queues[v]) + (running[v] is not None), v))
+    gone: set[int] = set()
+    chunks: dict[int, list] = {}
+
+    def place(number: int, chunk: list, new: bool = True) -> None:
+        live = [v for v in range(workers) if v not in gone]
+        w = min(live, key=lambda v: (len(queues[v]) + (running[v] is not None), v))
         queues[w].append((number, chunk))
-        taken.append(chunk)
+        chunks[number] = chunk
+        if new:
+            taken.append(chunk)
         start(w)
 
     for _, number, chunk in batches.first():
         place(number, chunk)
+    if leaves is not None:
+        heapq.heappush(events, (leaves[1], leaves[0], -1, 0))
     while events:
         clock.now, w, number, size = heapq.heappop(events)
+        if w in gone:
+            continue  # its task was rescheduled
+        if number == -1:  # worker w leaves: Dask runs its tasks elsewhere
+            gone.add(w)
+            ends[w] = clock.now
+            lost = ([running[w]] if running[w] is not None else []) + \
+                [n for n, _ in queues[w]]
+            running[w], queues[w] = None, []
+            for n in lost:
+                place(n, chunks[n], new=False)
+            if retire:
+                batches.retire(w)
+            continue
         running[w], ends[w] = None, clock.now
         start(w)
         nxt = batches.take(batches.finished(number, size))
@@ -154,6 +179,24 @@ def test_workers_of_different_speeds_end_together(slower: tuple[float, ...]) -> 
     ideal = members / sum(1 / (member_s * f) for f in slower)
     assert max(ends) - ideal <= (BATCH_MIN + 1) * member_s * max(slower)
     assert ideal - min(ends) <= (BATCH_MIN + 1) * member_s * max(slower)
+
+
+@pytest.mark.parametrize("retire", [True, False])
+def test_the_workers_left_end_together_when_one_leaves(retire: bool) -> None:
+    """Three workers, members of 4 ms; one leaves a third of the way through (Dask runs its
+    tasks on the other two). Every member is run (once taken), and the two left end within
+    BATCH_MIN + 1 members of each other, because the model retires the lost worker's
+    chain. Not told (the look at the workers not done), the balanced shares still count
+    it and the two end 20 members (80 ms) apart. (A worker that leaves after the last
+    shares were given cannot be helped: Dask puts its last task on one of the others.)"""
+    member_s = 4e-3
+    taken, ends = simulate(1000, 3, member_s, leaves=(2, 0.45), retire=retire)
+    assert [t for b in taken for t in b] == [(i, None, (float(i),)) for i in range(1000)]
+    apart = abs(ends[0] - ends[1])
+    if retire:
+        assert apart <= (BATCH_MIN + 1) * member_s
+    else:
+        assert apart > (BATCH_MIN + 1) * member_s  # what retiring is for
 
 
 def test_a_round_at_a_known_pace_is_split_evenly() -> None:

@@ -18,8 +18,9 @@ The guided self-scheduling this replaced (each task a quarter of what was left, 
 members) ended a 1,000-member study with ~11 tasks of 60 down to 8; the balanced end takes
 one share a worker and the reserve's four: 20-21 tasks a study instead of 24-26, and
 dispatch and storage 8.75 % of the members' compute against 10.1 % (README, Performance).
-If Dask places a task elsewhere (a lost worker's task rescheduled) the end is less even,
-never wrong.
+A worker that joins gets a chain (:meth:`Batches.add_chain`), one that leaves has its chain
+retired (:meth:`Batches.retire`). If Dask places a task elsewhere (a lost worker's task
+rescheduled) the end is less even, never wrong.
 """
 
 from __future__ import annotations
@@ -145,6 +146,7 @@ class Batches:
         self._heads = [0] * self.workers
         self._spent_s = [0.0] * self.workers
         self._ran = [0] * self.workers
+        self._retired: set[int] = set()
 
     def add_chain(self) -> int:
         """A worker joined: its chain (empty, at the cluster's average speed until measured)."""
@@ -155,6 +157,14 @@ class Batches:
         self._spent_s.append(0.0)
         self._ran.append(0)
         return self.workers - 1
+
+    def retire(self, chain: int) -> None:
+        """``chain``'s worker left the cluster: it takes no more tasks.
+
+        Dask runs its queued ones elsewhere; when they finish, :meth:`finished` names the
+        live chain whose queue is shortest, and the balanced shares are the live chains'.
+        """
+        self._retired.add(chain)
 
     @property
     def left(self) -> int:
@@ -199,8 +209,15 @@ class Batches:
                             self._ran[chain] += queued.members
                         self._heads[chain] += 1
                         self._began[chain] = now
-                    return chain
-        return 0  # not in the model (cannot happen): any chain will do
+                    return self._live(chain)
+        return self._live(0)  # not in the model (cannot happen): any chain will do
+
+    def _live(self, chain: int) -> int:
+        """``chain``, or if its worker left, the live chain whose queue ends first."""
+        live = [c for c in range(self.workers) if c not in self._retired]
+        if chain not in self._retired or not live:
+            return chain
+        return min(live, key=lambda c: sum(q.members for q in self._chains[c]))
 
     def _balanced(self, chain: int, left: int) -> int:
         """Members ``chain`` should take so that every chain ends together.
@@ -216,25 +233,27 @@ class Batches:
         rate = self.pace.rate()
         if rate is None:  # nothing measured: the pace's BATCH_FIRST is the size
             return left
-        reserve = RESERVE_TASKS * BATCH_MIN * self.workers
+        reserve = RESERVE_TASKS * BATCH_MIN * max(1, self.workers - len(self._retired))
         if left <= reserve:
             share = BATCH_MIN
         else:
-            cluster_s = self.workers / rate  # one member on one worker, on average
-            per_s = [spent / ran if ran else cluster_s
-                     for spent, ran in zip(self._spent_s, self._ran, strict=True)]
+            live = [c for c in range(self.workers) if c not in self._retired or c == chain]
+            cluster_s = len(live) / rate  # one member on one worker, on average
+            per = {c: self._spent_s[c] / self._ran[c] if self._ran[c] else cluster_s
+                   for c in live}
             now = self.pace.clock()
-            ends = []
-            for c, queue in enumerate(self._chains):
+            end = {}
+            for c in live:
+                queue = self._chains[c]
                 if not queue:
-                    ends.append(now)
+                    end[c] = now
                     continue
-                head = max(now, self._began[c] + queue[0].members * per_s[c])
-                ends.append(head + sum(q.members for q in list(queue)[1:]) * per_s[c])
+                head = max(now, self._began[c] + queue[0].members * per[c])
+                end[c] = head + sum(q.members for q in list(queue)[1:]) * per[c]
             # the end at which the chains, each at its own speed, have run all but the reserve
-            target = ((left - reserve) + sum(e / p for e, p in zip(ends, per_s, strict=True))) \
-                / sum(1 / p for p in per_s)
+            target = ((left - reserve) + sum(end[c] / per[c] for c in live)) \
+                / sum(1 / per[c] for c in live)
             # rounded first: 48.000000001 members is 48
-            share = max(BATCH_MIN, math.ceil(round((target - ends[chain]) / per_s[chain], 6)))
+            share = max(BATCH_MIN, math.ceil(round((target - end[chain]) / per[chain], 6)))
             share = max(BATCH_MIN, min(share, left - reserve))
         return left if left - share < BATCH_MIN else share

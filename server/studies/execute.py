@@ -5,8 +5,9 @@ sizes each (the pace, the balanced end) for one worker's chain, and the task ask
 that worker loosely (``allow_other_workers``: if it is gone, any worker runs it). At most
 IN_FLIGHT_PER_WORKER tasks per worker are in flight, so a study of any size keeps constant
 memory in the server. A worker that dies mid-task has its task rescheduled by Dask on
-another worker; a member is stored once however often it ran. A worker that joins the
-cluster mid-study gets a chain of its own within WORKERS_LOOK_S.
+another worker; a member is stored once however often it ran. Once every WORKERS_LOOK_S
+the study looks at the cluster's workers: one that joined gets a chain of its own, one that
+left has its chain retired (its tasks' successors go to the live workers).
 """
 
 from __future__ import annotations
@@ -22,8 +23,8 @@ from kdmr_core.study.spec import StudyPlan
 from server.studies.batches import IN_FLIGHT_PER_WORKER, Batches, Pace
 from server.studies.cluster import Cluster
 
-#: How often a running study looks for workers that joined the cluster [s] (one scheduler
-#: call each): a joined worker gets a chain of its own and its first tasks.
+#: How often a running study looks at the cluster's workers [s] (one scheduler call each): a
+#: worker that joined gets a chain of its own and its first tasks, one that left is retired.
 WORKERS_LOOK_S = 1.0
 
 
@@ -81,9 +82,15 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
         numbers[future] = batch
         return future
 
-    def new_workers() -> Iterator[Any]:
-        """A chain for each worker that joined since, and its first tasks."""
-        for address in sorted(set(cluster.worker_addresses()) - set(addresses.values())):
+    def look() -> Iterator[Any]:
+        """Chains for the workers that joined (and their first tasks); retire those left."""
+        there = set(cluster.worker_addresses())
+        if not there:  # no answer (or no worker at all): nothing to go by
+            return
+        for chain, address in addresses.items():
+            if address not in there:
+                batches.retire(chain)
+        for address in sorted(there - set(addresses.values())):
             chain = batches.add_chain()
             addresses[chain] = address
             for _ in range(IN_FLIGHT_PER_WORKER):
@@ -104,7 +111,7 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
                 pending.add(submit(chain, *taken))
             if batches.left and time.monotonic() - looked >= WORKERS_LOOK_S:
                 looked = time.monotonic()
-                pending.update(new_workers())
+                pending.update(look())
             yield rows
     finally:
         for future in list(pending.futures):  # a copy: finishing futures leave the set
