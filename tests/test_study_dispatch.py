@@ -27,6 +27,8 @@ from kdmr_core.study.members import evaluate_batch, evaluate_packed, unpack_rows
 from kdmr_core.study.spec import StudySpec, plan
 from server.store import FILENAME, RunStore
 from server.store.studies import StudyStore
+from server.studies import batches as batches_module
+from server.studies import execute
 from server.studies.batches import (
     BATCH_FIRST,
     BATCH_MAX,
@@ -325,6 +327,35 @@ def test_a_worker_that_joins_mid_study_takes_its_share(tmp_path: Path) -> None:
         since = [w for t, w in tasks if t >= joined_at]
         joined = [w for w in since if w not in first]
         assert len(joined) >= 0.25 * len(since), (len(joined), len(since))
+        runner.shutdown()
+    finally:
+        cluster.close()
+        store.close()
+
+
+def test_looking_at_the_workers_while_tasks_finish_does_not_stall(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The study looks at the cluster's workers after every finished task (the look's
+    period 0) while tasks of one member finish every few ms on two workers: the look asks
+    the scheduler through the event loop, which must not wait for a lock the look holds.
+    Three studies of 400 members each end done (a look run inside ``as_completed.update``
+    hung the first at once, as a CI run once did)."""
+    monkeypatch.setattr(execute, "WORKERS_LOOK_S", 0.0)
+    monkeypatch.setattr(batches_module, "BATCH_PERIOD_S", 0.001)
+    monkeypatch.setattr(batches_module, "BATCH_MIN", 1)
+    monkeypatch.setattr(batches_module, "RESERVE_TASKS", 0)
+    store = RunStore(tmp_path / FILENAME)
+    cluster = Cluster(None, 2)
+    try:
+        runner = StudyRunner(StudyStore(store.database), cluster, lambda r: ("-", "-", {}))
+        cluster.warm()
+        spec = StudySpec.model_validate({
+            "kind": "sweep", "base": {"duration_s": 0.05}, "samples": 400, "seed": 2,
+            "parameters": [{"path": "pitch.R[0][0]", "low": 1e-6, "high": 1e-3,
+                            "scale": "log"}]})
+        for _ in range(3):
+            done = runner.wait(runner.create(spec).id, timeout_s=60)
+            assert (done.status, done.done) == ("done", 400), done
         runner.shutdown()
     finally:
         cluster.close()

@@ -67,9 +67,9 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
     client = cluster.client()
     pace = Pace() if pace is None else pace
     pace.next_round()
-    joined = cluster.worker_addresses()
-    batches = Batches(tasks, max(1, len(joined)), pace)
-    addresses = dict(enumerate(joined))  # chain -> its worker (none: any worker)
+    connected = cluster.worker_addresses()
+    batches = Batches(tasks, max(1, len(connected)), pace)
+    addresses = dict(enumerate(connected))  # chain -> its worker (none: any worker)
     args = (plan.base_request, plan.base, plan.paths)
     numbers: dict[Any, int] = {}  # future -> its batch number
 
@@ -82,21 +82,28 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
         numbers[future] = batch
         return future
 
-    def look() -> Iterator[Any]:
-        """Chains for the workers that joined (and their first tasks); retire those left."""
+    def look() -> list[Any]:
+        """Chains for the workers that joined (and their first tasks); retire those left.
+
+        A list, not a generator: ``as_completed.update`` iterates under its lock, which its
+        own callbacks on the event loop take, and this asks the scheduler through that loop
+        (a generator deadlocked the study).
+        """
         there = set(cluster.worker_addresses())
         if not there:  # no answer (or no worker at all): nothing to go by
-            return
+            return []
         for chain, address in addresses.items():
             if address not in there:
                 batches.retire(chain)
+        submitted = []
         for address in sorted(there - set(addresses.values())):
             chain = batches.add_chain()
             addresses[chain] = address
             for _ in range(IN_FLIGHT_PER_WORKER):
                 taken = batches.take(chain)
                 if taken is not None:
-                    yield submit(chain, *taken)
+                    submitted.append(submit(chain, *taken))
+        return submitted
 
     pending = as_completed([submit(*first) for first in batches.first()], loop=client.loop)
     looked = time.monotonic()
@@ -111,7 +118,8 @@ def evaluate(cluster: Cluster, plan: StudyPlan, tasks: Sequence[MemberTask],
                 pending.add(submit(chain, *taken))
             if batches.left and time.monotonic() - looked >= WORKERS_LOOK_S:
                 looked = time.monotonic()
-                pending.update(look())
+                joined = look()  # first: see look()
+                pending.update(joined)
             yield rows
     finally:
         for future in list(pending.futures):  # a copy: finishing futures leave the set
