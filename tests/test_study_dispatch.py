@@ -11,12 +11,14 @@ lost batch would show) runs on a real one-worker LocalCluster and must store eve
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import math
 import pickletools
 import random
 import statistics
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import dask
@@ -61,6 +63,28 @@ def known_pace(members_per_s: float) -> Pace:
     clock.now = 2.0
     pace.finished(int(2 * members_per_s))
     return pace
+
+
+@contextlib.contextmanager
+def local_runner(tmp_path: Path, workers: int) -> Iterator[tuple[StudyRunner, Cluster]]:
+    """A study runner on a fresh store and a real LocalCluster of ``workers``, closed after."""
+    store = RunStore(tmp_path / FILENAME)
+    cluster = Cluster(None, workers)
+    runner = StudyRunner(StudyStore(store.database), cluster, lambda r: ("-", "-", {}))
+    try:
+        yield runner, cluster
+    finally:
+        runner.shutdown()
+        cluster.close()
+        store.close()
+
+
+def sweep_of(members: int, duration_s: float) -> StudySpec:
+    """A sweep of ``members`` runs of ``duration_s`` over pitch.R[0][0]."""
+    return StudySpec.model_validate({
+        "kind": "sweep", "base": {"duration_s": duration_s}, "samples": members, "seed": 2,
+        "parameters": [{"path": "pitch.R[0][0]", "low": 1e-6, "high": 1e-3,
+                        "scale": "log"}]})
 
 
 def simulate(members: int, workers: int, member_s: float, spread: float = 0.0,
@@ -271,15 +295,8 @@ def test_a_study_of_many_batches_stores_every_member(tmp_path: Path) -> None:
     """120 short members on one worker: 2 tasks in flight, more batches; all 120 stored,
     each once, and the study done (the runner checks the count before saying so)."""
     assert len(simulate(120, 1, 2e-3)[0]) > IN_FLIGHT_PER_WORKER
-    store = RunStore(tmp_path / FILENAME)
-    cluster = Cluster(None, 1)
-    try:
-        runner = StudyRunner(StudyStore(store.database), cluster, lambda r: ("-", "-", {}))
-        spec = StudySpec.model_validate({
-            "kind": "sweep", "base": {"duration_s": 0.2}, "samples": 120, "seed": 2,
-            "parameters": [{"path": "pitch.R[0][0]", "low": 1e-6, "high": 1e-3,
-                            "scale": "log"}]})
-        done = runner.wait(runner.create(spec).id, timeout_s=300)
+    with local_runner(tmp_path, 1) as (runner, cluster):
+        done = runner.wait(runner.create(sweep_of(120, 0.2)).id, timeout_s=300)
         assert done.status == "done", done.error
         assert done.done == 120
         assert sorted(runner.store.member_indices(done.id)) == list(range(120))
@@ -287,10 +304,6 @@ def test_a_study_of_many_batches_stores_every_member(tmp_path: Path) -> None:
         seen = cluster.client().run(lambda: {key: dask.config.get(key)
                                              for key in LOCAL_WORKER_CONFIG})
         assert list(seen.values()) == [LOCAL_WORKER_CONFIG]
-        runner.shutdown()
-    finally:
-        cluster.close()
-        store.close()
 
 
 def test_a_worker_that_joins_mid_study_takes_its_share(tmp_path: Path) -> None:
@@ -300,10 +313,7 @@ def test_a_worker_that_joins_mid_study_takes_its_share(tmp_path: Path) -> None:
     joined it runs at least a quarter (~40 %: its first task carries its start-up, ~2 s;
     Dask's task stream), where Dask's work stealing alone gave it one in ten; and every
     member is stored once."""
-    store = RunStore(tmp_path / FILENAME)
-    cluster = Cluster(None, 1)
-    try:
-        runner = StudyRunner(StudyStore(store.database), cluster, lambda r: ("-", "-", {}))
+    with local_runner(tmp_path, 1) as (runner, cluster):
         cluster.warm()
         spec = StudySpec.model_validate({
             "kind": "robustness", "samples": 3000, "seed": 3,
@@ -327,10 +337,6 @@ def test_a_worker_that_joins_mid_study_takes_its_share(tmp_path: Path) -> None:
         since = [w for t, w in tasks if t >= joined_at]
         joined = [w for w in since if w not in first]
         assert len(joined) >= 0.25 * len(since), (len(joined), len(since))
-        runner.shutdown()
-    finally:
-        cluster.close()
-        store.close()
 
 
 def test_looking_at_the_workers_while_tasks_finish_does_not_stall(
@@ -344,19 +350,8 @@ def test_looking_at_the_workers_while_tasks_finish_does_not_stall(
     monkeypatch.setattr(batches_module, "BATCH_PERIOD_S", 0.001)
     monkeypatch.setattr(batches_module, "BATCH_MIN", 1)
     monkeypatch.setattr(batches_module, "RESERVE_TASKS", 0)
-    store = RunStore(tmp_path / FILENAME)
-    cluster = Cluster(None, 2)
-    try:
-        runner = StudyRunner(StudyStore(store.database), cluster, lambda r: ("-", "-", {}))
+    with local_runner(tmp_path, 2) as (runner, cluster):
         cluster.warm()
-        spec = StudySpec.model_validate({
-            "kind": "sweep", "base": {"duration_s": 0.05}, "samples": 400, "seed": 2,
-            "parameters": [{"path": "pitch.R[0][0]", "low": 1e-6, "high": 1e-3,
-                            "scale": "log"}]})
         for _ in range(3):
-            done = runner.wait(runner.create(spec).id, timeout_s=60)
+            done = runner.wait(runner.create(sweep_of(400, 0.05)).id, timeout_s=60)
             assert (done.status, done.done) == ("done", 400), done
-        runner.shutdown()
-    finally:
-        cluster.close()
-        store.close()
