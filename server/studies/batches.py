@@ -29,7 +29,7 @@ import math
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from kdmr_core.study.members import MemberTask
 
@@ -120,6 +120,38 @@ class _Queued:
     members: int
 
 
+@dataclass
+class _Chain:
+    """One worker's tasks as the model sees them, and its measured speed.
+
+    Attributes:
+        began: when the head (the task it runs) began [s].
+        queue: the head, then the task queued behind it.
+        heads: heads finished so far; the first is not timed (it may carry the worker's
+            start-up).
+        spent_s, ran: seconds and members of the timed heads.
+        retired: its worker left the cluster.
+    """
+
+    began: float
+    queue: deque[_Queued] = field(default_factory=deque)
+    heads: int = 0
+    spent_s: float = 0.0
+    ran: int = 0
+    retired: bool = False
+
+    def member_s(self, average_s: float) -> float:
+        """Its seconds a member: measured, else ``average_s``."""
+        return self.spent_s / self.ran if self.ran else average_s
+
+    def end(self, now: float, member_s: float) -> float:
+        """When its queue will have run out [s]."""
+        if not self.queue:
+            return now
+        head = max(now, self.began + self.queue[0].members * member_s)
+        return head + sum(q.members for q in list(self.queue)[1:]) * member_s
+
+
 class Batches:
     """``tasks`` cut in order into batches, each sized when it is taken, for ``workers``.
 
@@ -135,28 +167,15 @@ class Batches:
 
     def __init__(self, tasks: Sequence[MemberTask], workers: int, pace: Pace) -> None:
         self.tasks = tasks
-        self.workers = max(1, workers)
         self.pace = pace
         self._next = 0  # the first member not taken yet
         self._batches = 0
-        self._chains: list[deque[_Queued]] = [deque() for _ in range(self.workers)]
-        self._began = [pace.clock()] * self.workers  # when each chain's head began
-        # each chain's own speed: seconds and members of its heads measured so far (not its
-        # first: a worker's first task may carry its start-up)
-        self._heads = [0] * self.workers
-        self._spent_s = [0.0] * self.workers
-        self._ran = [0] * self.workers
-        self._retired: set[int] = set()
+        self._chains = [_Chain(pace.clock()) for _ in range(max(1, workers))]
 
     def add_chain(self) -> int:
         """A worker joined: its chain (empty, at the cluster's average speed until measured)."""
-        self.workers += 1
-        self._chains.append(deque())
-        self._began.append(self.pace.clock())
-        self._heads.append(0)
-        self._spent_s.append(0.0)
-        self._ran.append(0)
-        return self.workers - 1
+        self._chains.append(_Chain(self.pace.clock()))
+        return len(self._chains) - 1
 
     def retire(self, chain: int) -> None:
         """``chain``'s worker left the cluster: it takes no more tasks.
@@ -164,7 +183,7 @@ class Batches:
         Dask runs its queued ones elsewhere; when they finish, :meth:`finished` names the
         live chain whose queue is shortest, and the balanced shares are the live chains'.
         """
-        self._retired.add(chain)
+        self._chains[chain].retired = True
 
     @property
     def left(self) -> int:
@@ -174,10 +193,11 @@ class Batches:
     def first(self) -> list[tuple[int, int, list[MemberTask]]]:
         """The first tasks: IN_FLIGHT_PER_WORKER a chain, as (chain, batch, members)."""
         out = []
-        for i in range(self.workers * IN_FLIGHT_PER_WORKER):
-            taken = self.take(i % self.workers)
+        for i in range(len(self._chains) * IN_FLIGHT_PER_WORKER):
+            chain = i % len(self._chains)
+            taken = self.take(chain)
             if taken is not None:
-                out.append((i % self.workers, *taken))
+                out.append((chain, *taken))
         return out
 
     def take(self, chain: int) -> tuple[int, list[MemberTask]] | None:
@@ -190,34 +210,38 @@ class Batches:
         self._batches += 1
         members = list(self.tasks[self._next:self._next + size])
         self._next += size
-        if not self._chains[chain]:
-            self._began[chain] = self.pace.clock()
-        self._chains[chain].append(_Queued(batch, size))
+        mine = self._chains[chain]
+        if not mine.queue:
+            mine.began = self.pace.clock()
+        mine.queue.append(_Queued(batch, size))
         return batch, members
 
     def finished(self, batch: int, members: int) -> int:
         """Batch ``batch`` finished with ``members`` rows: its chain (takes the next batch)."""
         self.pace.finished(members)
         now = self.pace.clock()
-        for chain, queue in enumerate(self._chains):
-            for i, queued in enumerate(queue):
+        for index, chain in enumerate(self._chains):
+            for i, queued in enumerate(chain.queue):
                 if queued.batch == batch:
-                    del queue[i]
-                    if i == 0:  # the chain's head: measured; its next batch begins now
-                        if self._heads[chain]:
-                            self._spent_s[chain] += now - self._began[chain]
-                            self._ran[chain] += queued.members
-                        self._heads[chain] += 1
-                        self._began[chain] = now
-                    return self._live(chain)
+                    del chain.queue[i]
+                    if i == 0:  # the chain's head: timed; its next batch begins now
+                        if chain.heads:
+                            chain.spent_s += now - chain.began
+                            chain.ran += queued.members
+                        chain.heads += 1
+                        chain.began = now
+                    return self._live(index)
         return self._live(0)  # not in the model (cannot happen): any chain will do
 
+    def _live_chains(self) -> list[int]:
+        return [i for i, c in enumerate(self._chains) if not c.retired]
+
     def _live(self, chain: int) -> int:
-        """``chain``, or if its worker left, the live chain whose queue ends first."""
-        live = [c for c in range(self.workers) if c not in self._retired]
-        if chain not in self._retired or not live:
+        """``chain``, or if its worker left, the live chain whose queue is shortest."""
+        live = self._live_chains()
+        if not self._chains[chain].retired or not live:
             return chain
-        return min(live, key=lambda c: sum(q.members for q in self._chains[c]))
+        return min(live, key=lambda c: sum(q.members for q in self._chains[c].queue))
 
     def _balanced(self, chain: int, left: int) -> int:
         """Members ``chain`` should take so that every chain ends together.
@@ -233,23 +257,15 @@ class Batches:
         rate = self.pace.rate()
         if rate is None:  # nothing measured: the pace's BATCH_FIRST is the size
             return left
-        reserve = RESERVE_TASKS * BATCH_MIN * max(1, self.workers - len(self._retired))
+        live = sorted(set(self._live_chains()) | {chain})
+        reserve = RESERVE_TASKS * BATCH_MIN * len(live)
         if left <= reserve:
             share = BATCH_MIN
         else:
-            live = [c for c in range(self.workers) if c not in self._retired or c == chain]
-            cluster_s = len(live) / rate  # one member on one worker, on average
-            per = {c: self._spent_s[c] / self._ran[c] if self._ran[c] else cluster_s
-                   for c in live}
+            average_s = len(live) / rate  # one member on one worker, on average
             now = self.pace.clock()
-            end = {}
-            for c in live:
-                queue = self._chains[c]
-                if not queue:
-                    end[c] = now
-                    continue
-                head = max(now, self._began[c] + queue[0].members * per[c])
-                end[c] = head + sum(q.members for q in list(queue)[1:]) * per[c]
+            per = {c: self._chains[c].member_s(average_s) for c in live}
+            end = {c: self._chains[c].end(now, per[c]) for c in live}
             # the end at which the chains, each at its own speed, have run all but the reserve
             target = ((left - reserve) + sum(end[c] / per[c] for c in live)) \
                 / sum(1 / per[c] for c in live)

@@ -132,10 +132,6 @@ class Cluster:
         return [client.submit(warm, workers=[w], allow_other_workers=False, pure=False)
                 for w in workers]
 
-    def worker_count(self) -> int:
-        """Workers connected now (0 before the cluster started)."""
-        return len(self.worker_addresses())
-
     def worker_addresses(self) -> list[str]:
         """The connected workers' addresses, sorted (none before the cluster started)."""
         if self._client is None:
